@@ -1,0 +1,58 @@
+"""Exceptions of nhwmm. Every error raised by the Rust core maps to one of these.
+
+All derive from :class:`NhwmmError`; the ones about bad input also derive from
+:class:`ValueError`, so ``except ValueError`` works as users expect.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class NhwmmError(Exception):
+    """Base class of every nhwmm error."""
+
+
+class ParameterError(NhwmmError, ValueError):
+    """A physical parameter is outside its range (non-positive mass, NaN inertia, ...)."""
+
+
+class ShapeError(NhwmmError, ValueError):
+    """An array has the wrong shape; the message says what was expected and what came."""
+
+
+class NonFiniteError(NhwmmError, ValueError):
+    """An input holds NaN or infinity."""
+
+
+class ConfigError(NhwmmError, ValueError):
+    """A scenario or parameter key is unknown, or its value has the wrong type."""
+
+
+class ScenarioError(NhwmmError, ValueError):
+    """A scenario is not physically possible (N < 2, coincident grasps, unreachable grasp ...)."""
+
+
+class SingularError(NhwmmError, ArithmeticError):
+    """A matrix that must be invertible is singular."""
+
+
+class DivergenceError(NhwmmError, RuntimeError):
+    """A simulation produced NaN, infinite or huge values and stopped.
+
+    Attributes
+    ----------
+    time, step, quantity, agent
+        Where it diverged: simulated time (s), step index, the quantity's name, the agent (or None).
+    result
+        A :class:`nhwmm.Result` with everything recorded up to the last good step.
+    """
+
+    def __init__(self, message: str, time: float, step: int, quantity: str,
+                 agent: int | None = None, result: Any = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.step = step
+        self.quantity = quantity
+        self.agent = agent
+        self.result = result
