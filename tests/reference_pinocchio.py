@@ -56,7 +56,7 @@ DEFAULT_PARAMS = {
     "half_track": 0.17,
     "wheel_mass": 0.159,
     "wheel_spin_inertia": 2.0e-4,
-    "wheel_diam_inertia": 1.0e-4,
+    "wheel_diam_inertia": 0.159 * 0.0508**2 / 4.0,  # thin disc about a diameter, m r^2 / 4
     "mount_offset": 0.1,
     "lookahead": 0.1,
     "link1_length": 0.514,

@@ -137,13 +137,13 @@ def _contact_jacobian(case, q, basis):
 def test_default_params_agree():
     params = nhwmm.WmmParams()
     for name, value in ref.DEFAULT_PARAMS.items():
-        assert getattr(params, name) == value, name
+        assert getattr(params, name) == pytest.approx(value, rel=1e-15), name
 
 
 def test_params_round_trip():
     params = nhwmm.WmmParams(**PARAM_SETS["random_a"])
     for name, value in PARAM_SETS["random_a"].items():
-        assert getattr(params, name) == value, name
+        assert getattr(params, name) == pytest.approx(value, rel=1e-15), name
     partial = nhwmm.WmmParams(link2_mass=3.0)
     assert partial.link2_mass == 3.0
     assert partial.base_mass == ref.DEFAULT_PARAMS["base_mass"]
@@ -248,10 +248,12 @@ def test_reference_ignores_out_of_plane_inertia(name):
     params = PARAM_SETS[name]
     model, data = ref.build_model(params)
     for seed in (1, 2):
-        model_oop, data_oop = ref.build_model(params, out_of_plane_rng=np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        model_oop, data_oop = ref.build_model(params, out_of_plane_rng=rng)
         base, link1, link2 = (model.getJointId(j) for j in ("base_yaw", "arm_1", "arm_2"))
         for joint in (base, link1, link2):
-            assert not np.allclose(model.inertias[joint].matrix(), model_oop.inertias[joint].matrix())
+            changed = model_oop.inertias[joint].matrix() - model.inertias[joint].matrix()
+            assert np.abs(changed).max() > 1e-3
         for q, qdot in _states(11, n=50):
             m = ref.mass_matrix(model, data, q)
             m_oop = ref.mass_matrix(model_oop, data_oop, q)

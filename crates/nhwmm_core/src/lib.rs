@@ -26,6 +26,8 @@ pub mod math;
 pub mod model;
 pub mod payload;
 pub mod plant;
+pub mod record;
+pub mod reference;
 pub mod scenario;
 pub mod sim;
 

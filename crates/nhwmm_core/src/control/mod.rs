@@ -1,1 +1,11 @@
-//! control
+//! Controllers. They read sensors and commands only, never the plant.
+
+pub mod agent;
+pub mod base_tracking;
+pub mod impedance;
+pub mod operational_space;
+
+pub use agent::{AgentCommand, AgentController, AgentGains, ControlOutput, Sensors};
+pub use base_tracking::{BaseGains, NullSpaceMode};
+pub use impedance::{ImpedanceGains, PointReference};
+pub use operational_space::{damped_inverse, OperationalSpace};

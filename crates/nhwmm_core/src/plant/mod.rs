@@ -1,1 +1,5 @@
-//! plant
+//! Plants: the simulated physics.
+
+pub mod integrator;
+
+pub use integrator::Rk4;

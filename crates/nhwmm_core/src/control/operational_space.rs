@@ -1,0 +1,62 @@
+//! Operational-space quantities of a task in the reduced coordinates (Khatib 1987):
+//!
+//! ```text
+//! Lambda = (J M~^-1 J^T)^-1,   Jbar = M~^-1 J^T Lambda,   N = I - Jbar J,   N^T = I - J^T Jbar^T
+//! ```
+//! `Jbar` is the dynamically consistent generalized inverse; torques `N^T tau_0` produce no
+//! acceleration of the task. Near singular configurations `J M~^-1 J^T` loses rank; the inverse
+//! is then damped (see [`damped_inverse`]) so every output stays finite, and the condition
+//! number is reported.
+
+use crate::math::{sym2_eigen, Jac2x4, Mat2, Mat4, Mat4x2, Vec2};
+use nalgebra::Cholesky;
+use nalgebra::Const;
+
+/// A damped inverse of a symmetric positive semi-definite 2 x 2 matrix `C`, with the condition
+/// number `c_max / c_min` of `C`.
+///
+/// With eigenvalues `c_i` and `eps = threshold`: exact inverse while `c_min >= eps c_max`;
+/// below that each eigenvalue is inverted as `c / (c^2 + mu^2)` with the variable damping
+/// `mu^2 = (eps c_max)^2 - c_min^2` (zero at the threshold, `eps c_max` at the singularity), so the
+/// inverse is continuous and bounded by `1 / (2 eps c_max)`.
+pub fn damped_inverse(c: &Mat2, threshold: f64) -> (Mat2, f64) {
+    let (c_max, c_min, v) = sym2_eigen(c);
+    if !(c_max > 0.0) {
+        return (Mat2::zeros(), f64::INFINITY);
+    }
+    let c_min = c_min.max(0.0);
+    let condition = if c_min > 0.0 { c_max / c_min } else { f64::INFINITY };
+    let floor = threshold * c_max;
+    let mu2 = if c_min >= floor { 0.0 } else { floor * floor - c_min * c_min };
+    let inv = |x: f64| x / (x * x + mu2);
+    let w = Vec2::new(-v.y, v.x);
+    (v * v.transpose() * inv(c_max) + w * w.transpose() * inv(c_min), condition)
+}
+
+/// The operational-space description of one 2-D task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperationalSpace {
+    /// `M~^-1 J^T` (4 x 2).
+    pub minv_jt: Mat4x2,
+    /// Lambda: operational-space inertia (2 x 2), damped near singularities.
+    pub lambda: Mat2,
+    /// Jbar = M~^-1 J^T Lambda (4 x 2).
+    pub jbar: Mat4x2,
+    /// Condition number of `J M~^-1 J^T` (1 is perfect, infinity is singular).
+    pub condition: f64,
+}
+
+impl OperationalSpace {
+    /// The task `J` for the factorized reduced mass matrix `M~ = L L^T`.
+    pub fn new(chol: &Cholesky<f64, Const<4>>, j: &Jac2x4, threshold: f64) -> Self {
+        let minv_jt = chol.solve(&j.transpose());
+        let (lambda, condition) = damped_inverse(&(j * minv_jt), threshold);
+        OperationalSpace { minv_jt, lambda, jbar: minv_jt * lambda, condition }
+    }
+
+    /// `N = I - Jbar J` (4 x 4), the dynamically consistent null-space projector (velocities);
+    /// torques are projected by its transpose.
+    pub fn null_space_projector(&self, j: &Jac2x4) -> Mat4 {
+        Mat4::identity() - self.jbar * j
+    }
+}

@@ -1,0 +1,88 @@
+//! The classical fourth-order Runge-Kutta method, with its Butcher tableau as named constants,
+//! over a flat state slice. Buffers are allocated once; a step allocates nothing.
+
+use crate::error::Result;
+
+/// Nodes c of the classical RK4 tableau.
+pub const RK4_C: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
+/// Weights b of the classical RK4 tableau.
+pub const RK4_B: [f64; 4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
+/// The (sub-diagonal) coupling a_{i,i-1} of the classical RK4 tableau; all other a_ij are 0.
+pub const RK4_A: [f64; 3] = [0.5, 0.5, 1.0];
+
+/// Scratch of an RK4 integrator for states of a fixed length.
+#[derive(Debug, Clone)]
+pub struct Rk4 {
+    k: [Vec<f64>; 4],
+    stage: Vec<f64>,
+}
+
+impl Rk4 {
+    /// Buffers for states of length `n`.
+    pub fn new(n: usize) -> Self {
+        Rk4 { k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]], stage: vec![0.0; n] }
+    }
+
+    /// The state length.
+    pub fn len(&self) -> usize {
+        self.stage.len()
+    }
+
+    /// Whether the state is empty.
+    pub fn is_empty(&self) -> bool {
+        self.stage.is_empty()
+    }
+
+    /// Advances `x` from `t` to `t + h` for `xdot = f(t, x)`; `f(t, x, xdot)` writes into `xdot`.
+    /// On an error from `f`, `x` is left unchanged.
+    pub fn step<F>(&mut self, x: &mut [f64], t: f64, h: f64, mut f: F) -> Result<()>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
+    {
+        debug_assert_eq!(x.len(), self.stage.len());
+        let [k1, k2, k3, k4] = &mut self.k;
+        f(t + RK4_C[0] * h, x, k1)?;
+        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
+            *s = xi + RK4_A[0] * h * ki;
+        }
+        f(t + RK4_C[1] * h, &self.stage, k2)?;
+        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
+            *s = xi + RK4_A[1] * h * ki;
+        }
+        f(t + RK4_C[2] * h, &self.stage, k3)?;
+        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
+            *s = xi + RK4_A[2] * h * ki;
+        }
+        f(t + RK4_C[3] * h, &self.stage, k4)?;
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi += h * (RK4_B[0] * k1[i] + RK4_B[1] * k2[i] + RK4_B[2] * k3[i] + RK4_B[3] * k4[i]);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fourth_order_on_harmonic_oscillator() {
+        // x'' = -x: the error at t = 1 must shrink ~16x when h halves.
+        let err = |h: f64| {
+            let mut rk = Rk4::new(2);
+            let mut x = [1.0, 0.0];
+            let n = (1.0 / h).round() as usize;
+            for i in 0..n {
+                rk.step(&mut x, i as f64 * h, h, |_, s, d| {
+                    d[0] = s[1];
+                    d[1] = -s[0];
+                    Ok(())
+                })
+                .unwrap();
+            }
+            (x[0] - 1f64.cos()).abs()
+        };
+        let ratio = err(0.02) / err(0.01);
+        assert!((ratio - 16.0).abs() < 1.0, "ratio {ratio}");
+    }
+}

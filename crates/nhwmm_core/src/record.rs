@@ -1,0 +1,90 @@
+//! Columnar time series: one `Vec<f64>` per signal, reserved once, filled without allocation.
+
+/// A recorded signal: name, shape of one sample, and the samples back to back (row-major).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signal {
+    pub name: String,
+    pub shape: Vec<usize>,
+    pub data: Vec<f64>,
+}
+
+impl Signal {
+    /// Values per sample.
+    pub fn width(&self) -> usize {
+        self.shape.iter().product()
+    }
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.data.len() / self.width().max(1)
+    }
+    /// No samples?
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+}
+
+/// A set of signals recorded together.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record {
+    pub signals: Vec<Signal>,
+    capacity: usize,
+}
+
+/// Index of a signal in its [`Record`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SignalId(usize);
+
+impl Record {
+    /// An empty record that will hold `capacity` samples of each signal.
+    pub fn new(capacity: usize) -> Self {
+        Record { signals: Vec::new(), capacity }
+    }
+
+    /// Declares a signal with the given sample shape; reserves its storage.
+    pub fn add(&mut self, name: &str, shape: &[usize]) -> SignalId {
+        let width: usize = shape.iter().product();
+        self.signals.push(Signal {
+            name: name.to_string(),
+            shape: shape.to_vec(),
+            data: Vec::with_capacity(width * self.capacity),
+        });
+        SignalId(self.signals.len() - 1)
+    }
+
+    /// Appends one sample (its length must equal the signal's width).
+    #[inline]
+    pub fn push(&mut self, id: SignalId, values: &[f64]) {
+        let s = &mut self.signals[id.0];
+        debug_assert_eq!(values.len(), s.width(), "signal {}", s.name);
+        s.data.extend_from_slice(values);
+    }
+
+    /// Appends one scalar sample.
+    #[inline]
+    pub fn push1(&mut self, id: SignalId, value: f64) {
+        self.signals[id.0].data.push(value);
+    }
+
+    /// A signal by name.
+    pub fn get(&self, name: &str) -> Option<&Signal> {
+        self.signals.iter().find(|s| s.name == name)
+    }
+
+    /// Number of samples recorded (of the first signal).
+    pub fn len(&self) -> usize {
+        self.signals.first().map_or(0, |s| s.len())
+    }
+
+    /// Nothing recorded?
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Drops the last samples so every signal has `n` samples.
+    pub fn truncate(&mut self, n: usize) {
+        for s in &mut self.signals {
+            let w = s.width();
+            s.data.truncate(n * w);
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! Reference trajectories: a line plus a sinusoid, the shape of the paper's case studies.
+//!
+//! `r(t) = origin + velocity t + amplitude sin(omega t + phase)`; the paper's payload reference
+//! `r_d = [0.5 + 0.1 t, 0.25 sin(0.2 pi t)]` is `origin = (0.5, 0)`, `velocity = (0.1, 0)`,
+//! `amplitude = (0, 0.25)`, `omega = 0.2 pi`.
+
+use crate::control::PointReference;
+use crate::error::{check_finite, Result};
+use crate::math::Vec2;
+
+/// `origin + velocity t + amplitude sin(omega t + phase)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineSine {
+    pub origin: Vec2,
+    pub velocity: Vec2,
+    pub amplitude: Vec2,
+    /// rad/s
+    pub omega: f64,
+    /// rad
+    pub phase: f64,
+}
+
+impl LineSine {
+    /// The paper's payload reference, `[0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`.
+    pub fn paper() -> Self {
+        LineSine {
+            origin: Vec2::new(0.5, 0.0),
+            velocity: Vec2::new(0.1, 0.0),
+            amplitude: Vec2::new(0.0, 0.25),
+            omega: 0.2 * std::f64::consts::PI,
+            phase: 0.0,
+        }
+    }
+
+    /// A straight line `origin + velocity t`.
+    pub fn line(origin: Vec2, velocity: Vec2) -> Self {
+        LineSine { origin, velocity, amplitude: Vec2::zeros(), omega: 0.0, phase: 0.0 }
+    }
+
+    /// The same path shifted by `offset`.
+    pub fn shifted(&self, offset: Vec2) -> Self {
+        LineSine { origin: self.origin + offset, ..*self }
+    }
+
+    /// Checks all values are finite.
+    pub fn validate(&self, name: &str) -> Result<()> {
+        check_finite(
+            name,
+            self.origin.iter().chain(self.velocity.iter()).chain(self.amplitude.iter()).chain([self.omega, self.phase].iter()),
+        )
+    }
+
+    /// Position, velocity and acceleration at `t`.
+    #[inline]
+    pub fn at(&self, t: f64) -> PointReference {
+        let (s, c) = (self.omega * t + self.phase).sin_cos();
+        let w = self.omega;
+        PointReference {
+            position: self.origin + self.velocity * t + self.amplitude * s,
+            velocity: self.velocity + self.amplitude * (w * c),
+            acceleration: -self.amplitude * (w * w * s),
+        }
+    }
+}
