@@ -20,6 +20,7 @@
 //! Model constant, workspace mutable, algorithms as functions: `&WmmParams` describes a robot,
 //! free functions compute its quantities.
 
+pub mod config;
 pub mod control;
 pub mod error;
 pub mod math;

@@ -37,7 +37,10 @@ pub struct SignalId(usize);
 impl Record {
     /// An empty record that will hold `capacity` samples of each signal.
     pub fn new(capacity: usize) -> Self {
-        Record { signals: Vec::new(), capacity }
+        Record {
+            signals: Vec::new(),
+            capacity,
+        }
     }
 
     /// Declares a signal with the given sample shape; reserves its storage.

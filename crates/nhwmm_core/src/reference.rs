@@ -34,19 +34,32 @@ impl LineSine {
 
     /// A straight line `origin + velocity t`.
     pub fn line(origin: Vec2, velocity: Vec2) -> Self {
-        LineSine { origin, velocity, amplitude: Vec2::zeros(), omega: 0.0, phase: 0.0 }
+        LineSine {
+            origin,
+            velocity,
+            amplitude: Vec2::zeros(),
+            omega: 0.0,
+            phase: 0.0,
+        }
     }
 
     /// The same path shifted by `offset`.
     pub fn shifted(&self, offset: Vec2) -> Self {
-        LineSine { origin: self.origin + offset, ..*self }
+        LineSine {
+            origin: self.origin + offset,
+            ..*self
+        }
     }
 
     /// Checks all values are finite.
     pub fn validate(&self, name: &str) -> Result<()> {
         check_finite(
             name,
-            self.origin.iter().chain(self.velocity.iter()).chain(self.amplitude.iter()).chain([self.omega, self.phase].iter()),
+            self.origin
+                .iter()
+                .chain(self.velocity.iter())
+                .chain(self.amplitude.iter())
+                .chain([self.omega, self.phase].iter()),
         )
     }
 

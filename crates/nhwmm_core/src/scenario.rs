@@ -1,1 +1,613 @@
-//! scenario
+//! Scenarios: everything that defines one simulation of the collective, the paper's two case
+//! studies and N-agent formations, read from and written to a [`Value`] tree (TOML files and
+//! Python dicts), and turned into a ready-to-run [`Setup`].
+
+use crate::config::{TableReader, Value};
+use crate::control::{
+    AgentController, AgentGains, BaseGains, CooperativeAgent, ImpedanceGains, NullSpaceMode,
+    PayloadGains, PayloadReference, SharedPlan,
+};
+use crate::error::{Error, Result};
+use crate::math::{rotate, unit, Vec2, Vec3};
+use crate::model::{arm_inverse_kinematics, WmmParams, PARAM_NAMES};
+use crate::payload::{PayloadInertia, VirtualLinkage};
+use crate::plant::{Baumgarte, Collective, AGENT_STATE, PAYLOAD_STATE};
+use crate::reference::LineSine;
+use std::sync::Arc;
+
+/// One agent of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentSpec {
+    /// The agent's physical parameters (the plant).
+    pub params: WmmParams,
+    /// What its controller believes the parameters are (default: the truth).
+    pub model: WmmParams,
+    /// rho_i: grasp point in the payload frame, m.
+    pub grasp: Vec2,
+    /// Desired look-ahead point at t = 0, m.
+    pub base_start: Vec2,
+    /// Desired look-ahead point velocity (a straight line), m/s.
+    pub base_velocity: Vec2,
+    /// Actual minus desired look-ahead point at t = 0, m.
+    pub initial_base_offset: Vec2,
+    /// Base heading at t = 0, rad (default: the direction of `base_velocity`).
+    pub initial_heading: Option<f64>,
+    /// Arm branch at t = 0: +1 or -1 (sign of theta_2).
+    pub elbow: f64,
+}
+
+/// A complete simulation scenario. Defaults: `docs/parameters.md`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    /// Integration and control period, s. Default 1e-3.
+    pub dt: f64,
+    /// Simulated time, s. Default 20.
+    pub duration: f64,
+    /// Record every k-th step (the last step is always recorded). Default 1.
+    pub record_every: usize,
+    /// The true payload.
+    pub payload: PayloadInertia,
+    /// What the controllers believe (eq. 8's M_o).
+    pub payload_estimate: PayloadInertia,
+    /// Initial payload pose minus the reference pose at t = 0, `[m, m, rad]`.
+    pub initial_payload_offset: Vec3,
+    pub reference: PayloadReference,
+    pub payload_gains: PayloadGains,
+    pub agent_gains: AgentGains,
+    /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes.
+    pub internal_force: Vec<f64>,
+    pub baumgarte: Baumgarte,
+    pub agents: Vec<AgentSpec>,
+    /// A state entry above this magnitude counts as diverged. Default 1e6.
+    pub divergence_limit: f64,
+}
+
+/// Length of the paper's payload, m (Table 1).
+pub const PAPER_PAYLOAD_LENGTH: f64 = 0.4;
+
+impl Scenario {
+    /// Case study I of the paper: two agents side by side carrying a 0.4 m, 2 kg bar across the
+    /// direction of travel, the reference `[0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`, exact payload model.
+    pub fn paper_case1() -> Self {
+        let l = PAPER_PAYLOAD_LENGTH;
+        let payload = PayloadInertia::bar(2.0, l);
+        let reference = PayloadReference::paper();
+        let v = reference.position.velocity;
+        let agent = |side: f64| AgentSpec {
+            params: WmmParams::default(),
+            model: WmmParams::default(),
+            grasp: Vec2::new(0.0, side * l / 2.0),
+            base_start: Vec2::new(0.0, side * (0.3 + l / 2.0)),
+            base_velocity: v,
+            initial_base_offset: Vec2::new(-0.05, side * 0.02),
+            initial_heading: None,
+            elbow: -side,
+        };
+        Scenario {
+            name: "case1".into(),
+            dt: 1e-3,
+            duration: 20.0,
+            record_every: 1,
+            payload,
+            payload_estimate: payload,
+            initial_payload_offset: Vec3::new(-0.05, 0.05, 0.0),
+            reference,
+            payload_gains: PayloadGains::default(),
+            agent_gains: AgentGains::default(),
+            internal_force: vec![-5.0],
+            baumgarte: Baumgarte::default(),
+            agents: vec![agent(1.0), agent(-1.0)],
+            divergence_limit: 1e6,
+        }
+    }
+
+    /// Case study II: case I with the payload mass underestimated as 1.5 kg (truth: 2 kg).
+    pub fn paper_case2() -> Self {
+        let mut s = Self::paper_case1();
+        s.name = "case2".into();
+        s.payload_estimate = PayloadInertia::bar(1.5, PAPER_PAYLOAD_LENGTH);
+        s
+    }
+
+    /// `n` agents spread evenly around a disc payload (1 kg per agent), bases `reach` m outside
+    /// the grasp circle, all following the paper's reference. The disc grows with `n` so that
+    /// neighbouring bases stay at least 0.6 m apart.
+    pub fn formation(n: usize) -> Result<Self> {
+        if n < 2 {
+            return Err(Error::TooFewAgents { got: n });
+        }
+        let reach = 0.55;
+        let spacing = 0.6;
+        let radius = (spacing * n as f64 / std::f64::consts::TAU - reach).max(0.3);
+        let payload = PayloadInertia::disc(n as f64, radius);
+        let reference = PayloadReference::paper();
+        let v = reference.position.velocity;
+        let center0 = reference.position.origin;
+        let agents = (0..n)
+            .map(|i| {
+                let dir =
+                    unit(std::f64::consts::TAU * i as f64 / n as f64 + std::f64::consts::FRAC_PI_2);
+                let grasp = dir * radius;
+                AgentSpec {
+                    params: WmmParams::default(),
+                    model: WmmParams::default(),
+                    grasp,
+                    base_start: center0 + dir * (radius + reach),
+                    base_velocity: v,
+                    initial_base_offset: Vec2::zeros(),
+                    initial_heading: None,
+                    elbow: 1.0,
+                }
+            })
+            .collect();
+        Ok(Scenario {
+            name: format!("formation{n}"),
+            dt: 1e-3,
+            duration: 20.0,
+            record_every: 1,
+            payload,
+            payload_estimate: payload,
+            initial_payload_offset: Vec3::new(-0.05, 0.05, 0.0),
+            reference,
+            payload_gains: PayloadGains::default(),
+            agent_gains: AgentGains::default(),
+            internal_force: vec![-5.0; 2 * n - 3],
+            baumgarte: Baumgarte::default(),
+            agents,
+            divergence_limit: 1e6,
+        })
+    }
+
+    /// Number of simulation steps.
+    pub fn steps(&self) -> usize {
+        (self.duration / self.dt).round() as usize
+    }
+
+    /// Checks everything that can be checked without building.
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            ("dt", self.dt),
+            ("duration", self.duration),
+            ("divergence_limit", self.divergence_limit),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "positive and finite",
+                });
+            }
+        }
+        if self.record_every == 0 {
+            return Err(Error::InvalidParameter {
+                name: "record_every".into(),
+                value: 0.0,
+                requirement: "at least 1",
+            });
+        }
+        if self.agents.len() < 2 {
+            return Err(Error::TooFewAgents {
+                got: self.agents.len(),
+            });
+        }
+        self.payload.validate("payload")?;
+        self.payload_estimate.validate("payload.estimated")?;
+        self.payload_gains.validate()?;
+        self.agent_gains.validate()?;
+        self.reference.position.validate("reference")?;
+        crate::error::check_finite(
+            "reference.heading",
+            [self.reference.heading, self.reference.heading_rate].iter(),
+        )?;
+        crate::error::check_finite("payload.initial_offset", self.initial_payload_offset.iter())?;
+        let m = 2 * self.agents.len() - 3;
+        if self.internal_force.len() != m {
+            return Err(Error::SizeMismatch {
+                quantity: "control.internal_force".into(),
+                expected: format!("{m} values (2N - 3) or one"),
+                got: format!("{}", self.internal_force.len()),
+            });
+        }
+        crate::error::check_finite("control.internal_force", self.internal_force.iter())?;
+        for (i, a) in self.agents.iter().enumerate() {
+            a.params
+                .validate()
+                .map_err(|e| prefix(e, &format!("agents[{i}].params")))?;
+            a.model
+                .validate()
+                .map_err(|e| prefix(e, &format!("agents[{i}].model")))?;
+            let vals = a
+                .grasp
+                .iter()
+                .chain(a.base_start.iter())
+                .chain(a.base_velocity.iter())
+                .chain(a.initial_base_offset.iter());
+            crate::error::check_finite(&format!("agents[{i}]"), vals)?;
+            if a.elbow != 1.0 && a.elbow != -1.0 {
+                return Err(Error::InvalidParameter {
+                    name: format!("agents[{i}].elbow"),
+                    value: a.elbow,
+                    requirement: "+1 or -1",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Builds the plant, the controllers and the initial state.
+    pub fn build(&self) -> Result<Setup> {
+        self.validate()?;
+        let grasps: Vec<Vec2> = self.agents.iter().map(|a| a.grasp).collect();
+        let linkage = VirtualLinkage::new(&grasps)?;
+        let collective = Collective {
+            agents: self.agents.iter().map(|a| a.params).collect(),
+            payload: self.payload,
+            grasps: grasps.clone(),
+            baumgarte: self.baumgarte,
+        };
+        collective.validate()?;
+        let plan = Arc::new(SharedPlan {
+            linkage,
+            payload_model: self.payload_estimate,
+            gains: self.payload_gains,
+            reference: self.reference,
+            internal_desired: self.internal_force.clone(),
+        });
+        // initial state: payload offset from its reference, bases offset from their paths, arms by IK
+        let n = self.agents.len();
+        let mut x0 = vec![0.0; PAYLOAD_STATE + AGENT_STATE * n];
+        let pose0 = self.reference.at(0.0).pose + self.initial_payload_offset;
+        x0[0..3].copy_from_slice(pose0.as_slice());
+        let mut controllers = Vec::with_capacity(n);
+        for (i, a) in self.agents.iter().enumerate() {
+            let heading = a.initial_heading.unwrap_or_else(|| {
+                if a.base_velocity.norm() > 0.0 {
+                    a.base_velocity.y.atan2(a.base_velocity.x)
+                } else {
+                    0.0
+                }
+            });
+            let pa = a.base_start + a.initial_base_offset;
+            let cm = pa - unit(heading) * a.params.lookahead;
+            let target = Vec2::new(pose0.x, pose0.y) + rotate(pose0.z, a.grasp);
+            let (t1, t2) =
+                arm_inverse_kinematics(&a.params, (cm.x, cm.y, heading), target, a.elbow, i)?;
+            let o = PAYLOAD_STATE + AGENT_STATE * i;
+            x0[o..o + 7].copy_from_slice(&[cm.x, cm.y, heading, 0.0, 0.0, t1, t2]);
+            controllers.push(CooperativeAgent {
+                index: i,
+                plan: plan.clone(),
+                low_level: AgentController::new(a.model, self.agent_gains, self.dt)?,
+                base_reference: LineSine::line(a.base_start, a.base_velocity),
+            });
+        }
+        Ok(Setup {
+            collective,
+            agents: controllers,
+            plan,
+            x0,
+            dt: self.dt,
+            steps: self.steps(),
+            record_every: self.record_every,
+            divergence_limit: self.divergence_limit,
+        })
+    }
+}
+
+fn prefix(e: Error, path: &str) -> Error {
+    match e {
+        Error::InvalidParameter {
+            name,
+            value,
+            requirement,
+        } => Error::InvalidParameter {
+            name: format!("{path}.{name}"),
+            value,
+            requirement,
+        },
+        other => other,
+    }
+}
+
+/// A scenario made ready to run.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub collective: Collective,
+    pub agents: Vec<CooperativeAgent>,
+    pub plan: Arc<SharedPlan>,
+    /// Initial state (layout: [`crate::plant::collective`]).
+    pub x0: Vec<f64>,
+    pub dt: f64,
+    pub steps: usize,
+    pub record_every: usize,
+    pub divergence_limit: f64,
+}
+
+// ---- reading and writing the Value tree -----------------------------------------------------
+
+fn vec2(a: [f64; 2]) -> Vec2 {
+    Vec2::new(a[0], a[1])
+}
+fn arr2(v: &Vec2) -> [f64; 2] {
+    [v.x, v.y]
+}
+fn arr3(v: &Vec3) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+fn read_params(base: WmmParams, t: Option<TableReader<'_>>) -> Result<WmmParams> {
+    let mut p = base;
+    if let Some(mut t) = t {
+        for (k, v) in t.remaining() {
+            let path = t.path(&k);
+            match v {
+                Value::Number(x) => p.set(&k, *x).map_err(|_| Error::Config {
+                    key: path.clone(),
+                    message: format!("unknown WMM parameter; known: {}", PARAM_NAMES.join(", ")),
+                })?,
+                _ => {
+                    return Err(Error::Config {
+                        key: path,
+                        message: "expected a number".into(),
+                    })
+                }
+            }
+        }
+        t.finish()?;
+    }
+    Ok(p)
+}
+
+fn params_diff(p: &WmmParams, base: &WmmParams) -> Value {
+    let mut t = Value::table();
+    for name in PARAM_NAMES {
+        let (a, b) = (p.get(name).unwrap_or(0.0), base.get(name).unwrap_or(0.0));
+        if a != b {
+            t = t.with(name, a);
+        }
+    }
+    t
+}
+
+fn mode_name(m: NullSpaceMode) -> &'static str {
+    match m {
+        NullSpaceMode::Prioritized => "prioritized",
+        NullSpaceMode::Paper => "paper",
+    }
+}
+
+impl Scenario {
+    /// Reads a scenario. Keys absent take the defaults of `base` (the preset named by the root key
+    /// `preset`, "case1" when absent); unknown keys and wrong types are errors naming the key.
+    pub fn from_value(v: &Value) -> Result<Self> {
+        let mut r = TableReader::new("", v)?;
+        let preset = r.text_or("preset", "case1")?;
+        let n_hint = if let Some(Value::List(a)) = v.get("agents") {
+            a.len()
+        } else {
+            0
+        };
+        let mut s = match preset.as_str() {
+            "case1" => Scenario::paper_case1(),
+            "case2" => Scenario::paper_case2(),
+            "formation" => Scenario::formation(n_hint.max(2))?,
+            other => {
+                return Err(Error::Config {
+                    key: "preset".into(),
+                    message: format!("unknown preset `{other}`; known: case1, case2, formation"),
+                })
+            }
+        };
+        s.name = r.text_or("name", &s.name)?;
+        s.dt = r.f64_or("dt", s.dt)?;
+        s.duration = r.f64_or("duration", s.duration)?;
+        s.record_every = r.usize_or("record_every", s.record_every)?;
+        s.divergence_limit = r.f64_or("divergence_limit", s.divergence_limit)?;
+
+        if let Some(mut t) = r.table("payload")? {
+            let mass = t.f64_or("mass", s.payload.mass)?;
+            let scale_inertia = |i: f64, m0: f64, m: f64| i * m / m0;
+            let inertia = t.opt_f64("inertia")?.unwrap_or(scale_inertia(
+                s.payload.inertia,
+                s.payload.mass,
+                mass,
+            ));
+            let est_mass = t.f64_or(
+                "estimated_mass",
+                if t.has("mass") && !t.has("estimated_mass") {
+                    mass
+                } else {
+                    s.payload_estimate.mass
+                },
+            )?;
+            let est_inertia = t
+                .opt_f64("estimated_inertia")?
+                .unwrap_or(inertia * est_mass / mass);
+            s.payload = PayloadInertia { mass, inertia };
+            s.payload_estimate = PayloadInertia {
+                mass: est_mass,
+                inertia: est_inertia,
+            };
+            s.initial_payload_offset =
+                Vec3::from(t.array_or("initial_offset", arr3(&s.initial_payload_offset), false)?);
+            t.finish()?;
+        }
+        if let Some(mut t) = r.table("reference")? {
+            let p = &mut s.reference.position;
+            p.origin = vec2(t.array_or("origin", arr2(&p.origin), false)?);
+            p.velocity = vec2(t.array_or("velocity", arr2(&p.velocity), false)?);
+            p.amplitude = vec2(t.array_or("amplitude", arr2(&p.amplitude), false)?);
+            p.omega = t.f64_or("omega", p.omega)?;
+            p.phase = t.f64_or("phase", p.phase)?;
+            s.reference.heading = t.f64_or("heading", s.reference.heading)?;
+            s.reference.heading_rate = t.f64_or("heading_rate", s.reference.heading_rate)?;
+            t.finish()?;
+        }
+        let mut internal: Option<Vec<f64>> = None;
+        if let Some(mut t) = r.table("control")? {
+            let g = &mut s.payload_gains;
+            g.kp = Vec3::from(t.array_or("payload_kp", arr3(&g.kp), true)?);
+            g.kv = Vec3::from(t.array_or("payload_kv", arr3(&g.kv), true)?);
+            let a = &mut s.agent_gains;
+            a.ee = ImpedanceGains {
+                kp: t.f64_or("ee_kp", a.ee.kp)?,
+                kv: t.f64_or("ee_kv", a.ee.kv)?,
+                kf: t.f64_or("ee_kf", a.ee.kf)?,
+            };
+            a.base = BaseGains {
+                kp: t.f64_or("base_kp", a.base.kp)?,
+                kv: t.f64_or("base_kv", a.base.kv)?,
+            };
+            a.force_filter_time = t.f64_or("force_filter_time", a.force_filter_time)?;
+            a.singularity_threshold = t.f64_or("singularity_threshold", a.singularity_threshold)?;
+            let mode = t.text_or("null_space", mode_name(a.null_space))?;
+            a.null_space = match mode.as_str() {
+                "prioritized" => NullSpaceMode::Prioritized,
+                "paper" => NullSpaceMode::Paper,
+                other => {
+                    return Err(Error::Config {
+                        key: t.path("null_space"),
+                        message: format!("unknown mode `{other}`; known: prioritized, paper"),
+                    })
+                }
+            };
+            internal = t.numbers("internal_force")?;
+            t.finish()?;
+        }
+        if let Some(mut t) = r.table("closure")? {
+            s.baumgarte.alpha = t.f64_or("alpha", s.baumgarte.alpha)?;
+            s.baumgarte.beta = t.f64_or("beta", s.baumgarte.beta)?;
+            t.finish()?;
+        }
+        if let Some(list) = r.tables("agents")? {
+            let defaults = s.agents.clone();
+            let v_ref = s.reference.position.velocity;
+            let mut agents = Vec::with_capacity(list.len());
+            for (i, mut t) in list.into_iter().enumerate() {
+                let d = defaults.get(i).cloned().unwrap_or(AgentSpec {
+                    params: WmmParams::default(),
+                    model: WmmParams::default(),
+                    grasp: Vec2::zeros(),
+                    base_start: Vec2::zeros(),
+                    base_velocity: v_ref,
+                    initial_base_offset: Vec2::zeros(),
+                    initial_heading: None,
+                    elbow: 1.0,
+                });
+                let params = read_params(d.params, t.table("params")?)?;
+                let model_base = if t.has("params") && !t.has("model") {
+                    params
+                } else {
+                    d.model
+                };
+                let model = read_params(model_base, t.table("model")?)?;
+                let a = AgentSpec {
+                    params,
+                    model,
+                    grasp: vec2(t.array_or("grasp", arr2(&d.grasp), false)?),
+                    base_start: vec2(t.array_or("base_start", arr2(&d.base_start), false)?),
+                    base_velocity: vec2(t.array_or(
+                        "base_velocity",
+                        arr2(&d.base_velocity),
+                        false,
+                    )?),
+                    initial_base_offset: vec2(t.array_or(
+                        "initial_base_offset",
+                        arr2(&d.initial_base_offset),
+                        false,
+                    )?),
+                    initial_heading: t.opt_f64("initial_heading")?.or(d.initial_heading),
+                    elbow: t.f64_or("elbow", d.elbow)?,
+                };
+                t.finish()?;
+                agents.push(a);
+            }
+            s.agents = agents;
+        }
+        let m = (2 * s.agents.len()).saturating_sub(3);
+        s.internal_force = match internal {
+            Some(v) if v.len() == 1 => vec![v[0]; m],
+            Some(v) => v,
+            None if s.internal_force.len() == m => s.internal_force,
+            None => vec![s.internal_force.first().copied().unwrap_or(0.0); m],
+        };
+        r.finish()?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The scenario as a Value tree that [`from_value`](Self::from_value) reads back to the same scenario.
+    pub fn to_value(&self) -> Value {
+        let def = WmmParams::default();
+        let agents: Vec<Value> = self
+            .agents
+            .iter()
+            .map(|a| {
+                let mut t = Value::table()
+                    .with("grasp", arr2(&a.grasp))
+                    .with("base_start", arr2(&a.base_start))
+                    .with("base_velocity", arr2(&a.base_velocity))
+                    .with("initial_base_offset", arr2(&a.initial_base_offset))
+                    .with("elbow", a.elbow)
+                    .with("params", params_diff(&a.params, &def))
+                    .with("model", params_diff(&a.model, &def));
+                if let Some(h) = a.initial_heading {
+                    t = t.with("initial_heading", h);
+                }
+                t
+            })
+            .collect();
+        let p = &self.reference.position;
+        let g = &self.agent_gains;
+        Value::table()
+            .with("name", self.name.as_str())
+            .with("dt", self.dt)
+            .with("duration", self.duration)
+            .with("record_every", self.record_every)
+            .with("divergence_limit", self.divergence_limit)
+            .with(
+                "payload",
+                Value::table()
+                    .with("mass", self.payload.mass)
+                    .with("inertia", self.payload.inertia)
+                    .with("estimated_mass", self.payload_estimate.mass)
+                    .with("estimated_inertia", self.payload_estimate.inertia)
+                    .with("initial_offset", arr3(&self.initial_payload_offset)),
+            )
+            .with(
+                "reference",
+                Value::table()
+                    .with("origin", arr2(&p.origin))
+                    .with("velocity", arr2(&p.velocity))
+                    .with("amplitude", arr2(&p.amplitude))
+                    .with("omega", p.omega)
+                    .with("phase", p.phase)
+                    .with("heading", self.reference.heading)
+                    .with("heading_rate", self.reference.heading_rate),
+            )
+            .with(
+                "control",
+                Value::table()
+                    .with("payload_kp", arr3(&self.payload_gains.kp))
+                    .with("payload_kv", arr3(&self.payload_gains.kv))
+                    .with("ee_kp", g.ee.kp)
+                    .with("ee_kv", g.ee.kv)
+                    .with("ee_kf", g.ee.kf)
+                    .with("base_kp", g.base.kp)
+                    .with("base_kv", g.base.kv)
+                    .with("null_space", mode_name(g.null_space))
+                    .with("force_filter_time", g.force_filter_time)
+                    .with("singularity_threshold", g.singularity_threshold)
+                    .with("internal_force", self.internal_force.clone()),
+            )
+            .with(
+                "closure",
+                Value::table()
+                    .with("alpha", self.baumgarte.alpha)
+                    .with("beta", self.baumgarte.beta),
+            )
+            .with("agents", agents)
+    }
+}

@@ -41,7 +41,11 @@ pub struct AgentGains {
 impl Default for AgentGains {
     fn default() -> Self {
         AgentGains {
-            ee: ImpedanceGains { kp: 100.0, kv: 20.0, kf: 0.5 },
+            ee: ImpedanceGains {
+                kp: 100.0,
+                kv: 20.0,
+                kf: 0.5,
+            },
             base: BaseGains { kp: 16.0, kv: 8.0 },
             null_space: NullSpaceMode::Prioritized,
             force_filter_time: 0.01,
@@ -134,14 +138,23 @@ impl AgentController {
         model.validate()?;
         gains.validate()?;
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(Error::InvalidParameter { name: "dt".into(), value: dt, requirement: "positive" });
+            return Err(Error::InvalidParameter {
+                name: "dt".into(),
+                value: dt,
+                requirement: "positive",
+            });
         }
         let filter_alpha = if gains.force_filter_time > 0.0 {
             1.0 - (-dt / gains.force_filter_time).exp()
         } else {
             1.0
         };
-        Ok(AgentController { model, gains, filter_alpha, filtered_force: None })
+        Ok(AgentController {
+            model,
+            gains,
+            filter_alpha,
+            filtered_force: None,
+        })
     }
 
     /// The controller's model of its agent.
@@ -168,14 +181,23 @@ impl AgentController {
         self.filtered_force = Some(f_meas);
 
         let t = reduced_terms(&self.model, &s.q, &s.nu);
-        let chol = t.mass.cholesky().ok_or_else(|| Error::NonFinite { quantity: "agent state (q, nu)".into() })?;
+        let chol = t.mass.cholesky().ok_or_else(|| Error::NonFinite {
+            quantity: "agent state (q, nu)".into(),
+        })?;
         let g = &self.gains;
         let thr = g.singularity_threshold;
 
         // primary task: end-effector hybrid impedance, eqs. (14)-(15)
         let j = &t.ee.jacobian;
         let os = OperationalSpace::new(&chol, j, thr);
-        let u = hybrid_impedance(&g.ee, &c.ee, &c.ee_force, &t.ee.position, &(j * s.nu), &f_meas);
+        let u = hybrid_impedance(
+            &g.ee,
+            &c.ee,
+            &c.ee_force,
+            &t.ee.position,
+            &(j * s.nu),
+            &f_meas,
+        );
         let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + c.ee_force;
         let tau1 = j.transpose() * f1;
 
@@ -194,7 +216,9 @@ impl AgentController {
             }
             NullSpaceMode::Paper => {
                 let phi: Mat2 = ja.fixed_view::<2, 2>(0, 0).into_owned();
-                let phi_inv = phi.try_inverse().ok_or_else(|| Error::Singular { what: "Phi of eq. (17)".into() })?;
+                let phi_inv = phi.try_inverse().ok_or_else(|| Error::Singular {
+                    what: "Phi of eq. (17)".into(),
+                })?;
                 let zdd = phi_inv * (ua - t.lookahead.bias);
                 let acc = Nu::new(zdd[0], zdd[1], nudot1[2], nudot1[3]);
                 let ext = j.transpose() * f_meas;
@@ -208,7 +232,9 @@ impl AgentController {
             }
         };
         if !tau.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinite { quantity: "tau".into() });
+            return Err(Error::NonFinite {
+                quantity: "tau".into(),
+            });
         }
         Ok(ControlOutput {
             tau,

@@ -25,12 +25,23 @@ pub fn damped_inverse(c: &Mat2, threshold: f64) -> (Mat2, f64) {
         return (Mat2::zeros(), f64::INFINITY);
     }
     let c_min = c_min.max(0.0);
-    let condition = if c_min > 0.0 { c_max / c_min } else { f64::INFINITY };
+    let condition = if c_min > 0.0 {
+        c_max / c_min
+    } else {
+        f64::INFINITY
+    };
     let floor = threshold * c_max;
-    let mu2 = if c_min >= floor { 0.0 } else { floor * floor - c_min * c_min };
+    let mu2 = if c_min >= floor {
+        0.0
+    } else {
+        floor * floor - c_min * c_min
+    };
     let inv = |x: f64| x / (x * x + mu2);
     let w = Vec2::new(-v.y, v.x);
-    (v * v.transpose() * inv(c_max) + w * w.transpose() * inv(c_min), condition)
+    (
+        v * v.transpose() * inv(c_max) + w * w.transpose() * inv(c_min),
+        condition,
+    )
 }
 
 /// The operational-space description of one 2-D task.
@@ -51,7 +62,12 @@ impl OperationalSpace {
     pub fn new(chol: &Cholesky<f64, Const<4>>, j: &Jac2x4, threshold: f64) -> Self {
         let minv_jt = chol.solve(&j.transpose());
         let (lambda, condition) = damped_inverse(&(j * minv_jt), threshold);
-        OperationalSpace { minv_jt, lambda, jbar: minv_jt * lambda, condition }
+        OperationalSpace {
+            minv_jt,
+            lambda,
+            jbar: minv_jt * lambda,
+            condition,
+        }
     }
 
     /// `N = I - Jbar J` (4 x 4), the dynamically consistent null-space projector (velocities);

@@ -160,6 +160,12 @@ pub fn end_effector(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     link2_point(p, &b, &a, &sh, p.link2_length)
 }
 
+/// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.
+pub fn arm_joints(p: &WmmParams, q: &Q) -> (Vec2, Vec2) {
+    let shoulder = Vec2::new(q[0], q[1]) + unit(q[2]) * p.mount_offset;
+    (shoulder, shoulder + unit(q[2] + q[5]) * p.link1_length)
+}
+
 /// The look-ahead point P_a (`lookahead` ahead of the base CM): position, `[Phi, 0]` and `Phidot z_a`.
 pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     let b = BaseFrame::new(p, q, nu);

@@ -11,8 +11,8 @@ pub use dynamics::{
     reduced_mass_matrix, reduced_terms, ReducedTerms,
 };
 pub use kinematics::{
-    arm_inverse_kinematics, end_effector, lookahead_jacobian, lookahead_point, wrap_angle,
-    PointKinematics,
+    arm_inverse_kinematics, arm_joints, end_effector, lookahead_jacobian, lookahead_point,
+    wrap_angle, PointKinematics,
 };
 pub use params::{WmmParams, PARAM_NAMES};
 

@@ -20,7 +20,10 @@ pub struct Rk4 {
 impl Rk4 {
     /// Buffers for states of length `n`.
     pub fn new(n: usize) -> Self {
-        Rk4 { k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]], stage: vec![0.0; n] }
+        Rk4 {
+            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            stage: vec![0.0; n],
+        }
     }
 
     /// The state length.
@@ -39,9 +42,26 @@ impl Rk4 {
     where
         F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
     {
+        self.begin(x, t, h, &mut f)?;
+        self.finish(x, t, h, f)
+    }
+
+    /// The first stage alone: `k1 = f(t, x)`. Lets a caller observe what `f` computed at the
+    /// step's start (constraint forces, say) before [`finish`](Self::finish).
+    pub fn begin<F>(&mut self, x: &[f64], t: f64, h: f64, mut f: F) -> Result<()>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
+    {
         debug_assert_eq!(x.len(), self.stage.len());
+        f(t + RK4_C[0] * h, x, &mut self.k[0])
+    }
+
+    /// Stages 2-4 and the update, after [`begin`](Self::begin) on the same `x`, `t`, `h`.
+    pub fn finish<F>(&mut self, x: &mut [f64], t: f64, h: f64, mut f: F) -> Result<()>
+    where
+        F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
+    {
         let [k1, k2, k3, k4] = &mut self.k;
-        f(t + RK4_C[0] * h, x, k1)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
             *s = xi + RK4_A[0] * h * ki;
         }

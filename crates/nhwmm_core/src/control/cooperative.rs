@@ -1,0 +1,130 @@
+//! One agent of the collective, decentralized: it estimates the payload's pose from its own
+//! sensors and the known payload geometry, runs the high-level law of eq. (8) itself, keeps its own
+//! share of eq. (6), and passes that to its low-level controller (eqs. 14-19). Nothing here reads
+//! another agent's state.
+
+use super::agent::{AgentCommand, AgentController, ControlOutput};
+use super::payload::{distribute, resultant_wrench, PayloadGains, PayloadReference, PoseReference};
+use crate::error::Result;
+use crate::math::{perp, rotate, Vec2, Vec3};
+use crate::model::{end_effector, null_space_basis};
+use crate::payload::{PayloadInertia, VirtualLinkage};
+use crate::plant::AgentSensors;
+use crate::reference::LineSine;
+use std::sync::Arc;
+
+/// What every agent knows before the run: the payload's geometry, its estimated inertia, the
+/// payload-level gains and set points, and the shared reference.
+#[derive(Debug, Clone)]
+pub struct SharedPlan {
+    pub linkage: VirtualLinkage,
+    /// M^_o of eq. (8): the estimate, not the truth.
+    pub payload_model: PayloadInertia,
+    pub gains: PayloadGains,
+    pub reference: PayloadReference,
+    /// F_int^d: one tension per virtual member (2N - 3), N.
+    pub internal_desired: Vec<f64>,
+}
+
+/// The decentralized controller of agent `index`.
+#[derive(Debug, Clone)]
+pub struct CooperativeAgent {
+    pub index: usize,
+    pub plan: Arc<SharedPlan>,
+    pub low_level: AgentController,
+    /// Desired path of this agent's look-ahead point.
+    pub base_reference: LineSine,
+}
+
+/// Everything one agent computed in one period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CooperativeOutput {
+    pub control: ControlOutput,
+    /// The agent's estimate of the payload pose and twist.
+    pub payload_pose: Vec3,
+    pub payload_twist: Vec3,
+    /// F_o of eq. (8) as this agent computed it.
+    pub wrench: Vec3,
+    /// This agent's command (desired end-effector path and force, desired base path).
+    pub command: AgentCommand,
+}
+
+impl CooperativeAgent {
+    /// The payload pose and twist from this agent's own sensors: its end-effector and the
+    /// passive grasp joint, with the known grasp point.
+    pub fn estimate_payload(&self, s: &AgentSensors) -> (Vec3, Vec3) {
+        let p = self.low_level.model();
+        let ee = end_effector(p, &s.own.q, &s.own.nu);
+        let qd = null_space_basis(p, &s.own.q) * s.own.nu;
+        let psi = s.own.q[2] + s.own.q[5] + s.own.q[6] + s.grasp_angle;
+        let psid = qd[2] + s.own.nu[2] + s.own.nu[3] + s.grasp_rate;
+        let r = rotate(psi, self.plan.linkage.grasps()[self.index]);
+        let pos = ee.position - r;
+        let vel = ee.jacobian * s.own.nu - perp(r) * psid;
+        (Vec3::new(pos.x, pos.y, psi), Vec3::new(vel.x, vel.y, psid))
+    }
+
+    /// This agent's command at time `t` given its payload estimate.
+    pub fn command(
+        &self,
+        reference: &PoseReference,
+        pose: &Vec3,
+        twist: &Vec3,
+        t: f64,
+    ) -> (AgentCommand, Vec3) {
+        let plan = &*self.plan;
+        let wrench = resultant_wrench(&plan.payload_model, &plan.gains, reference, pose, twist);
+        let ee_force = distribute(
+            &plan.linkage,
+            self.index,
+            pose.z,
+            &wrench,
+            &plan.internal_desired,
+        );
+        let cmd = AgentCommand {
+            ee: reference.point(plan.linkage.grasps()[self.index]),
+            ee_force,
+            base: self.base_reference.at(t),
+        };
+        (cmd, wrench)
+    }
+
+    /// One control period.
+    pub fn control(&mut self, t: f64, s: &AgentSensors) -> Result<CooperativeOutput> {
+        let reference = self.plan.reference.at(t);
+        let (pose, twist) = self.estimate_payload(s);
+        let (command, wrench) = self.command(&reference, &pose, &twist, t);
+        let control = self.low_level.control(&s.own, &command)?;
+        Ok(CooperativeOutput {
+            control,
+            payload_pose: pose,
+            payload_twist: twist,
+            wrench,
+            command,
+        })
+    }
+}
+
+/// Desired grasp force of every agent computed centrally, with the dense G^-1 of eq. (7), from the
+/// true payload state: the reference the decentralized computation must equal.
+pub fn central_grasp_forces(
+    plan: &SharedPlan,
+    t: f64,
+    pose: &Vec3,
+    twist: &Vec3,
+) -> Result<Vec<Vec2>> {
+    let reference = plan.reference.at(t);
+    let wrench = resultant_wrench(&plan.payload_model, &plan.gains, &reference, pose, twist);
+    let gi = plan.linkage.grasp_description_inverse(pose.z)?;
+    let rhs = nalgebra::DVector::from_iterator(
+        gi.ncols(),
+        wrench
+            .iter()
+            .copied()
+            .chain(plan.internal_desired.iter().copied()),
+    );
+    let f = gi * rhs;
+    Ok((0..plan.linkage.len())
+        .map(|i| Vec2::new(f[2 * i], f[2 * i + 1]))
+        .collect())
+}

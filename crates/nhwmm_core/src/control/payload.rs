@@ -1,0 +1,136 @@
+//! The high-level payload controller, eq. (8), and the distribution of its wrench to the agents
+//! by the inverse grasp description matrix, eq. (6).
+//!
+//! ```text
+//! F_o = C_o + M^_o (xdd_o^d + K_ov (xd_o^d - xd_o) + K_op (x_o^d - x_o))      (eq. 8)
+//! [F_1; ...; F_N] = G^-1 [F_o; F_int^d]                                      (eq. 6)
+//! ```
+//! `M^_o` is the ESTIMATED payload inertia (case II of the paper underestimates the mass);
+//! `C_o = 0` in the plane.
+
+use super::impedance::PointReference;
+use crate::error::{Error, Result};
+use crate::math::{perp, rotate, Vec2, Vec3};
+use crate::payload::{PayloadInertia, VirtualLinkage};
+use crate::reference::LineSine;
+
+/// Gains of eq. (8), per axis `[x, y, psi]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadGains {
+    /// K_op, 1/s^2. Default 25 (omega_n = 5 rad/s).
+    pub kp: Vec3,
+    /// K_ov, 1/s. Default 10 (critically damped).
+    pub kv: Vec3,
+}
+
+impl Default for PayloadGains {
+    fn default() -> Self {
+        PayloadGains {
+            kp: Vec3::repeat(25.0),
+            kv: Vec3::repeat(10.0),
+        }
+    }
+}
+
+impl PayloadGains {
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [("payload_kp", &self.kp), ("payload_kv", &self.kv)] {
+            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v
+                        .iter()
+                        .copied()
+                        .find(|x| !(x.is_finite() && *x >= 0.0))
+                        .unwrap_or(f64::NAN),
+                    requirement: "finite and non-negative",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A desired payload motion: position along a [`LineSine`], heading `psi_0 + psi_rate t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadReference {
+    pub position: LineSine,
+    /// rad
+    pub heading: f64,
+    /// rad/s
+    pub heading_rate: f64,
+}
+
+/// Pose, twist and acceleration of the payload reference at one time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseReference {
+    pub pose: Vec3,
+    pub twist: Vec3,
+    pub acceleration: Vec3,
+}
+
+impl PayloadReference {
+    /// The paper's reference: `r_d = [0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`, heading 0.
+    pub fn paper() -> Self {
+        PayloadReference {
+            position: LineSine::paper(),
+            heading: 0.0,
+            heading_rate: 0.0,
+        }
+    }
+
+    pub fn at(&self, t: f64) -> PoseReference {
+        let p = self.position.at(t);
+        PoseReference {
+            pose: Vec3::new(
+                p.position.x,
+                p.position.y,
+                self.heading + self.heading_rate * t,
+            ),
+            twist: Vec3::new(p.velocity.x, p.velocity.y, self.heading_rate),
+            acceleration: Vec3::new(p.acceleration.x, p.acceleration.y, 0.0),
+        }
+    }
+}
+
+impl PoseReference {
+    /// The path of the body point `rho` (body frame): the grasp point's desired path.
+    pub fn point(&self, rho: Vec2) -> PointReference {
+        let r = rotate(self.pose.z, rho);
+        let w = self.twist.z;
+        PointReference {
+            position: Vec2::new(self.pose.x, self.pose.y) + r,
+            velocity: Vec2::new(self.twist.x, self.twist.y) + perp(r) * w,
+            acceleration: Vec2::new(self.acceleration.x, self.acceleration.y)
+                + perp(r) * self.acceleration.z
+                - r * (w * w),
+        }
+    }
+}
+
+/// F_o of eq. (8), world frame, from the estimated inertia `model` and the (estimated) payload
+/// pose and twist. The heading error is wrapped to (-pi, pi].
+pub fn resultant_wrench(
+    model: &PayloadInertia,
+    gains: &PayloadGains,
+    reference: &PoseReference,
+    pose: &Vec3,
+    twist: &Vec3,
+) -> Vec3 {
+    let mut e = reference.pose - pose;
+    e.z = crate::model::wrap_angle(e.z);
+    let ed = reference.twist - twist;
+    let a = reference.acceleration + gains.kv.component_mul(&ed) + gains.kp.component_mul(&e);
+    model.mass_matrix() * a
+}
+
+/// Agent i's desired grasp force: its rows of eq. (6).
+pub fn distribute(
+    linkage: &VirtualLinkage,
+    agent: usize,
+    heading: f64,
+    wrench: &Vec3,
+    internal_desired: &[f64],
+) -> Vec2 {
+    linkage.agent_share(agent, heading, wrench, internal_desired)
+}

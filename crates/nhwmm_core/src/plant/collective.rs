@@ -1,0 +1,282 @@
+//! The closed-chain plant: N agents and one payload, each end-effector pinned to its grasp point.
+//!
+//! State (flat, length `6 + 11 N`): payload pose `[x_o, y_o, psi]` and twist, then per agent
+//! `q` (7) and `nu` (4). The equations, for agent i with grasp force `F_i` (the force its
+//! end-effector applies to the payload, world frame):
+//!
+//! ```text
+//! M~_i nudot_i + h~_i = tau_i - J_i^T F_i                    (eq. 13, reduced)
+//! M_o xdd_o           = sum_i W_i F_i                         (eq. 2-3, planar)
+//! J_i nudot_i + Jdot_i nu_i = W_i^T xdd_o - psidot^2 r_i - 2 alpha phidot_i - beta^2 phi_i
+//! ```
+//! The last line is the loop closure `ee_i = x_o + R(psi) rho_i` differentiated twice, with
+//! Baumgarte stabilization of the residual `phi_i`. Eliminating each agent's accelerations,
+//! `F_i = Lambda_i (b_i - W_i^T xdd_o)`, leaves one 3 x 3 system for the payload,
+//! `(M_o + sum W_i Lambda_i W_i^T) xdd_o = sum W_i Lambda_i b_i`: the solve is O(N), exact, and
+//! yields the grasp forces (what the wrist force sensors read).
+
+use crate::control::Sensors;
+use crate::error::{Error, Result};
+use crate::math::{perp, rotate, Mat2, Mat3, Mat4x2, Nu, Vec2, Vec3, Q};
+use crate::model::{kinematics::wrap_angle, null_space_basis, reduced_terms, WmmParams};
+use crate::payload::{grasp_map, PayloadInertia};
+
+/// State entries of the payload (pose and twist).
+pub const PAYLOAD_STATE: usize = 6;
+/// State entries of one agent (`q` and `nu`).
+pub const AGENT_STATE: usize = 11;
+
+/// Baumgarte stabilization of the loop closure: `phidd + 2 alpha phid + beta^2 phi = 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Baumgarte {
+    /// alpha, 1/s. Default 10.
+    pub alpha: f64,
+    /// beta, 1/s. Default 10 (critically damped with alpha = beta).
+    pub beta: f64,
+}
+
+impl Default for Baumgarte {
+    fn default() -> Self {
+        Baumgarte {
+            alpha: 10.0,
+            beta: 10.0,
+        }
+    }
+}
+
+/// The physical collective: agents, payload, grasp points, closure stabilization.
+#[derive(Debug, Clone)]
+pub struct Collective {
+    pub agents: Vec<WmmParams>,
+    pub payload: PayloadInertia,
+    /// rho_i, payload frame, m.
+    pub grasps: Vec<Vec2>,
+    pub baumgarte: Baumgarte,
+}
+
+/// Per-agent scratch of the forward dynamics, kept between its two passes.
+#[derive(Debug, Clone, Copy, Default)]
+struct AgentScratch {
+    nudot_free: Nu,
+    minv_jt: Mat4x2,
+    lambda: Mat2,
+    b: Vec2,
+    r: Vec2,
+}
+
+/// Workspace of the forward dynamics, sized once for N agents.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    scratch: Vec<AgentScratch>,
+    /// F_i of the last evaluation, world frame (what each end-effector applies to the payload).
+    pub grasp_forces: Vec<Vec2>,
+    /// Payload acceleration of the last evaluation.
+    pub payload_acceleration: Vec3,
+}
+
+impl Workspace {
+    pub fn new(n: usize) -> Self {
+        Workspace {
+            scratch: vec![AgentScratch::default(); n],
+            grasp_forces: vec![Vec2::zeros(); n],
+            payload_acceleration: Vec3::zeros(),
+        }
+    }
+}
+
+/// Views of a flat collective state.
+#[inline]
+pub fn payload_pose(x: &[f64]) -> Vec3 {
+    Vec3::new(x[0], x[1], x[2])
+}
+#[inline]
+pub fn payload_twist(x: &[f64]) -> Vec3 {
+    Vec3::new(x[3], x[4], x[5])
+}
+#[inline]
+pub fn agent_q(x: &[f64], i: usize) -> Q {
+    let o = PAYLOAD_STATE + AGENT_STATE * i;
+    Q::from_column_slice(&x[o..o + 7])
+}
+#[inline]
+pub fn agent_nu(x: &[f64], i: usize) -> Nu {
+    let o = PAYLOAD_STATE + AGENT_STATE * i + 7;
+    Nu::from_column_slice(&x[o..o + 4])
+}
+
+/// Loop-closure residual of agent i: `ee_i - (x_o + R(psi) rho_i)` and its rate.
+pub struct Closure {
+    pub residual: Vec2,
+    pub rate: Vec2,
+}
+
+impl Collective {
+    /// Number of agents N.
+    pub fn len(&self) -> usize {
+        self.agents.len()
+    }
+
+    /// No agents?
+    pub fn is_empty(&self) -> bool {
+        self.agents.is_empty()
+    }
+
+    /// State length `6 + 11 N`.
+    pub fn state_len(&self) -> usize {
+        PAYLOAD_STATE + AGENT_STATE * self.len()
+    }
+
+    /// Checks agents, payload and grasps are physical and N >= 2.
+    pub fn validate(&self) -> Result<()> {
+        if self.agents.len() < 2 {
+            return Err(Error::TooFewAgents {
+                got: self.agents.len(),
+            });
+        }
+        if self.grasps.len() != self.agents.len() {
+            return Err(Error::SizeMismatch {
+                quantity: "grasps".into(),
+                expected: format!("{} grasp points (one per agent)", self.agents.len()),
+                got: format!("{}", self.grasps.len()),
+            });
+        }
+        for p in &self.agents {
+            p.validate()?;
+        }
+        self.payload.validate("payload")?;
+        for (n, v) in [
+            ("baumgarte.alpha", self.baumgarte.alpha),
+            ("baumgarte.beta", self.baumgarte.beta),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::InvalidParameter {
+                    name: n.into(),
+                    value: v,
+                    requirement: "finite and non-negative",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The closure residual of agent i at state `x`.
+    pub fn closure(&self, x: &[f64], i: usize) -> Closure {
+        let (pose, twist) = (payload_pose(x), payload_twist(x));
+        let (q, nu) = (agent_q(x, i), agent_nu(x, i));
+        let ee = crate::model::end_effector(&self.agents[i], &q, &nu);
+        let r = rotate(pose.z, self.grasps[i]);
+        Closure {
+            residual: ee.position - (Vec2::new(pose.x, pose.y) + r),
+            rate: ee.jacobian * nu - (Vec2::new(twist.x, twist.y) + perp(r) * twist.z),
+        }
+    }
+
+    /// Kinetic energy of the whole collective, J.
+    pub fn kinetic_energy(&self, x: &[f64]) -> f64 {
+        let tw = payload_twist(x);
+        let mut e = 0.5 * self.payload.mass * (tw.x * tw.x + tw.y * tw.y)
+            + 0.5 * self.payload.inertia * tw.z * tw.z;
+        for (i, p) in self.agents.iter().enumerate() {
+            e += crate::model::kinetic_energy(p, &agent_q(x, i), &agent_nu(x, i));
+        }
+        e
+    }
+
+    /// Forward dynamics: `xdot` for motor torques `tau` (one per agent). Fills `ws.grasp_forces`
+    /// and `ws.payload_acceleration`. O(N), allocation-free.
+    pub fn forward_dynamics(
+        &self,
+        x: &[f64],
+        tau: &[Nu],
+        ws: &mut Workspace,
+        xdot: &mut [f64],
+    ) -> Result<()> {
+        let (pose, twist) = (payload_pose(x), payload_twist(x));
+        let p_o = Vec2::new(pose.x, pose.y);
+        let v_o = Vec2::new(twist.x, twist.y);
+        let psid = twist.z;
+        let (alpha, beta) = (self.baumgarte.alpha, self.baumgarte.beta);
+        let mut k = self.payload.mass_matrix();
+        let mut rhs = Vec3::zeros();
+        for (i, p) in self.agents.iter().enumerate() {
+            let (q, nu) = (agent_q(x, i), agent_nu(x, i));
+            let t = reduced_terms(p, &q, &nu);
+            let chol = t.mass.cholesky().ok_or(Error::NonFinite {
+                quantity: format!("state of agent {i}"),
+            })?;
+            let j = &t.ee.jacobian;
+            let nudot_free = chol.solve(&(tau[i] - t.bias));
+            let minv_jt = chol.solve(&j.transpose());
+            let lambda = (j * minv_jt).try_inverse().ok_or_else(|| Error::Singular {
+                what: format!("J M~^-1 J^T of agent {i}"),
+            })?;
+            let r = rotate(pose.z, self.grasps[i]);
+            let phi = t.ee.position - (p_o + r);
+            let phid = j * nu - (v_o + perp(r) * psid);
+            let b = j * nudot_free
+                + t.ee.bias
+                + r * (psid * psid)
+                + phid * (2.0 * alpha)
+                + phi * (beta * beta);
+            let w = grasp_map(r);
+            let wl = w * lambda;
+            k += wl * w.transpose();
+            rhs += wl * b;
+            ws.scratch[i] = AgentScratch {
+                nudot_free,
+                minv_jt,
+                lambda,
+                b,
+                r,
+            };
+            let o = PAYLOAD_STATE + AGENT_STATE * i;
+            let qd = null_space_basis(p, &q) * nu;
+            xdot[o..o + 7].copy_from_slice(qd.as_slice());
+        }
+        let acc = solve3(&k, &rhs).ok_or(Error::Singular {
+            what: "payload system M_o + sum W Lambda W^T".into(),
+        })?;
+        ws.payload_acceleration = acc;
+        xdot[0..3].copy_from_slice(twist.as_slice());
+        xdot[3..6].copy_from_slice(acc.as_slice());
+        for (i, s) in ws.scratch.iter().enumerate() {
+            let f = s.lambda * (s.b - grasp_map(s.r).transpose() * acc);
+            ws.grasp_forces[i] = f;
+            let nudot = s.nudot_free - s.minv_jt * f;
+            let o = PAYLOAD_STATE + AGENT_STATE * i + 7;
+            xdot[o..o + 4].copy_from_slice(nudot.as_slice());
+        }
+        Ok(())
+    }
+
+    /// What agent i's sensors read at state `x`, with its wrist force reading `wrist_force`.
+    pub fn sensors(&self, x: &[f64], i: usize, wrist_force: Vec2) -> AgentSensors {
+        let (q, nu) = (agent_q(x, i), agent_nu(x, i));
+        let pose = payload_pose(x);
+        let twist = payload_twist(x);
+        // passive grasp joint: payload heading relative to link 2
+        let link2_angle = q[2] + q[5] + q[6];
+        let s = null_space_basis(&self.agents[i], &q) * nu;
+        let link2_rate = s[2] + nu[2] + nu[3];
+        AgentSensors {
+            own: Sensors { q, nu, wrist_force },
+            grasp_angle: wrap_angle(pose.z - link2_angle),
+            grasp_rate: twist.z - link2_rate,
+        }
+    }
+}
+
+/// What one agent of the collective senses: its own state and wrist force, and the passive grasp
+/// joint's angle and rate (payload heading relative to link 2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentSensors {
+    pub own: Sensors,
+    pub grasp_angle: f64,
+    pub grasp_rate: f64,
+}
+
+/// Solves a symmetric positive definite 3 x 3 system by Cholesky.
+#[inline]
+fn solve3(a: &Mat3, b: &Vec3) -> Option<Vec3> {
+    a.cholesky().map(|c| c.solve(b))
+}

@@ -1,0 +1,320 @@
+//! The closed-loop simulation of the collective: decentralized controllers on the exact
+//! closed-chain plant, RK4 with zero-order-hold torques over each control period.
+//!
+//! Sensing: each agent reads its own `q`, `nu`, passive grasp angle, and its wrist force as
+//! measured during the previous control period (the grasp force at the start of that period,
+//! solved by the plant) through the sensor's low-pass filter. After setup, a step allocates
+//! nothing.
+
+use super::{check_state, Outcome};
+use crate::control::CooperativeOutput;
+use crate::error::{Error, Result};
+use crate::math::{Nu, Vec2};
+use crate::plant::collective::{agent_nu, agent_q, payload_pose, payload_twist};
+use crate::plant::{Rk4, Workspace, AGENT_STATE, PAYLOAD_STATE};
+use crate::record::{Record, SignalId};
+use crate::scenario::{Scenario, Setup};
+use rayon::prelude::*;
+
+/// Signal ids of a collective run.
+struct Signals {
+    t: SignalId,
+    payload_pose: SignalId,
+    payload_pose_desired: SignalId,
+    payload_twist: SignalId,
+    payload_pose_estimate: SignalId,
+    q: SignalId,
+    nu: SignalId,
+    tau: SignalId,
+    ee: SignalId,
+    ee_desired: SignalId,
+    shoulder: SignalId,
+    elbow: SignalId,
+    base: SignalId,
+    base_desired: SignalId,
+    grasp_force: SignalId,
+    grasp_force_desired: SignalId,
+    wrist_force: SignalId,
+    internal_force: SignalId,
+    internal_force_desired: SignalId,
+    closure_residual: SignalId,
+    kinetic_energy: SignalId,
+    ee_condition: SignalId,
+    base_condition: SignalId,
+}
+
+impl Signals {
+    fn declare(rec: &mut Record, n: usize, m: usize) -> Self {
+        Signals {
+            t: rec.add("t", &[]),
+            payload_pose: rec.add("payload_pose", &[3]),
+            payload_pose_desired: rec.add("payload_pose_desired", &[3]),
+            payload_twist: rec.add("payload_twist", &[3]),
+            payload_pose_estimate: rec.add("payload_pose_estimate", &[n, 3]),
+            q: rec.add("q", &[n, 7]),
+            nu: rec.add("nu", &[n, 4]),
+            tau: rec.add("tau", &[n, 4]),
+            ee: rec.add("ee", &[n, 2]),
+            ee_desired: rec.add("ee_desired", &[n, 2]),
+            shoulder: rec.add("shoulder", &[n, 2]),
+            elbow: rec.add("elbow", &[n, 2]),
+            base: rec.add("base", &[n, 2]),
+            base_desired: rec.add("base_desired", &[n, 2]),
+            grasp_force: rec.add("grasp_force", &[n, 2]),
+            grasp_force_desired: rec.add("grasp_force_desired", &[n, 2]),
+            wrist_force: rec.add("wrist_force", &[n, 2]),
+            internal_force: rec.add("internal_force", &[m]),
+            internal_force_desired: rec.add("internal_force_desired", &[m]),
+            closure_residual: rec.add("closure_residual", &[n]),
+            kinetic_energy: rec.add("kinetic_energy", &[]),
+            ee_condition: rec.add("ee_condition", &[n]),
+            base_condition: rec.add("base_condition", &[n]),
+        }
+    }
+}
+
+/// A running simulation: the setup, its state and every buffer, allocated once.
+pub struct Simulation {
+    pub setup: Setup,
+    /// The state (layout: [`crate::plant::collective`]).
+    pub x: Vec<f64>,
+    /// Current time, s.
+    pub t: f64,
+    /// Steps done.
+    pub step: usize,
+    rk: Rk4,
+    ws: Workspace,
+    tau: Vec<Nu>,
+    /// The wrist force each agent's sensor will read next.
+    sensed: Vec<Vec2>,
+    outputs: Vec<CooperativeOutput>,
+    internal: Vec<f64>,
+}
+
+impl Simulation {
+    /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
+    pub fn new(setup: Setup) -> Result<Self> {
+        let n = setup.collective.len();
+        let len = setup.collective.state_len();
+        let x = setup.x0.clone();
+        let mut ws = Workspace::new(n);
+        let tau = vec![Nu::zeros(); n];
+        let mut xdot = vec![0.0; len];
+        setup
+            .collective
+            .forward_dynamics(&x, &tau, &mut ws, &mut xdot)?;
+        let sensed = ws.grasp_forces.clone();
+        let m = setup.plan.linkage.n_internal();
+        Ok(Simulation {
+            rk: Rk4::new(len),
+            ws,
+            tau,
+            sensed,
+            outputs: Vec::with_capacity(n),
+            internal: vec![0.0; m],
+            x,
+            t: 0.0,
+            step: 0,
+            setup,
+        })
+    }
+
+    /// Sense and control: every agent computes its torques from its own sensors.
+    fn control(&mut self) -> Result<()> {
+        let (c, t, x) = (&self.setup.collective, self.t, &self.x);
+        self.outputs.clear();
+        for (i, agent) in self.setup.agents.iter_mut().enumerate() {
+            let s = c.sensors(x, i, self.sensed[i]);
+            let out = agent
+                .control(t, &s)
+                .map_err(|e| diverged(t, self.step, e, Some(i)))?;
+            self.tau[i] = out.control.tau;
+            self.outputs.push(out);
+        }
+        Ok(())
+    }
+
+    /// One control period: sense and control, evaluate the plant at the period's start (which
+    /// solves the grasp forces the sensors will read next), record if asked, and, if `integrate`,
+    /// advance RK4 over `dt` with the torques held.
+    fn period(&mut self, record: Option<(&mut Record, &Signals)>, integrate: bool) -> Result<()> {
+        self.control()?;
+        let (dt, t, step) = (self.setup.dt, self.t, self.step);
+        {
+            let c = &self.setup.collective;
+            let (tau, ws) = (&self.tau, &mut self.ws);
+            self.rk
+                .begin(&self.x, t, dt, |_, x, xd| {
+                    c.forward_dynamics(x, tau, ws, xd)
+                })
+                .map_err(|e| diverged(t, step, e, None))?;
+        }
+        self.sensed.copy_from_slice(&self.ws.grasp_forces);
+        if let Some((rec, sig)) = record {
+            self.record_sample(rec, sig);
+        }
+        if !integrate {
+            return Ok(());
+        }
+        {
+            let c = &self.setup.collective;
+            let (tau, ws) = (&self.tau, &mut self.ws);
+            self.rk
+                .finish(&mut self.x, t, dt, |_, x, xd| {
+                    c.forward_dynamics(x, tau, ws, xd)
+                })
+                .map_err(|e| diverged(t, step, e, None))?;
+        }
+        self.step += 1;
+        self.t = self.step as f64 * dt;
+        if let Some(idx) = check_state(&self.x, self.setup.divergence_limit) {
+            return Err(state_diverged(self.t, self.step, idx));
+        }
+        Ok(())
+    }
+
+    /// One control period without recording.
+    pub fn step(&mut self) -> Result<()> {
+        self.period(None, true)
+    }
+
+    /// The grasp forces of the last plant evaluation (world frame).
+    pub fn grasp_forces(&self) -> &[Vec2] {
+        &self.ws.grasp_forces
+    }
+
+    /// The torques of the last control period.
+    pub fn torques(&self) -> &[Nu] {
+        &self.tau
+    }
+
+    /// What each agent computed in the last control period.
+    pub fn outputs(&self) -> &[CooperativeOutput] {
+        &self.outputs
+    }
+
+    fn record_sample(&mut self, rec: &mut Record, sig: &Signals) {
+        let c = &self.setup.collective;
+        let x = &self.x;
+        let n = c.len();
+        rec.push1(sig.t, self.t);
+        let pose = payload_pose(x);
+        rec.push(sig.payload_pose, pose.as_slice());
+        rec.push(sig.payload_twist, payload_twist(x).as_slice());
+        rec.push(
+            sig.payload_pose_desired,
+            self.setup.plan.reference.at(self.t).pose.as_slice(),
+        );
+        for i in 0..n {
+            let o = &self.outputs[i];
+            let (q, nu) = (agent_q(x, i), agent_nu(x, i));
+            let p = &c.agents[i];
+            rec.push(sig.payload_pose_estimate, o.payload_pose.as_slice());
+            rec.push(sig.q, q.as_slice());
+            rec.push(sig.nu, nu.as_slice());
+            rec.push(sig.tau, o.control.tau.as_slice());
+            rec.push(
+                sig.ee,
+                crate::model::end_effector(p, &q, &nu).position.as_slice(),
+            );
+            rec.push(sig.ee_desired, o.command.ee.position.as_slice());
+            let (shoulder, elbow) = crate::model::arm_joints(p, &q);
+            rec.push(sig.shoulder, shoulder.as_slice());
+            rec.push(sig.elbow, elbow.as_slice());
+            rec.push(
+                sig.base,
+                crate::model::lookahead_point(p, &q, &nu)
+                    .position
+                    .as_slice(),
+            );
+            rec.push(sig.base_desired, o.command.base.position.as_slice());
+            rec.push(sig.grasp_force, self.ws.grasp_forces[i].as_slice());
+            rec.push(sig.grasp_force_desired, o.command.ee_force.as_slice());
+            rec.push(sig.wrist_force, o.control.wrist_force_filtered.as_slice());
+            rec.push1(sig.closure_residual, c.closure(x, i).residual.norm());
+            rec.push1(sig.ee_condition, o.control.ee_condition);
+            rec.push1(sig.base_condition, o.control.base_condition);
+        }
+        let linkage = &self.setup.plan.linkage;
+        linkage.internal_forces(pose.z, &self.ws.grasp_forces, &mut self.internal);
+        rec.push(sig.internal_force, &self.internal);
+        rec.push(
+            sig.internal_force_desired,
+            &self.setup.plan.internal_desired,
+        );
+        rec.push1(sig.kinetic_energy, c.kinetic_energy(x));
+    }
+
+    /// Runs all steps of the setup, recording every `record_every`-th step and the final state.
+    pub fn run(mut self) -> Outcome {
+        let steps = self.setup.steps;
+        let every = self.setup.record_every;
+        let mut rec = Record::new(steps / every + 2);
+        let sig = Signals::declare(
+            &mut rec,
+            self.setup.collective.len(),
+            self.setup.plan.linkage.n_internal(),
+        );
+        let mut error = None;
+        while self.step <= steps {
+            let last = self.step == steps;
+            let record = last || self.step % every == 0;
+            if let Err(e) = self.period(record.then_some((&mut rec, &sig)), !last) {
+                error = Some(e);
+                break;
+            }
+            if last {
+                break;
+            }
+        }
+        Outcome {
+            record: rec,
+            error,
+            steps: self.step,
+        }
+    }
+}
+
+fn diverged(time: f64, step: usize, e: Error, agent: Option<usize>) -> Error {
+    match e {
+        Error::Diverged { .. } => e,
+        other => Error::Diverged {
+            time,
+            step,
+            quantity: other.to_string(),
+            agent,
+        },
+    }
+}
+
+fn state_diverged(time: f64, step: usize, idx: usize) -> Error {
+    let (quantity, agent) = if idx < 3 {
+        (format!("payload pose[{idx}]"), None)
+    } else if idx < PAYLOAD_STATE {
+        (format!("payload twist[{}]", idx - 3), None)
+    } else {
+        let i = (idx - PAYLOAD_STATE) / AGENT_STATE;
+        let j = (idx - PAYLOAD_STATE) % AGENT_STATE;
+        if j < 7 {
+            (format!("q[{j}]"), Some(i))
+        } else {
+            (format!("nu[{}]", j - 7), Some(i))
+        }
+    };
+    Error::Diverged {
+        time,
+        step,
+        quantity,
+        agent,
+    }
+}
+
+/// Runs a scenario to its end (or to its divergence).
+pub fn simulate(s: &Scenario) -> Result<Outcome> {
+    Ok(Simulation::new(s.build()?)?.run())
+}
+
+/// Runs scenarios in parallel (rayon); each result is bitwise what [`simulate`] gives alone.
+pub fn simulate_many(scenarios: &[Scenario]) -> Vec<Result<Outcome>> {
+    scenarios.par_iter().map(simulate).collect()
+}

@@ -1,0 +1,26 @@
+//! Running simulations. One step reads as the pipeline it is:
+//! sense -> payload control -> agent control -> forward dynamics with loop closure -> integrate -> record.
+
+pub mod collective;
+pub mod single;
+
+pub use collective::{simulate, simulate_many, Simulation};
+pub use single::{simulate_single, SingleScenario};
+
+use crate::error::Error;
+use crate::record::Record;
+
+/// What a run returns: everything recorded, and the error that stopped it early, if any.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub record: Record,
+    /// `Some` if the run stopped before its end (divergence); `record` holds all up to then.
+    pub error: Option<Error>,
+    /// Steps completed.
+    pub steps: usize,
+}
+
+/// Finds the first non-finite or huge entry of a state; names it via `name(index)`.
+pub(crate) fn check_state(x: &[f64], limit: f64) -> Option<usize> {
+    x.iter().position(|v| !(v.abs() <= limit))
+}
