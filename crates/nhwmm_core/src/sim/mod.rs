@@ -24,3 +24,6 @@ pub struct Outcome {
 pub(crate) fn check_state(x: &[f64], limit: f64) -> Option<usize> {
     x.iter().position(|v| !(v.abs() <= limit))
 }
+
+#[cfg(test)]
+mod tests;

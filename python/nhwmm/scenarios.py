@@ -1,0 +1,318 @@
+"""Scenarios: everything that defines one simulation of the collective.
+
+A :class:`Scenario` holds a *resolved* scenario dict, i.e. the complete description that the Rust
+core returns from ``_core.resolve_scenario``: every key present, every value checked. Scenarios are
+built from the paper's presets (:func:`paper_case1`, :func:`paper_case2`), from an N-agent
+formation (:func:`formation`), from a partial dict (:meth:`Scenario.from_dict`) or from a TOML
+file (:meth:`Scenario.from_toml`). The schema of the dict is documented in
+:mod:`nhwmm._core` (see ``_core.pyi``); absent keys take the defaults of the preset named by the
+``preset`` key (``"case1"`` when absent).
+
+Examples
+--------
+>>> import nhwmm
+>>> s = nhwmm.paper_case1().replace(duration=5.0, **{"payload.estimated_mass": 1.5})
+>>> s.duration
+5.0
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from .errors import ConfigError, NonFiniteError, ParameterError, ScenarioError, ShapeError
+
+__all__ = ["Scenario", "PRESETS", "paper_case1", "paper_case2", "formation"]
+
+PRESETS = ("case1", "case2", "formation")
+"""Names accepted by :meth:`Scenario.from_preset`."""
+
+
+class Scenario:
+    """A complete, validated simulation scenario.
+
+    Parameters
+    ----------
+    config : Mapping
+        A (possibly partial) scenario dict. It is resolved by the core: absent keys take the
+        defaults of the preset named by ``config["preset"]`` (``"case1"`` when absent).
+
+    Raises
+    ------
+    ConfigError
+        Unknown key or wrong type; the message names the key (e.g. ``payload.mas``).
+    ScenarioError
+        Fewer than two agents, coincident grasps, an unreachable grasp.
+    ParameterError
+        A non-physical value (non-positive mass, time step ...).
+
+    Notes
+    -----
+    The scenario stores the resolved dict, so derived defaults are frozen at construction: after
+    ``replace(**{"payload.mass": 3.0})`` the estimated mass and the inertia keep their resolved
+    values. To let the core derive them again, build a new scenario from a partial dict instead.
+    """
+
+    __slots__ = ("_config",)
+
+    def __init__(self, config: Mapping[str, Any]) -> None:
+        if not isinstance(config, Mapping):
+            raise TypeError(f"a scenario is built from a mapping, got {type(config).__name__}")
+        self._config: dict[str, Any] = _core.resolve_scenario(_plain(config))
+
+    @classmethod
+    def from_dict(cls, config: Mapping[str, Any]) -> Scenario:
+        """Builds a scenario from a (partial) scenario dict.
+
+        Parameters
+        ----------
+        config : Mapping
+            Scenario keys; see the class documentation.
+
+        Returns
+        -------
+        Scenario
+        """
+        return cls(config)
+
+    @classmethod
+    def from_preset(cls, name: str, n_agents: int = 2) -> Scenario:
+        """One of the built-in scenarios.
+
+        Parameters
+        ----------
+        name : {"case1", "case2", "formation"}
+            The paper's case study I or II (two agents), or ``n_agents`` around a disc payload.
+        n_agents : int, default 2
+            Number of agents; used by ``"formation"`` only.
+
+        Returns
+        -------
+        Scenario
+        """
+        return cls(_core.preset(name, n_agents))
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
+        """Reads a scenario from a TOML file.
+
+        The file holds the keys of a scenario dict at its top level, for example::
+
+            preset = "case2"
+            duration = 10.0
+
+            [payload]
+            estimated_mass = 1.2
+
+            [[agents]]
+            grasp = [0.0, 0.2]
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The TOML file.
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        ConfigError
+            The file is not valid TOML, or a key is unknown or has the wrong type. The message
+            starts with the file name.
+        ScenarioError, ParameterError
+            As for the constructor; the message starts with the file name.
+        OSError
+            The file cannot be read.
+        """
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{path}: invalid TOML: {e}") from e
+        try:
+            return cls(data)
+        except (ConfigError, ScenarioError, ParameterError, ShapeError, NonFiniteError) as e:
+            raise type(e)(f"{path}: {e}") from e
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved scenario dict (a deep copy; changing it does not change the scenario).
+
+        Returns
+        -------
+        dict
+        """
+        return copy.deepcopy(self._config)
+
+    def replace(self, changes: Mapping[str, Any] | None = None, /, **kwargs: Any) -> Scenario:
+        """A copy with some values changed.
+
+        Keys are dotted paths into the scenario dict; list entries are addressed by their index.
+        Paths with dots are passed in a mapping or unpacked: ``replace({"agents.0.elbow": 1})``
+        or ``replace(**{"payload.estimated_mass": 1.5}, duration=5.0)``.
+
+        Parameters
+        ----------
+        changes : Mapping, optional
+            ``{dotted path: new value}``.
+        **kwargs
+            More changes; top-level keys such as ``duration=5.0``.
+
+        Returns
+        -------
+        Scenario
+            The changed scenario, resolved and validated again.
+
+        Raises
+        ------
+        ConfigError
+            A path goes through a value that is not a table or list, or indexes past the end of a
+            list; or the core rejects the changed dict (unknown key, wrong type).
+        """
+        all_changes = dict(changes or {})
+        all_changes.update(kwargs)
+        config = self.to_dict()
+        for path, value in all_changes.items():
+            _set_path(config, path, value)
+        return Scenario(config)
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return str(self._config["name"])
+
+    @property
+    def n_agents(self) -> int:
+        """Number of agents N."""
+        return len(self._config["agents"])
+
+    @property
+    def dt(self) -> float:
+        """Integration and control period, s."""
+        return float(self._config["dt"])
+
+    @property
+    def duration(self) -> float:
+        """Simulated time, s."""
+        return float(self._config["duration"])
+
+    @property
+    def record_every(self) -> int:
+        """Every how many steps a sample is recorded."""
+        return int(self._config["record_every"])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self._config == other._config
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return (
+            f"Scenario(name={self.name!r}, n_agents={self.n_agents}, dt={self.dt!r}, "
+            f"duration={self.duration!r})"
+        )
+
+
+def paper_case1() -> Scenario:
+    """Case study I of the paper: two NH-WMMs carry a 2 kg, 0.4 m bar along
+    ``[0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`` with an exact payload model.
+
+    Returns
+    -------
+    Scenario
+    """
+    return Scenario.from_preset("case1")
+
+
+def paper_case2() -> Scenario:
+    """Case study II of the paper: case I with the payload mass underestimated (1.5 kg for 2 kg).
+
+    Returns
+    -------
+    Scenario
+    """
+    return Scenario.from_preset("case2")
+
+
+def formation(n: int) -> Scenario:
+    """``n`` agents spread evenly around a disc payload, following the paper's reference.
+
+    Parameters
+    ----------
+    n : int
+        Number of agents, at least 2.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        ``n < 2``.
+    """
+    return Scenario.from_preset("formation", n)
+
+
+def _plain(value: Any) -> Any:
+    """A deep copy of ``value`` with mappings as dicts, tuples and arrays as lists and numpy
+    scalars as Python numbers (what the core reads)."""
+    if isinstance(value, (np.ndarray, np.generic)):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _set_path(config: dict[str, Any], path: str, value: Any) -> None:
+    """Sets ``config[a][b][...] = value`` for the dotted ``path`` ``"a.b...."``.
+
+    Missing tables on the way are created (the core then judges their keys); integers address
+    list entries.
+    """
+    parts = path.split(".")
+    if not all(parts):
+        raise ConfigError(f"config key `{path}`: empty path component")
+    node: Any = config
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        where = ".".join(parts[: depth + 1])
+        if isinstance(node, list):
+            try:
+                index = int(part)
+            except ValueError:
+                raise ConfigError(
+                    f"config key `{where}`: `{part}` is not a list index"
+                ) from None
+            if not -len(node) <= index < len(node):
+                raise ConfigError(
+                    f"config key `{where}`: index {index} out of range (the list has "
+                    f"{len(node)} entries)"
+                )
+            if last:
+                node[index] = _plain(value)
+            else:
+                node = node[index]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = _plain(value)
+            else:
+                node = node.setdefault(part, {})
+        else:
+            parent = ".".join(parts[:depth])
+            raise ConfigError(
+                f"config key `{where}`: `{parent}` is a {type(node).__name__}, not a table or list"
+            )

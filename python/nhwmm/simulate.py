@@ -1,0 +1,182 @@
+"""Running simulations: one scenario, many in parallel, or one WMM alone.
+
+The runs happen in the Rust core (``nhwmm._core``) with the GIL released; these functions turn
+the inputs into scenario dicts and the outputs into :class:`~nhwmm.results.Result` objects.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable, Mapping
+from concurrent.futures import Executor
+from pathlib import Path
+from typing import Any, TypeAlias
+
+from . import _core
+from .errors import DivergenceError
+from .results import Result
+from .scenarios import PRESETS, Scenario
+
+__all__ = ["ScenarioLike", "simulate", "simulate_many", "simulate_single"]
+
+ScenarioLike: TypeAlias = "Scenario | Mapping[str, Any] | str | os.PathLike[str]"
+"""What the run functions accept: a :class:`Scenario`, a (partial) scenario dict, a preset name
+(``"case1"``, ``"case2"``, ``"formation"``) or the path of a TOML file."""
+
+
+def simulate(scenario: ScenarioLike) -> Result:
+    """Runs one scenario to its end.
+
+    Parameters
+    ----------
+    scenario : Scenario, Mapping, str or os.PathLike
+        A scenario, a (partial) scenario dict, a preset name (``"case1"``, ``"case2"``,
+        ``"formation"``) or a TOML file.
+
+    Returns
+    -------
+    Result
+        With ``wall_time`` set.
+
+    Raises
+    ------
+    DivergenceError
+        The run produced a non-finite or huge value. Its ``result`` attribute is a
+        :class:`Result` with everything recorded up to the last good step, its ``error`` set.
+    ConfigError, ScenarioError, ParameterError
+        The scenario is invalid.
+    """
+    config = scenario_config(scenario)
+    start = time.perf_counter()
+    try:
+        out = _core.simulate(config)
+    except DivergenceError as e:
+        _wrap_divergence(e, time.perf_counter() - start)
+        raise
+    return Result.from_core(out, wall_time=time.perf_counter() - start)
+
+
+def simulate_many(
+    scenarios: Iterable[ScenarioLike],
+    threads: int | None = None,
+    executor: Executor | None = None,
+) -> list[Result]:
+    """Runs many scenarios, in parallel.
+
+    A run that diverges does not raise: its :class:`Result` holds what was recorded up to the
+    divergence and has ``error`` set (``{"message", "time", "step", "quantity", "agent"}``;
+    check ``result.diverged``). Invalid scenarios raise before anything runs.
+
+    Parameters
+    ----------
+    scenarios : iterable of Scenario, Mapping, str or os.PathLike
+        As for :func:`simulate`.
+    threads : int, optional
+        Worker threads of the core's pool (default: one per CPU). Not with ``executor``.
+    executor : concurrent.futures.Executor, optional
+        Run each scenario as one :func:`simulate` call mapped over this executor instead (a
+        process pool, a dask ``distributed`` client's executor ...). Scenarios and results are
+        sent as picklable dicts and :class:`Result` objects.
+
+    Returns
+    -------
+    list of Result
+        In the order of ``scenarios``. ``wall_time`` is set only with ``executor``.
+
+    Raises
+    ------
+    ValueError
+        Both ``threads`` and ``executor`` were given.
+    """
+    if threads is not None and executor is not None:
+        raise ValueError("give `threads` or `executor`, not both")
+    configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
+    if executor is not None:
+        return list(executor.map(_simulate_captured, configs))
+    return [Result.from_core(out) for out in _core.simulate_many(configs, threads)]
+
+
+def simulate_single(**config: Any) -> Result:
+    """Runs one WMM without payload: its end-effector tracks a path while its base tracks a line.
+
+    The defaults are robot 1 of the paper's case study I without the payload.
+
+    Parameters
+    ----------
+    **config
+        Keys of the single-WMM scenario, all optional: ``params``, ``model`` (WmmParams field
+        overrides), ``control`` (``ee_kp``, ``ee_kv``, ``ee_kf``, ``base_kp``, ``base_kv``,
+        ``null_space``, ``force_filter_time``, ``singularity_threshold``), ``ee_reference``,
+        ``base_reference`` (``origin``, ``velocity``, ``amplitude``, ``omega``, ``phase``),
+        ``initial_ee_offset``, ``initial_base_offset``, ``initial_heading``, ``elbow``, ``dt``,
+        ``duration``, ``record_every``.
+
+    Returns
+    -------
+    Result
+        A single-WMM result (no payload signals; per-agent signals shaped ``(T, ...)``).
+
+    Raises
+    ------
+    DivergenceError
+        As for :func:`simulate`.
+    ConfigError, ParameterError
+        Unknown key, wrong type, non-physical value.
+    """
+    start = time.perf_counter()
+    try:
+        out = _core.simulate_single(config)
+    except DivergenceError as e:
+        _wrap_divergence(e, time.perf_counter() - start)
+        raise
+    return Result.from_core(out, wall_time=time.perf_counter() - start)
+
+
+def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
+    """The scenario dict to hand to the core for anything :func:`simulate` accepts.
+
+    A string that names an existing file is read as TOML, even if it equals a preset name;
+    otherwise a preset name gives that preset.
+
+    Parameters
+    ----------
+    scenario : Scenario, Mapping, str or os.PathLike
+
+    Returns
+    -------
+    dict
+    """
+    if isinstance(scenario, Scenario):
+        return scenario.to_dict()
+    if isinstance(scenario, Mapping):
+        return dict(scenario)
+    if isinstance(scenario, str) and scenario in PRESETS and not Path(scenario).is_file():
+        return Scenario.from_preset(scenario).to_dict()
+    if isinstance(scenario, (str, os.PathLike)):
+        return Scenario.from_toml(scenario).to_dict()
+    raise TypeError(
+        "expected a Scenario, a scenario dict, a preset name or a TOML path, got "
+        f"{type(scenario).__name__}"
+    )
+
+
+def _simulate_captured(config: dict[str, Any]) -> Result:
+    """:func:`simulate`, with a divergence returned as the partial result instead of raised."""
+    try:
+        return simulate(config)
+    except DivergenceError as e:
+        return e.result
+
+
+def _wrap_divergence(e: DivergenceError, wall_time: float) -> None:
+    """Turns the raw dict in ``e.result`` into a :class:`Result` carrying the error."""
+    if isinstance(e.result, Mapping):
+        error = {
+            "message": str(e),
+            "time": e.time,
+            "step": e.step,
+            "quantity": e.quantity,
+            "agent": e.agent,
+        }
+        e.result = Result(e.result["signals"], e.result["meta"], error, wall_time)
