@@ -2,6 +2,15 @@
 
 The physics and control run in Rust (``nhwmm._core``); this package builds scenarios, runs them
 and shows the results.
+
+Examples
+--------
+>>> import nhwmm
+>>> result = nhwmm.simulate(nhwmm.paper_case1().replace(duration=2.0))
+>>> result.metrics()["initial_payload_error"]  # doctest: +ELLIPSIS
+0.0707...
+
+Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`.
 """
 
 from __future__ import annotations
@@ -18,6 +27,9 @@ from .errors import (
     ShapeError,
     SingularError,
 )
+from .results import Result
+from .scenarios import Scenario, formation, paper_case1, paper_case2
+from .simulate import simulate, simulate_many, simulate_single
 
 __all__ = [
     "Wmm",
@@ -32,4 +44,12 @@ __all__ = [
     "SingularError",
     "DivergenceError",
     "__version__",
+    "Scenario",
+    "paper_case1",
+    "paper_case2",
+    "formation",
+    "simulate",
+    "simulate_many",
+    "simulate_single",
+    "Result",
 ]

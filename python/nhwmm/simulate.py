@@ -16,7 +16,7 @@ from typing import Any, TypeAlias
 from . import _core
 from .errors import DivergenceError
 from .results import Result
-from .scenarios import PRESETS, Scenario
+from .scenarios import PRESETS, Scenario, _plain
 
 __all__ = ["ScenarioLike", "simulate", "simulate_many", "simulate_single"]
 
@@ -150,7 +150,7 @@ def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
     if isinstance(scenario, Scenario):
         return scenario.to_dict()
     if isinstance(scenario, Mapping):
-        return dict(scenario)
+        return _plain(scenario)
     if isinstance(scenario, str) and scenario in PRESETS and not Path(scenario).is_file():
         return Scenario.from_preset(scenario).to_dict()
     if isinstance(scenario, (str, os.PathLike)):

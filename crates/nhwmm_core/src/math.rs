@@ -61,23 +61,190 @@ pub fn rotate(a: f64, v: Vec2) -> Vec2 {
     Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
 
+/// A planar rotation by its cosine and sine, computed once and applied many times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rot2 {
+    pub c: f64,
+    pub s: f64,
+}
+
+impl Rot2 {
+    #[inline]
+    pub fn new(angle: f64) -> Self {
+        let (s, c) = angle.sin_cos();
+        Rot2 { c, s }
+    }
+    /// `R v`
+    #[inline]
+    pub fn apply(&self, v: Vec2) -> Vec2 {
+        Vec2::new(self.c * v.x - self.s * v.y, self.s * v.x + self.c * v.y)
+    }
+    /// `R^T v`
+    #[inline]
+    pub fn apply_inverse(&self, v: Vec2) -> Vec2 {
+        Vec2::new(self.c * v.x + self.s * v.y, -self.s * v.x + self.c * v.y)
+    }
+}
+
+/// Eigenvalues of a symmetric 2 x 2 matrix, `(l_max, l_min)`.
+#[inline]
+pub fn sym2_eigenvalues(m: &Mat2) -> (f64, f64) {
+    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+    let mean = 0.5 * (a + c);
+    let h = 0.5 * (a - c);
+    let rad = (h * h + b * b).sqrt();
+    (mean + rad, mean - rad)
+}
+
 /// Eigen-decomposition of a symmetric 2 x 2 matrix: `(l_max, l_min, unit eigenvector of l_max)`.
 pub fn sym2_eigen(m: &Mat2) -> (f64, f64, Vec2) {
-    let a = m[(0, 0)];
-    let b = 0.5 * (m[(0, 1)] + m[(1, 0)]);
-    let c = m[(1, 1)];
-    let mean = 0.5 * (a + c);
-    let half_diff = 0.5 * (a - c);
-    let rad = half_diff.hypot(b);
-    let l_max = mean + rad;
-    let l_min = mean - rad;
-    // eigenvector of l_max: angle theta with tan(2 theta) = 2b / (a - c)
-    let theta = 0.5 * b.atan2(half_diff);
-    (l_max, l_min, unit(theta))
+    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+    let (l_max, l_min) = sym2_eigenvalues(m);
+    // (l_max - c, b) and (b, l_max - a) are both eigenvectors; take the better-conditioned one
+    let v1 = Vec2::new(l_max - c, b);
+    let v2 = Vec2::new(b, l_max - a);
+    let v = if v1.norm_squared() >= v2.norm_squared() {
+        v1
+    } else {
+        v2
+    };
+    let norm = v.norm();
+    (
+        l_max,
+        l_min,
+        if norm > 0.0 {
+            v / norm
+        } else {
+            Vec2::new(1.0, 0.0)
+        },
+    )
 }
 
 /// All entries finite?
 #[inline]
 pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
     m.iter().all(|v| v.is_finite())
+}
+
+/// `L D L^T` factorization of a symmetric positive definite 4 x 4 matrix (unit lower `L`,
+/// diagonal `D`), unrolled and free of square roots: the reduced mass matrix M~ is factorized
+/// several times per step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Chol4 {
+    /// Strict lower triangle of L.
+    l: [[f64; 4]; 4],
+    /// 1 / D_ii
+    inv_d: [f64; 4],
+}
+
+impl Chol4 {
+    /// Factorizes `a` (only its lower triangle is read). `None` unless positive definite.
+    #[inline]
+    pub fn new(a: &Mat4) -> Option<Self> {
+        let mut l = [[0.0; 4]; 4];
+        let mut d = [0.0; 4];
+        let mut inv_d = [0.0; 4];
+        for j in 0..4 {
+            let mut dj = a[(j, j)];
+            for k in 0..j {
+                dj -= l[j][k] * l[j][k] * d[k];
+            }
+            if !(dj > 0.0) {
+                return None;
+            }
+            d[j] = dj;
+            inv_d[j] = 1.0 / dj;
+            for i in j + 1..4 {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= l[i][k] * l[j][k] * d[k];
+                }
+                l[i][j] = s * inv_d[j];
+            }
+        }
+        Some(Chol4 { l, inv_d })
+    }
+
+    /// Solves `A x = b`.
+    #[inline]
+    pub fn solve(&self, b: &Nu) -> Nu {
+        let l = &self.l;
+        let mut y = [b[0], b[1], b[2], b[3]];
+        for i in 1..4 {
+            for k in 0..i {
+                y[i] -= l[i][k] * y[k];
+            }
+        }
+        for i in 0..4 {
+            y[i] *= self.inv_d[i];
+        }
+        for i in (0..3).rev() {
+            for k in i + 1..4 {
+                y[i] -= l[k][i] * y[k];
+            }
+        }
+        Nu::new(y[0], y[1], y[2], y[3])
+    }
+
+    /// Solves `A X = B` column by column.
+    #[inline]
+    pub fn solve_mat<const C: usize>(&self, b: &SMatrix<f64, 4, C>) -> SMatrix<f64, 4, C> {
+        let mut x = SMatrix::<f64, 4, C>::zeros();
+        for c in 0..C {
+            x.set_column(c, &self.solve(&b.column(c).into_owned()));
+        }
+        x
+    }
+}
+
+/// Inverse of a 2 x 2 matrix, `None` if singular.
+#[inline]
+pub fn inverse2(m: &Mat2) -> Option<Mat2> {
+    let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    Some(Mat2::new(
+        m[(1, 1)] * inv,
+        -m[(0, 1)] * inv,
+        -m[(1, 0)] * inv,
+        m[(0, 0)] * inv,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::Rng;
+
+    #[test]
+    fn chol4_solves_spd_systems() {
+        let mut rng = Rng::new(31);
+        for _ in 0..200 {
+            let a = Mat4::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+            let m = a * a.transpose() + Mat4::identity() * 0.1;
+            let b = Nu::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+            let x = Chol4::new(&m).unwrap().solve(&b);
+            assert!((m * x - b).norm() < 1e-11 * (1.0 + x.norm()));
+        }
+        assert!(Chol4::new(&(-Mat4::identity())).is_none());
+    }
+
+    #[test]
+    fn sym2_eigen_is_an_eigen_decomposition() {
+        let mut rng = Rng::new(32);
+        for _ in 0..200 {
+            let (a, b, c) = (
+                rng.uniform(-2.0, 2.0),
+                rng.uniform(-2.0, 2.0),
+                rng.uniform(-2.0, 2.0),
+            );
+            let m = Mat2::new(a, b, b, c);
+            let (l1, l2, v) = sym2_eigen(&m);
+            assert!(l1 >= l2);
+            assert!((m * v - v * l1).norm() < 1e-12);
+            assert!((l1 + l2 - (a + c)).abs() < 1e-12);
+        }
+    }
 }

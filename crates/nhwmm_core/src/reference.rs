@@ -66,6 +66,13 @@ impl LineSine {
     /// Position, velocity and acceleration at `t`.
     #[inline]
     pub fn at(&self, t: f64) -> PointReference {
+        if self.amplitude == Vec2::zeros() {
+            return PointReference {
+                position: self.origin + self.velocity * t,
+                velocity: self.velocity,
+                acceleration: Vec2::zeros(),
+            };
+        }
         let (s, c) = (self.omega * t + self.phase).sin_cos();
         let w = self.omega;
         PointReference {

@@ -19,8 +19,8 @@ use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
 use super::impedance::{hybrid_impedance, ImpedanceGains, PointReference};
 use super::operational_space::OperationalSpace;
 use crate::error::{Error, Result};
-use crate::math::{Jac2x4, Mat2, Nu, Vec2, Q};
-use crate::model::{reduced_terms, WmmParams};
+use crate::math::{Chol4, Jac2x4, Mat2, Nu, Vec2, Q};
+use crate::model::{reduced_terms, ReducedTerms, WmmParams};
 
 /// Gains and options of one agent's controller. Defaults: `docs/parameters.md`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -174,14 +174,24 @@ impl AgentController {
 
     /// One control period: sensors and command in, torques out. Errors only on a non-finite state.
     pub fn control(&mut self, s: &Sensors, c: &AgentCommand) -> Result<ControlOutput> {
+        let t = reduced_terms(&self.model, &s.q, &s.nu);
+        self.control_with_terms(s, &t, c)
+    }
+
+    /// [`control`](Self::control) with the controller model's terms at the sensed state already
+    /// computed (`reduced_terms(self.model(), q, nu)`).
+    pub fn control_with_terms(
+        &mut self,
+        s: &Sensors,
+        t: &ReducedTerms,
+        c: &AgentCommand,
+    ) -> Result<ControlOutput> {
         let f_meas = match self.filtered_force {
             None => s.wrist_force,
             Some(f) => f + (s.wrist_force - f) * self.filter_alpha,
         };
         self.filtered_force = Some(f_meas);
-
-        let t = reduced_terms(&self.model, &s.q, &s.nu);
-        let chol = t.mass.cholesky().ok_or_else(|| Error::NonFinite {
+        let chol = Chol4::new(&t.mass).ok_or_else(|| Error::NonFinite {
             quantity: "agent state (q, nu)".into(),
         })?;
         let g = &self.gains;
@@ -225,7 +235,7 @@ impl AgentController {
                 let rows = t.mass * acc + t.bias + ext;
                 let tau0 = Nu::new(rows[0], rows[1], 0.0, 0.0);
                 let cond_a = {
-                    let c_a = ja * chol.solve(&ja.transpose());
+                    let c_a = ja * chol.solve_mat(&ja.transpose());
                     super::operational_space::damped_inverse(&c_a, thr).1
                 };
                 (tau1 + nproj.transpose() * tau0, cond_a)

@@ -4,10 +4,10 @@
 //! another agent's state.
 
 use super::agent::{AgentCommand, AgentController, ControlOutput};
-use super::payload::{distribute, resultant_wrench, PayloadGains, PayloadReference, PoseReference};
+use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
-use crate::math::{perp, rotate, Vec2, Vec3};
-use crate::model::{end_effector, null_space_basis};
+use crate::math::{perp, Rot2, Vec2, Vec3};
+use crate::model::{reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
 use crate::plant::AgentSensors;
 use crate::reference::LineSine;
@@ -53,15 +53,24 @@ impl CooperativeAgent {
     /// The payload pose and twist from this agent's own sensors: its end-effector and the
     /// passive grasp joint, with the known grasp point.
     pub fn estimate_payload(&self, s: &AgentSensors) -> (Vec3, Vec3) {
-        let p = self.low_level.model();
-        let ee = end_effector(p, &s.own.q, &s.own.nu);
-        let qd = null_space_basis(p, &s.own.q) * s.own.nu;
-        let psi = s.own.q[2] + s.own.q[5] + s.own.q[6] + s.grasp_angle;
-        let psid = qd[2] + s.own.nu[2] + s.own.nu[3] + s.grasp_rate;
-        let r = rotate(psi, self.plan.linkage.grasps()[self.index]);
-        let pos = ee.position - r;
-        let vel = ee.jacobian * s.own.nu - perp(r) * psid;
-        (Vec3::new(pos.x, pos.y, psi), Vec3::new(vel.x, vel.y, psid))
+        let t = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
+        let (pose, twist, _) = self.estimate_from_terms(s, &t);
+        (pose, twist)
+    }
+
+    fn estimate_from_terms(&self, s: &AgentSensors, t: &ReducedTerms) -> (Vec3, Vec3, Rot2) {
+        let q = &s.own.q;
+        let psi = q[2] + q[5] + q[6] + s.grasp_angle;
+        let psid = t.qdot[2] + s.own.nu[2] + s.own.nu[3] + s.grasp_rate;
+        let rot = Rot2::new(psi);
+        let r = rot.apply(self.plan.linkage.grasps()[self.index]);
+        let pos = t.ee.position - r;
+        let vel = t.ee.jacobian * s.own.nu - perp(r) * psid;
+        (
+            Vec3::new(pos.x, pos.y, psi),
+            Vec3::new(vel.x, vel.y, psid),
+            rot,
+        )
     }
 
     /// This agent's command at time `t` given its payload estimate.
@@ -72,15 +81,22 @@ impl CooperativeAgent {
         twist: &Vec3,
         t: f64,
     ) -> (AgentCommand, Vec3) {
+        self.command_rotated(reference, pose, twist, &Rot2::new(pose.z), t)
+    }
+
+    fn command_rotated(
+        &self,
+        reference: &PoseReference,
+        pose: &Vec3,
+        twist: &Vec3,
+        rot: &Rot2,
+        t: f64,
+    ) -> (AgentCommand, Vec3) {
         let plan = &*self.plan;
         let wrench = resultant_wrench(&plan.payload_model, &plan.gains, reference, pose, twist);
-        let ee_force = distribute(
-            &plan.linkage,
-            self.index,
-            pose.z,
-            &wrench,
-            &plan.internal_desired,
-        );
+        let ee_force =
+            plan.linkage
+                .agent_share_rotated(self.index, rot, &wrench, &plan.internal_desired);
         let cmd = AgentCommand {
             ee: reference.point(plan.linkage.grasps()[self.index]),
             ee_force,
@@ -89,12 +105,16 @@ impl CooperativeAgent {
         (cmd, wrench)
     }
 
-    /// One control period.
+    /// One control period: estimate the payload, compute eq. (8) and this agent's share of eq. (6),
+    /// then the low-level law (eqs. 14-19). The model terms are computed once.
     pub fn control(&mut self, t: f64, s: &AgentSensors) -> Result<CooperativeOutput> {
         let reference = self.plan.reference.at(t);
-        let (pose, twist) = self.estimate_payload(s);
-        let (command, wrench) = self.command(&reference, &pose, &twist, t);
-        let control = self.low_level.control(&s.own, &command)?;
+        let terms = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
+        let (pose, twist, rot) = self.estimate_from_terms(s, &terms);
+        let (command, wrench) = self.command_rotated(&reference, &pose, &twist, &rot, t);
+        let control = self
+            .low_level
+            .control_with_terms(&s.own, &terms, &command)?;
         Ok(CooperativeOutput {
             control,
             payload_pose: pose,

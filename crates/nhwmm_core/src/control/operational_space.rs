@@ -8,9 +8,9 @@
 //! is then damped (see [`damped_inverse`]) so every output stays finite, and the condition
 //! number is reported.
 
-use crate::math::{sym2_eigen, Jac2x4, Mat2, Mat4, Mat4x2, Vec2};
-use nalgebra::Cholesky;
-use nalgebra::Const;
+use crate::math::{
+    inverse2, sym2_eigen, sym2_eigenvalues, Chol4, Jac2x4, Mat2, Mat4, Mat4x2, Vec2,
+};
 
 /// A damped inverse of a symmetric positive semi-definite 2 x 2 matrix `C`, with the condition
 /// number `c_max / c_min` of `C`.
@@ -20,7 +20,7 @@ use nalgebra::Const;
 /// `mu^2 = (eps c_max)^2 - c_min^2` (zero at the threshold, `eps c_max` at the singularity), so the
 /// inverse is continuous and bounded by `1 / (2 eps c_max)`.
 pub fn damped_inverse(c: &Mat2, threshold: f64) -> (Mat2, f64) {
-    let (c_max, c_min, v) = sym2_eigen(c);
+    let (c_max, c_min) = sym2_eigenvalues(c);
     if !(c_max > 0.0) {
         return (Mat2::zeros(), f64::INFINITY);
     }
@@ -31,11 +31,13 @@ pub fn damped_inverse(c: &Mat2, threshold: f64) -> (Mat2, f64) {
         f64::INFINITY
     };
     let floor = threshold * c_max;
-    let mu2 = if c_min >= floor {
-        0.0
-    } else {
-        floor * floor - c_min * c_min
-    };
+    if c_min >= floor {
+        if let Some(inv) = inverse2(c) {
+            return (inv, condition);
+        }
+    }
+    let mu2 = (floor * floor - c_min * c_min).max(0.0);
+    let (_, _, v) = sym2_eigen(c);
     let inv = |x: f64| x / (x * x + mu2);
     let w = Vec2::new(-v.y, v.x);
     (
@@ -59,8 +61,8 @@ pub struct OperationalSpace {
 
 impl OperationalSpace {
     /// The task `J` for the factorized reduced mass matrix `M~ = L L^T`.
-    pub fn new(chol: &Cholesky<f64, Const<4>>, j: &Jac2x4, threshold: f64) -> Self {
-        let minv_jt = chol.solve(&j.transpose());
+    pub fn new(chol: &Chol4, j: &Jac2x4, threshold: f64) -> Self {
+        let minv_jt = chol.solve_mat(&j.transpose());
         let (lambda, condition) = damped_inverse(&(j * minv_jt), threshold);
         OperationalSpace {
             minv_jt,

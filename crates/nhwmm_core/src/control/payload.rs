@@ -10,7 +10,7 @@
 
 use super::impedance::PointReference;
 use crate::error::{Error, Result};
-use crate::math::{perp, rotate, Vec2, Vec3};
+use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::payload::{PayloadInertia, VirtualLinkage};
 use crate::reference::LineSine;
 
@@ -96,7 +96,13 @@ impl PayloadReference {
 impl PoseReference {
     /// The path of the body point `rho` (body frame): the grasp point's desired path.
     pub fn point(&self, rho: Vec2) -> PointReference {
-        let r = rotate(self.pose.z, rho);
+        self.point_rotated(rho, &Rot2::new(self.pose.z))
+    }
+
+    /// [`point`](Self::point) with the rotation of the reference heading given.
+    #[inline]
+    pub fn point_rotated(&self, rho: Vec2, rot: &Rot2) -> PointReference {
+        let r = rot.apply(rho);
         let w = self.twist.z;
         PointReference {
             position: Vec2::new(self.pose.x, self.pose.y) + r,

@@ -29,6 +29,8 @@ pub struct ReducedTerms {
     pub ee: PointKinematics,
     /// The look-ahead point P_a: position, `[Phi 0]` (2 x 4), `Phidot z_a`.
     pub lookahead: PointKinematics,
+    /// `qdot = S(q) nu`.
+    pub qdot: Q,
 }
 
 #[inline]
@@ -105,6 +107,7 @@ pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
         bias,
         ee: link2_point(p, &b, &a, &sh, p.link2_length),
         lookahead: b.base_point(d, p.lookahead, 0.0),
+        qdot: b.qdot(d, nu),
     }
 }
 

@@ -75,6 +75,13 @@ impl BaseFrame {
         Jac2x4::from_columns(&[w, -w, g1, g2])
     }
 
+    /// `qdot = S(q) nu`: the CM moves with `v h + d omega n`.
+    #[inline]
+    pub fn qdot(&self, d: f64, nu: &Nu) -> Q {
+        let pd = self.h * self.v + self.n * (d * self.omega);
+        Q::from_column_slice(&[pd.x, pd.y, self.omega, nu[0], nu[1], nu[2], nu[3]])
+    }
+
     /// A point fixed on the base at base-frame coordinates `(px, py)` from the CM; `d` = cm_offset.
     #[inline]
     pub fn base_point(&self, d: f64, px: f64, py: f64) -> PointKinematics {

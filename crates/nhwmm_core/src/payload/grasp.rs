@@ -16,7 +16,7 @@
 //! agent.
 
 use crate::error::{Error, Result};
-use crate::math::{cross2, perp, rotate, Mat2, Mat3, Mat3x2, Vec2, Vec3};
+use crate::math::{cross2, perp, rotate, Mat2, Mat3, Mat3x2, Rot2, Vec2, Vec3};
 use nalgebra::DMatrix;
 
 /// A member of the virtual truss between grasp points `a < b`.
@@ -165,13 +165,25 @@ impl VirtualLinkage {
     /// payload at heading `psi`, a world-frame wrench `F_o` and member tensions `internal` (N).
     /// Costs O(1): only the members incident to agent i are read.
     pub fn agent_share(&self, i: usize, psi: f64, wrench: &Vec3, internal: &[f64]) -> Vec2 {
-        let f_body = rotate(-psi, Vec2::new(wrench.x, wrench.y));
+        self.agent_share_rotated(i, &Rot2::new(psi), wrench, internal)
+    }
+
+    /// [`agent_share`](Self::agent_share) with the payload's rotation given.
+    #[inline]
+    pub fn agent_share_rotated(
+        &self,
+        i: usize,
+        rot: &Rot2,
+        wrench: &Vec3,
+        internal: &[f64],
+    ) -> Vec2 {
+        let f_body = rot.apply_inverse(Vec2::new(wrench.x, wrench.y));
         let w_body = Vec3::new(f_body.x, f_body.y, wrench.z);
         let mut share = self.resultant_share[i] * w_body;
         for &(m, sign) in &self.incident[i] {
             share += self.members[m].direction * (sign * internal[m]);
         }
-        rotate(psi, share)
+        rot.apply(share)
     }
 
     /// The resultant wrench `F_o = W F` (eq. 3), world frame, of world-frame grasp forces.

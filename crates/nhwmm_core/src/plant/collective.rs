@@ -17,7 +17,7 @@
 
 use crate::control::Sensors;
 use crate::error::{Error, Result};
-use crate::math::{perp, rotate, Mat2, Mat3, Mat4x2, Nu, Vec2, Vec3, Q};
+use crate::math::{inverse2, perp, rotate, Chol4, Mat2, Mat3, Mat4x2, Nu, Vec2, Vec3, Q};
 use crate::model::{kinematics::wrap_angle, null_space_basis, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 
@@ -201,13 +201,13 @@ impl Collective {
         for (i, p) in self.agents.iter().enumerate() {
             let (q, nu) = (agent_q(x, i), agent_nu(x, i));
             let t = reduced_terms(p, &q, &nu);
-            let chol = t.mass.cholesky().ok_or(Error::NonFinite {
+            let chol = Chol4::new(&t.mass).ok_or(Error::NonFinite {
                 quantity: format!("state of agent {i}"),
             })?;
             let j = &t.ee.jacobian;
             let nudot_free = chol.solve(&(tau[i] - t.bias));
-            let minv_jt = chol.solve(&j.transpose());
-            let lambda = (j * minv_jt).try_inverse().ok_or_else(|| Error::Singular {
+            let minv_jt = chol.solve_mat(&j.transpose());
+            let lambda = inverse2(&(j * minv_jt)).ok_or_else(|| Error::Singular {
                 what: format!("J M~^-1 J^T of agent {i}"),
             })?;
             let r = rotate(pose.z, self.grasps[i]);
@@ -230,8 +230,7 @@ impl Collective {
                 r,
             };
             let o = PAYLOAD_STATE + AGENT_STATE * i;
-            let qd = null_space_basis(p, &q) * nu;
-            xdot[o..o + 7].copy_from_slice(qd.as_slice());
+            xdot[o..o + 7].copy_from_slice(t.qdot.as_slice());
         }
         let acc = solve3(&k, &rhs).ok_or(Error::Singular {
             what: "payload system M_o + sum W Lambda W^T".into(),

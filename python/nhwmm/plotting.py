@@ -1,0 +1,336 @@
+"""Figures of a run, after the paper's "Simulation results" (Figures 7-10).
+
+Every function draws into the axes it is given (``ax`` for one panel, ``axes`` for several) or
+into a new figure (``fig``, or a new pyplot figure), and returns ``(fig, axes)``. Nothing here
+needs a display: the functions work under the Agg backend. Robots are numbered from 1 in titles
+and legends, as in the paper: agent index ``i`` is "robot i+1".
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Literal
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from .results import Result
+
+__all__ = [
+    "plot_payload",
+    "plot_agent",
+    "plot_single",
+    "plot_internal_force",
+    "plot_errors_case2",
+    "save_paper_figures",
+    "save_overview_figures",
+]
+
+#: At most this many internal-force members get a legend entry.
+LEGEND_CAP = 6
+
+_PANEL_SIZE = (5.0, 4.0)
+
+
+def plot_payload(
+    result: Result, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """Figure 7 / 9: the payload's motion.
+
+    (a) desired and actual payload path in the plane; (b) x and y tracking error
+    (desired minus actual) against time.
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective.
+    fig : Figure, optional
+        Figure to draw the two panels in.
+    axes : sequence of 2 Axes, optional
+        Axes to draw in (takes precedence over ``fig``).
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 2 Axes
+    """
+    fig, (a, b) = _panels(2, fig, axes)
+    pose, desired = result.payload_pose, result.payload_pose_desired
+    a.plot(desired[:, 0], desired[:, 1], "k--", label="desired")
+    a.plot(pose[:, 0], pose[:, 1], "C0", label="actual")
+    a.plot(pose[:1, 0], pose[:1, 1], "C0o", ms=4, label="start")
+    _plane(a, "(a) payload path")
+    a.legend(loc="best")
+    err = result.payload_error_xy()
+    b.plot(result.t, err[:, 0], "C0", label="x error")
+    b.plot(result.t, err[:, 1], "C1", label="y error")
+    _time(b, "(b) payload tracking error", "error (m)")
+    b.legend(loc="best")
+    return fig, [a, b]
+
+
+def plot_agent(
+    result: Result, i: int = 0, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """Figure 8(a) / 8(b): one robot's base (look-ahead point P_a) and end-effector tracking.
+
+    (a) desired and actual base and end-effector paths in the plane; (b) the Euclidean base and
+    end-effector errors against time.
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective, or a single-WMM run (then ``i = 0``).
+    i : int, default 0
+        Agent index.
+    fig : Figure, optional
+        Figure to draw the two panels in.
+    axes : sequence of 2 Axes, optional
+        Axes to draw in (takes precedence over ``fig``).
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 2 Axes
+    """
+    label = f"robot {i + 1}" if result.is_collective else "single NH-WMM"
+    fig, (a, b) = _panels(2, fig, axes)
+    ee, ee_d = result.agent_signal("ee", i), result.agent_signal("ee_desired", i)
+    base, base_d = result.agent_signal("base", i), result.agent_signal("base_desired", i)
+    a.plot(ee_d[:, 0], ee_d[:, 1], "k--", label="end-effector desired")
+    a.plot(ee[:, 0], ee[:, 1], "C0", label="end-effector actual")
+    a.plot(base_d[:, 0], base_d[:, 1], "k:", label="base desired")
+    a.plot(base[:, 0], base[:, 1], "C1", label="base actual")
+    _plane(a, f"(a) {label}: base and end-effector paths")
+    a.legend(loc="best", fontsize="small")
+    b.plot(result.t, result.ee_error(i), "C0", label="end-effector")
+    b.plot(result.t, result.base_error(i), "C1", label="base")
+    _time(b, f"(b) {label}: tracking error", "|error| (m)")
+    b.legend(loc="best")
+    return fig, [a, b]
+
+
+def plot_single(
+    result: Result, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """Figure 8(a) for one WMM alone (:func:`nhwmm.simulate_single`).
+
+    Parameters
+    ----------
+    result : Result
+        A single-WMM run.
+    fig : Figure, optional
+    axes : sequence of 2 Axes, optional
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 2 Axes
+
+    Raises
+    ------
+    TypeError
+        ``result`` is a run of the collective (use :func:`plot_agent`).
+    """
+    if result.is_collective:
+        raise TypeError("plot_single needs a single-WMM run; use plot_agent(result, i)")
+    return plot_agent(result, 0, fig=fig, axes=axes)
+
+
+def plot_internal_force(
+    result: Result, ax: Axes | None = None, legend_cap: int = LEGEND_CAP
+) -> tuple[Figure, Axes]:
+    """Figure 8(c) / 10(c): the internal forces (virtual-linkage member tensions) and their set
+    points against time.
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective.
+    ax : Axes, optional
+        Axes to draw in; default: a new figure.
+    legend_cap : int, default 6
+        At most this many members are named in the legend (all are drawn).
+
+    Returns
+    -------
+    fig : Figure
+    ax : Axes
+    """
+    fig, (ax,) = _panels(1, None, None if ax is None else [ax])
+    members = np.asarray(result.meta["members"]).reshape(-1, 2)
+    force, desired = result.internal_force, result.internal_force_desired
+    for k, (a, b) in enumerate(members):
+        color = f"C{k % 10}"
+        named = k < legend_cap
+        ax.plot(result.t, force[:, k], color=color,
+                label=f"member {a + 1}-{b + 1}" if named else None)
+        ax.plot(result.t, desired[:, k], "--", color=color, lw=1,
+                label="set point" if k == 0 else None)
+    title = "internal force" if len(members) == 1 else "internal forces"
+    _time(ax, f"(c) {title}", "tension (N)  (< 0: squeeze)")
+    legend_title = f"first {legend_cap} of {len(members)}" if len(members) > legend_cap else None
+    ax.legend(loc="best", fontsize="small", title=legend_title)
+    return fig, ax
+
+
+def plot_errors_case2(
+    result: Result, i: int = 0, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """Figure 10: (a) base tracking error of robot ``i+1``, (b) its end-effector tracking error
+    (x and y, desired minus actual), (c) the internal force(s).
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective.
+    i : int, default 0
+        Agent index.
+    fig : Figure, optional
+        Figure to draw the three panels in.
+    axes : sequence of 3 Axes, optional
+        Axes to draw in (takes precedence over ``fig``).
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 3 Axes
+    """
+    fig, (a, b, c) = _panels(3, fig, axes)
+    for ax, err, what, tag in (
+        (a, result.base_error_xy(i), "base", "a"),
+        (b, result.ee_error_xy(i), "end-effector", "b"),
+    ):
+        ax.plot(result.t, err[:, 0], "C0", label="x error")
+        ax.plot(result.t, err[:, 1], "C1", label="y error")
+        _time(ax, f"({tag}) robot {i + 1}: {what} tracking error", "error (m)")
+        ax.legend(loc="best")
+    plot_internal_force(result, ax=c)
+    return fig, [a, b, c]
+
+
+def save_paper_figures(
+    result: Result,
+    out_dir: str | os.PathLike[str],
+    case: Literal["case1", "case2"] = "case1",
+    dpi: int = 120,
+) -> list[Path]:
+    """Writes the paper's figures of one case study as PNG files.
+
+    ``case="case1"``: ``fig7_payload.png`` (Figure 7), ``fig8a_robot1.png``,
+    ``fig8b_robot2.png``, ``fig8c_internal_force.png`` (Figure 8).
+    ``case="case2"``: ``fig9_payload.png`` (Figure 9), ``fig10_errors.png`` (Figure 10, robot 1)
+    and ``fig10_errors_robot2.png`` (the same for robot 2).
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective (at least two agents, so any N works).
+    out_dir : str or os.PathLike
+        Created if missing.
+    case : {"case1", "case2"}
+    dpi : int, default 120
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    if case == "case1":
+        figures = [
+            ("fig7_payload.png", lambda: plot_payload(result)),
+            ("fig8a_robot1.png", lambda: plot_agent(result, 0)),
+            ("fig8b_robot2.png", lambda: plot_agent(result, 1)),
+            ("fig8c_internal_force.png", lambda: plot_internal_force(result)),
+        ]
+    elif case == "case2":
+        figures = [
+            ("fig9_payload.png", lambda: plot_payload(result)),
+            ("fig10_errors.png", lambda: plot_errors_case2(result, 0)),
+            ("fig10_errors_robot2.png", lambda: plot_errors_case2(result, 1)),
+        ]
+    else:
+        raise ValueError(f"unknown case `{case}`; known: case1, case2")
+    return _save_all(figures, out_dir, dpi, result.name)
+
+
+def save_overview_figures(
+    result: Result, out_dir: str | os.PathLike[str], agent: int = 0, dpi: int = 120
+) -> list[Path]:
+    """Writes ``payload.png`` (:func:`plot_payload`), ``agent<i>.png`` (:func:`plot_agent`) and
+    ``internal_force.png`` (:func:`plot_internal_force`) for any run of the collective.
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective.
+    out_dir : str or os.PathLike
+        Created if missing.
+    agent : int, default 0
+        The agent of ``agent<i>.png``.
+    dpi : int, default 120
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    figures = [
+        ("payload.png", lambda: plot_payload(result)),
+        (f"agent{agent}.png", lambda: plot_agent(result, agent)),
+        ("internal_force.png", lambda: plot_internal_force(result)),
+    ]
+    return _save_all(figures, out_dir, dpi, result.name)
+
+
+def _save_all(
+    figures: Sequence[tuple[str, Callable[[], tuple[Figure, object]]]],
+    out_dir: str | os.PathLike[str],
+    dpi: int,
+    title: str,
+) -> list[Path]:
+    """Draws each ``(file name, draw function)``, titles it, saves it into ``out_dir`` and
+    closes it."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, draw in figures:
+        fig, _ = draw()
+        if title:
+            fig.suptitle(title)
+        path = out / name
+        fig.savefig(path, dpi=dpi)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def _panels(n: int, fig: Figure | None, axes: Sequence[Axes] | None) -> tuple[Figure, list[Axes]]:
+    """``n`` axes: the given ones, or new ones side by side in ``fig`` or a new figure."""
+    if axes is not None:
+        axes = list(np.ravel(np.asarray(axes, dtype=object)))
+        if len(axes) != n:
+            raise ValueError(f"expected {n} axes, got {len(axes)}")
+        return axes[0].figure, axes
+    if fig is None:
+        fig = plt.figure(figsize=(_PANEL_SIZE[0] * n, _PANEL_SIZE[1]), layout="constrained")
+    return fig, list(fig.subplots(1, n, squeeze=False)[0])
+
+
+def _plane(ax: Axes, title: str) -> None:
+    ax.set_title(title)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+
+
+def _time(ax: Axes, title: str, ylabel: str) -> None:
+    ax.set_title(title)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
