@@ -60,8 +60,8 @@ def plot_payload(
     """
     fig, (a, b) = _panels(2, fig, axes)
     pose, desired = result.payload_pose, result.payload_pose_desired
-    a.plot(desired[:, 0], desired[:, 1], "k--", label="desired")
     a.plot(pose[:, 0], pose[:, 1], "C0", label="actual")
+    a.plot(desired[:, 0], desired[:, 1], "k--", label="desired")
     a.plot(pose[:1, 0], pose[:1, 1], "C0o", ms=4, label="start")
     _plane(a, "(a) payload path")
     a.legend(loc="best")
@@ -101,10 +101,10 @@ def plot_agent(
     fig, (a, b) = _panels(2, fig, axes)
     ee, ee_d = result.agent_signal("ee", i), result.agent_signal("ee_desired", i)
     base, base_d = result.agent_signal("base", i), result.agent_signal("base_desired", i)
-    a.plot(ee_d[:, 0], ee_d[:, 1], "k--", label="end-effector desired")
     a.plot(ee[:, 0], ee[:, 1], "C0", label="end-effector actual")
-    a.plot(base_d[:, 0], base_d[:, 1], "k:", label="base desired")
+    a.plot(ee_d[:, 0], ee_d[:, 1], "k--", label="end-effector desired")
     a.plot(base[:, 0], base[:, 1], "C1", label="base actual")
+    a.plot(base_d[:, 0], base_d[:, 1], "k:", label="base desired")
     _plane(a, f"(a) {label}: base and end-effector paths")
     a.legend(loc="best", fontsize="small")
     b.plot(result.t, result.ee_error(i), "C0", label="end-effector")

@@ -201,7 +201,7 @@ impl Collective {
         for (i, p) in self.agents.iter().enumerate() {
             let (q, nu) = (agent_q(x, i), agent_nu(x, i));
             let t = reduced_terms(p, &q, &nu);
-            let chol = Chol4::new(&t.mass).ok_or(Error::NonFinite {
+            let chol = Chol4::new(&t.mass).ok_or_else(|| Error::NonFinite {
                 quantity: format!("state of agent {i}"),
             })?;
             let j = &t.ee.jacobian;
@@ -232,7 +232,7 @@ impl Collective {
             let o = PAYLOAD_STATE + AGENT_STATE * i;
             xdot[o..o + 7].copy_from_slice(t.qdot.as_slice());
         }
-        let acc = solve3(&k, &rhs).ok_or(Error::Singular {
+        let acc = solve3(&k, &rhs).ok_or_else(|| Error::Singular {
             what: "payload system M_o + sum W Lambda W^T".into(),
         })?;
         ws.payload_acceleration = acc;

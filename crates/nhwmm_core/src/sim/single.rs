@@ -163,10 +163,11 @@ pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
         let res = rk.step(&mut x, t, s.dt, |_, st, xd| {
             let q = Q::from_column_slice(&st[..7]);
             let nu = Nu::from_column_slice(&st[7..]);
-            let nud =
-                forward_dynamics(&p, &q, &nu, &tau, &Vec2::zeros()).ok_or(Error::NonFinite {
+            let nud = forward_dynamics(&p, &q, &nu, &tau, &Vec2::zeros()).ok_or_else(|| {
+                Error::NonFinite {
                     quantity: "agent state".into(),
-                })?;
+                }
+            })?;
             xd[..7].copy_from_slice((null_space_basis(&p, &q) * nu).as_slice());
             xd[7..].copy_from_slice(nud.as_slice());
             Ok(())

@@ -1,0 +1,76 @@
+//! The stepping loop allocates nothing after setup: a counting global allocator shows the number
+//! of allocations of a run does not grow with its number of steps, recorded or not.
+
+use nhwmm_core::scenario::Scenario;
+use nhwmm_core::sim::Simulation;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    // per thread: the test harness runs tests on parallel threads
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_of<F: FnOnce()>(f: F) -> usize {
+    let before = ALLOCATIONS.with(|c| c.get());
+    f();
+    ALLOCATIONS.with(|c| c.get()) - before
+}
+
+#[test]
+fn stepping_allocates_nothing() {
+    let mut sim = Simulation::new(Scenario::formation(6).unwrap().build().unwrap()).unwrap();
+    sim.step().unwrap(); // first period sizes the per-agent output buffer
+    let n = allocations_of(|| {
+        for _ in 0..2000 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+}
+
+#[test]
+fn recorded_runs_allocate_the_same_for_any_length() {
+    let run = |duration: f64, every: usize| {
+        let mut s = Scenario::paper_case1();
+        s.duration = duration;
+        s.record_every = every;
+        let setup = s.build().unwrap();
+        let sim = Simulation::new(setup).unwrap();
+        allocations_of(move || {
+            let o = sim.run();
+            assert!(o.error.is_none());
+        })
+    };
+    for every in [1, 7] {
+        let short = run(0.02, every);
+        let long = run(2.0, every);
+        assert_eq!(
+            short, long,
+            "record_every {every}: {short} allocations for 20 steps, {long} for 2000"
+        );
+    }
+}

@@ -1,0 +1,176 @@
+"""Type stubs of ``nhwmm._core``, the Rust core of nhwmm (PyO3).
+
+Conventions: SI units; ``q = [x, y, phi, theta_R, theta_L, theta_1, theta_2]`` with ``(x, y)`` the
+base centre of mass; ``nu = [thetadot_R, thetadot_L, thetadot_1, thetadot_2]`` (``qdot = S nu``);
+arrays are float64. Errors are the classes of :mod:`nhwmm.errors`.
+
+Scenario dict schema (every key optional; absent keys take the defaults of the preset named by
+``preset``, ``"case1"`` when absent)::
+
+    preset: "case1" | "case2" | "formation"
+    name: str
+    dt, duration, divergence_limit: float
+    record_every: int
+    payload: {mass, inertia, estimated_mass, estimated_inertia: float,
+              initial_offset: [dx, dy, dpsi]}
+    reference: {origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
+                omega, phase, heading, heading_rate: float}
+    control: {payload_kp, payload_kv: [3] | float, ee_kp, ee_kv, ee_kf, base_kp, base_kv: float,
+              null_space: "prioritized" | "paper", force_filter_time, singularity_threshold: float,
+              internal_force: float | list of 2N-3 floats}
+    closure: {alpha, beta: float}
+    agents: [{grasp, base_start, base_velocity, initial_base_offset: [x, y],
+              initial_heading: float, elbow: 1 | -1,
+              params: {WmmParams field: float}, model: {WmmParams field: float}}]
+"""
+
+from typing import Any, TypedDict
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__version__: str
+
+_F64 = NDArray[np.float64]
+
+class GraspDescription(TypedDict):
+    """The virtual-linkage grasp description of N grasp points, M = 2N - 3 members."""
+
+    G: _F64
+    """(2N, 2N): grasp forces to ``[resultant force, moment; internal forces]`` (eq. 4)."""
+    G_inv: _F64
+    """(2N, 2N): its inverse (eq. 7)."""
+    W: _F64
+    """(3, 2N): grasp forces to the payload wrench (eq. 3)."""
+    E: _F64
+    """(2N, M): member tensions to grasp forces (member directions)."""
+    members: NDArray[np.int64]
+    """(M, 2): the agent index pair of each member."""
+
+class RunOutput(TypedDict, total=False):
+    """What the simulate functions return (``error`` only for diverged runs of simulate_many)."""
+
+    signals: dict[str, _F64]
+    meta: dict[str, Any]
+    error: dict[str, Any]
+
+def preset(name: str, n_agents: int = 2) -> dict[str, Any]:
+    """A fully resolved preset scenario: ``"case1"``, ``"case2"`` (two agents) or
+    ``"formation"`` (``n_agents`` around a disc payload)."""
+
+def resolve_scenario(config: dict[str, Any]) -> dict[str, Any]:
+    """The fully resolved scenario dict of a (partial) one.
+
+    Raises ConfigError (unknown key, wrong type; the message names the key), ScenarioError
+    (N < 2, coincident grasps, unreachable grasps), ParameterError (non-physical values)."""
+
+def simulate(config: dict[str, Any]) -> RunOutput:
+    """Runs a scenario dict without the GIL.
+
+    ``signals`` (each ``(T, ...)``): t, payload_pose, payload_pose_desired, payload_twist (T, 3);
+    payload_pose_estimate (T, N, 3); q (T, N, 7); nu, tau (T, N, 4); ee, ee_desired, shoulder,
+    elbow, base, base_desired, grasp_force, grasp_force_desired, wrist_force (T, N, 2);
+    internal_force, internal_force_desired (T, M); closure_residual, ee_condition,
+    base_condition (T, N); kinetic_energy (T,).
+    ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), dt, steps,
+    record_every, scenario (the resolved dict), agent_params (N dicts of WmmParams fields).
+
+    Raises DivergenceError(message, time, step, quantity, agent, result) with ``result`` the same
+    dict holding everything recorded before the divergence."""
+
+def simulate_many(configs: list[dict[str, Any]], threads: int | None = None) -> list[RunOutput]:
+    """Runs scenario dicts in parallel; a diverged run's dict has ``error``: {message, time,
+    step, quantity, agent} instead of raising."""
+
+def simulate_single(config: dict[str, Any] | None = None) -> RunOutput:
+    """One WMM without payload. Keys: params, model (WmmParams overrides), control (ee_kp,
+    ee_kv, ee_kf, base_kp, base_kv, null_space, force_filter_time, singularity_threshold),
+    ee_reference, base_reference ({origin, velocity, amplitude, omega, phase}),
+    initial_ee_offset, initial_base_offset, initial_heading, elbow, dt, duration, record_every.
+
+    Signals: t, kinetic_energy, ee_condition, base_condition (T,); q (T, 7); nu, tau (T, 4);
+    ee, ee_desired, base, base_desired (T, 2)."""
+
+def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> GraspDescription:
+    """The virtual-linkage grasp description of grasp points ``grasps`` (N, 2) (payload frame)
+    at payload heading ``psi``."""
+
+def internal_forces(grasps: ArrayLike, psi: float, forces: ArrayLike) -> _F64:
+    """Internal forces (M,) (member tensions, eq. 4) of grasp forces ``forces`` (N, 2)."""
+
+class WmmParams:
+    """Physical parameters of one NH-WMM (SI units). Keyword arguments override the defaults
+    (the paper's Table 1)."""
+
+    base_mass: float
+    base_inertia: float
+    cm_offset: float
+    wheel_radius: float
+    half_track: float
+    wheel_mass: float
+    wheel_spin_inertia: float
+    wheel_diam_inertia: float
+    mount_offset: float
+    lookahead: float
+    link1_length: float
+    link1_mass: float
+    link1_inertia: float
+    link1_com: float
+    link2_length: float
+    link2_mass: float
+    link2_inertia: float
+    link2_com: float
+
+    def __init__(self, **kwargs: float) -> None: ...
+    def replace(self, **kwargs: float) -> WmmParams:
+        """A copy with some fields changed."""
+    def to_dict(self) -> dict[str, float]:
+        """The fields as a dict."""
+    @staticmethod
+    def field_names() -> list[str]:
+        """The field names, in order."""
+    def __eq__(self, other: object) -> bool: ...
+
+class Wmm:
+    """One NH-WMM's model: M, V, A, S, reduced dynamics, task kinematics."""
+
+    def __init__(self, params: WmmParams | None = None) -> None: ...
+    @property
+    def params(self) -> WmmParams:
+        """The parameters."""
+    def mass_matrix(self, q: ArrayLike) -> _F64:
+        """M(q) of eq. (11), (7, 7)."""
+    def bias_forces(self, q: ArrayLike, qdot: ArrayLike) -> _F64:
+        """V(q, qdot) of eq. (11), (7,): Coriolis and centrifugal forces."""
+    def pfaffian(self, q: ArrayLike) -> _F64:
+        """A(q) of eq. (10), (3, 7)."""
+    def null_space_basis(self, q: ArrayLike) -> _F64:
+        """S(q), (7, 4): ``qdot = S nu``, ``A S = 0``."""
+    def null_space_basis_dot(self, q: ArrayLike, nu: ArrayLike) -> _F64:
+        """Sdot(q, nu), (7, 4)."""
+    def reduced_mass_matrix(self, q: ArrayLike) -> _F64:
+        """M~ = S^T M S, (4, 4)."""
+    def reduced_bias(self, q: ArrayLike, nu: ArrayLike) -> _F64:
+        """h~ = S^T (M Sdot nu + V), (4,)."""
+    def ee_position(self, q: ArrayLike) -> _F64:
+        """End-effector position, (2,)."""
+    def ee_jacobian(self, q: ArrayLike) -> _F64:
+        """J, (2, 4): d(ee)/dt = J nu."""
+    def ee_jacobian_dot_nu(self, q: ArrayLike, nu: ArrayLike) -> _F64:
+        """Jdot nu, (2,)."""
+    def lookahead_position(self, q: ArrayLike) -> _F64:
+        """Position of the look-ahead point P_a, (2,)."""
+    def lookahead_jacobian(self, q: ArrayLike) -> _F64:
+        """Phi of eq. (17), (2, 2): wheel rates to P_a velocity."""
+    def kinetic_energy(self, q: ArrayLike, nu: ArrayLike) -> float:
+        """Kinetic energy 1/2 nu^T M~ nu, J."""
+    def forward_dynamics(
+        self, q: ArrayLike, nu: ArrayLike, tau: ArrayLike, f_ee: ArrayLike | None = None
+    ) -> _F64:
+        """nudot (4,) for motor torques ``tau`` (4,) and a planar force ``f_ee`` (2,) at the
+        end-effector."""
+    def arm_inverse_kinematics(
+        self, base: ArrayLike, target: ArrayLike, elbow: float = 1.0
+    ) -> tuple[float, float]:
+        """Arm joint angles (theta_1, theta_2) putting the end-effector at ``target`` for a base
+        at ``(x, y, phi)``; ``elbow`` = +1 or -1 picks the branch."""
