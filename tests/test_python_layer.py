@@ -71,6 +71,8 @@ def _synthetic(n: int = 3, samples: int = 50) -> Result:
 # ---- scenarios ------------------------------------------------------------------------------
 
 def test_scenario_round_trip_and_properties():
+    for other in (nhwmm.paper_case2(), nhwmm.formation(5)):
+        assert Scenario.from_dict(other.to_dict()) == other
     s = nhwmm.paper_case1()
     assert Scenario.from_dict(s.to_dict()) == s
     assert (s.name, s.n_agents, s.dt, s.duration) == ("case1", 2, 1e-3, 20.0)

@@ -33,7 +33,7 @@ __version__: str
 
 _F64 = NDArray[np.float64]
 
-class GraspDescription(TypedDict):
+class _GraspDescription(TypedDict):  # stub-only type
     """The virtual-linkage grasp description of N grasp points, M = 2N - 3 members."""
 
     G: _F64
@@ -47,7 +47,7 @@ class GraspDescription(TypedDict):
     members: NDArray[np.int64]
     """(M, 2): the agent index pair of each member."""
 
-class RunOutput(TypedDict, total=False):
+class _RunOutput(TypedDict, total=False):  # stub-only type
     """What the simulate functions return (``error`` only for diverged runs of simulate_many)."""
 
     signals: dict[str, _F64]
@@ -64,7 +64,7 @@ def resolve_scenario(config: dict[str, Any]) -> dict[str, Any]:
     Raises ConfigError (unknown key, wrong type; the message names the key), ScenarioError
     (N < 2, coincident grasps, unreachable grasps), ParameterError (non-physical values)."""
 
-def simulate(config: dict[str, Any]) -> RunOutput:
+def simulate(config: dict[str, Any]) -> _RunOutput:
     """Runs a scenario dict without the GIL.
 
     ``signals`` (each ``(T, ...)``): t, payload_pose, payload_pose_desired, payload_twist (T, 3);
@@ -78,11 +78,11 @@ def simulate(config: dict[str, Any]) -> RunOutput:
     Raises DivergenceError(message, time, step, quantity, agent, result) with ``result`` the same
     dict holding everything recorded before the divergence."""
 
-def simulate_many(configs: list[dict[str, Any]], threads: int | None = None) -> list[RunOutput]:
+def simulate_many(configs: list[dict[str, Any]], threads: int | None = None) -> list[_RunOutput]:
     """Runs scenario dicts in parallel; a diverged run's dict has ``error``: {message, time,
     step, quantity, agent} instead of raising."""
 
-def simulate_single(config: dict[str, Any] | None = None) -> RunOutput:
+def simulate_single(config: dict[str, Any] | None = None) -> _RunOutput:
     """One WMM without payload. Keys: params, model (WmmParams overrides), control (ee_kp,
     ee_kv, ee_kf, base_kp, base_kv, null_space, force_filter_time, singularity_threshold),
     ee_reference, base_reference ({origin, velocity, amplitude, omega, phase}),
@@ -91,7 +91,7 @@ def simulate_single(config: dict[str, Any] | None = None) -> RunOutput:
     Signals: t, kinetic_energy, ee_condition, base_condition (T,); q (T, 7); nu, tau (T, 4);
     ee, ee_desired, base, base_desired (T, 2)."""
 
-def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> GraspDescription:
+def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> _GraspDescription:
     """The virtual-linkage grasp description of grasp points ``grasps`` (N, 2) (payload frame)
     at payload heading ``psi``."""
 

@@ -106,14 +106,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _single(args: argparse.Namespace) -> int:
-    config: dict[str, Any] = {}
-    if args.duration is not None:
-        config["duration"] = args.duration
-    if args.record_every is not None:
-        config["record_every"] = args.record_every
     out = args.out or Path("nhwmm-single")
     try:
-        result = simulate_single(**config)
+        result = simulate_single(**_overrides(args))
     except DivergenceError as e:
         print(f"nhwmm: {e}", file=sys.stderr)
         _write_single(e.result, out)
@@ -134,18 +129,20 @@ def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
         scenario = Scenario.from_preset("formation", args.agents)
     else:
         scenario = Scenario.from_toml(target)
-    changes: dict[str, Any] = {}
-    if args.duration is not None:
-        changes["duration"] = args.duration
-    if args.record_every is not None:
-        changes["record_every"] = args.record_every
+    changes = _overrides(args)
     return (scenario.replace(changes) if changes else scenario), case
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The scenario keys set on the command line (``--duration``, ``--record-every``)."""
+    given = {"duration": args.duration, "record_every": args.record_every}
+    return {k: v for k, v in given.items() if v is not None}
 
 
 def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> None:
     """Writes the figures, the animation, the result and its metrics; prints them."""
     out.mkdir(parents=True, exist_ok=True)
-    paths = []
+    paths: list[Path] = []
     if result.n_samples >= 2:
         if case is not None:
             paths += save_paper_figures(result, out, case=case)
@@ -155,14 +152,13 @@ def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> 
             paths.append(animate(result, out / "animation.gif"))
     else:
         print("nhwmm: fewer than two samples recorded; no figures", file=sys.stderr)
-    paths += _write_data(result, out)
-    _report(result, paths)
+    _write_data(result, out, paths)
 
 
 def _write_single(result: Result, out: Path) -> None:
     """Writes the single-WMM figure, the result and its metrics; prints them."""
     out.mkdir(parents=True, exist_ok=True)
-    paths = []
+    paths: list[Path] = []
     if result.n_samples >= 2:
         fig, _ = plot_single(result)
         paths.append(out / "single.png")
@@ -170,24 +166,23 @@ def _write_single(result: Result, out: Path) -> None:
         plt.close(fig)
     else:
         print("nhwmm: fewer than two samples recorded; no figure", file=sys.stderr)
-    paths += _write_data(result, out)
-    _report(result, paths)
+    _write_data(result, out, paths)
 
 
-def _write_data(result: Result, out: Path) -> list[Path]:
-    """Writes ``result.npz`` and ``metrics.json`` (with the error of a diverged run)."""
-    npz = result.save_npz(out / "result.npz")
-    metrics = out / "metrics.json"
-    data = result.metrics()
-    if result.error is not None:
-        data["error"] = result.error
-    metrics.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    return [npz, metrics]
+def _write_data(result: Result, out: Path, paths: list[Path]) -> None:
+    """Writes ``result.npz`` and ``metrics.json`` (with the error of a diverged run), then
+    prints the metrics and every file written (``paths`` and these two)."""
+    metrics = result.metrics()
+    paths.append(result.save_npz(out / "result.npz"))
+    paths.append(out / "metrics.json")
+    record = {**metrics, "error": result.error} if result.error is not None else metrics
+    paths[-1].write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    _report(metrics, paths)
 
 
-def _report(result: Result, paths: Sequence[Path]) -> None:
+def _report(metrics: dict[str, Any], paths: Sequence[Path]) -> None:
     """Prints the metrics as a two-column table, then the files written."""
-    rows = [(k, _fmt(v)) for k, v in result.metrics().items()]
+    rows = [(k, _fmt(v)) for k, v in metrics.items()]
     width = max(len(k) for k, _ in rows)
     for k, v in rows:
         print(f"{k:<{width}}  {v}")
