@@ -90,6 +90,10 @@ def _common_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=None, help="simulated time, s")
     p.add_argument("--record-every", type=int, default=None,
                    help="record every k-th step (default: the scenario's)")
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                   help="set a scenario key by its dotted path, e.g. control.null_space=paper or "
+                        "payload.estimated_mass=1.5 (repeatable; VALUE is read as JSON, else as "
+                        "a string)")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -108,7 +112,7 @@ def _run(args: argparse.Namespace) -> int:
 def _single(args: argparse.Namespace) -> int:
     out = args.out or Path("nhwmm-single")
     try:
-        result = simulate_single(**_overrides(args))
+        result = simulate_single(**_nested(_overrides(args)))
     except DivergenceError as e:
         print(f"nhwmm: {e}", file=sys.stderr)
         _write_single(e.result, out)
@@ -134,9 +138,31 @@ def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
-    """The scenario keys set on the command line (``--duration``, ``--record-every``)."""
+    """The scenario keys set on the command line (``--duration``, ``--record-every``, ``--set``),
+    by dotted path."""
     given = {"duration": args.duration, "record_every": args.record_every}
-    return {k: v for k, v in given.items() if v is not None}
+    changes = {k: v for k, v in given.items() if v is not None}
+    for item in args.settings:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
+        try:
+            changes[key] = json.loads(text)
+        except json.JSONDecodeError:
+            changes[key] = text
+    return changes
+
+
+def _nested(changes: dict[str, Any]) -> dict[str, Any]:
+    """Dotted paths to nested dicts: ``{"control.ee_kp": 1}`` -> ``{"control": {"ee_kp": 1}}``."""
+    out: dict[str, Any] = {}
+    for key, value in changes.items():
+        *parents, leaf = key.split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out
 
 
 def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> None:
