@@ -12,10 +12,8 @@
 //! ([`reduced_terms`]); [`mass_matrix`] and [`bias_forces`] are the 7-coordinate forms, kept
 //! for users and as an independent check (`S^T M S` equals `M~` in the tests).
 
-use crate::math::{perp, unit, Jac2x4, Jac2x7, Mat4, Mat7, Nu, Vec2, Q};
-use crate::model::kinematics::{
-    link1_point, link2_point, shoulder, ArmFrame, BaseFrame, PointKinematics,
-};
+use crate::math::{perp, unit, Jac2x4, Jac2x7, Mat4, Mat7, Nu, Rot2, Vec2, Q};
+use crate::model::kinematics::PointKinematics;
 use crate::model::WmmParams;
 
 /// Everything the plant and the controller need of one agent at one state, computed in one pass.
@@ -33,81 +31,133 @@ pub struct ReducedTerms {
     pub qdot: Q,
 }
 
-#[inline]
-fn add_point_mass(mass: &mut Mat4, bias: &mut Nu, m: f64, pk: &PointKinematics) {
-    let jt = pk.jacobian.transpose();
-    *mass += (jt * pk.jacobian) * m;
-    *bias += jt * (pk.bias * m);
-}
+/// The reduced dynamics and the task kinematics of one agent at `(q, nu)`.
+///
+/// Computed in the base frame and in the unicycle velocities `u = (v, omega, thetadot_1,
+/// thetadot_2) = T nu`: there the base and the wheels contribute constants (their velocities
+/// are `v h + omega g` with `g` fixed on the base) and only the two links depend on the
+/// configuration, through `theta_1` and `theta_1 + theta_2`. Then `M~ = T^T M_u T + I_w`
+/// (the wheels' spin) and `h~ = T^T h_u`; points are rotated into the world frame last.
+pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
+    let (sphi, cphi) = q[2].sin_cos();
+    let (s1, c1) = q[5].sin_cos();
+    let (s12, c12) = (q[5] + q[6]).sin_cos();
+    let hr = 0.5 * p.wheel_radius;
+    let k = hr / p.half_track;
+    let v = hr * (nu[0] + nu[1]);
+    let w = k * (nu[0] - nu[1]);
+    let w1 = w + nu[2];
+    let w12 = w1 + nu[3];
+    let d = p.cm_offset;
+    let l1 = p.link1_length;
 
-#[inline]
-fn add_rotor(mass: &mut Mat4, inertia: f64, j: &[f64; 4]) {
-    for r in 0..4 {
-        for c in 0..4 {
-            mass[(r, c)] += inertia * j[r] * j[c];
+    // base-frame link directions and their normals
+    let e1 = Vec2::new(c1, s1);
+    let e12 = Vec2::new(c12, s12);
+    let (n1, n12) = (perp(e1), perp(e12));
+    // the shoulder: its omega-column and its acceleration at nudot = 0
+    let g_sh = Vec2::new(0.0, d + p.mount_offset);
+    let a_sh = Vec2::new(-w * w * (d + p.mount_offset), v * w);
+
+    // (g_omega, g_1, g_2) columns and bias of a point on link 1 at s, and on link 2 at s
+    let link1 = |s: f64| {
+        (
+            g_sh + n1 * s,
+            n1 * s,
+            Vec2::zeros(),
+            a_sh - e1 * (s * w1 * w1),
+        )
+    };
+    let link2 = |s: f64| {
+        let g1 = n1 * l1 + n12 * s;
+        (
+            g_sh + g1,
+            g1,
+            n12 * s,
+            a_sh - e1 * (l1 * w1 * w1) - e12 * (s * w12 * w12),
+        )
+    };
+
+    // M_u and h_u: base body and wheels (constant geometry), then the links
+    let mw2 = 2.0 * p.wheel_mass;
+    let mut mu = Mat4::zeros();
+    mu[(0, 0)] = p.base_mass + mw2;
+    mu[(1, 1)] = p.base_mass * d * d
+        + mw2 * p.half_track * p.half_track
+        + p.base_inertia
+        + 2.0 * p.wheel_diam_inertia;
+    let mut hu = Nu::new(-p.base_mass * d * w * w, p.base_mass * d * v * w, 0.0, 0.0);
+    for (m, (gw, g1, g2, acc)) in [
+        (p.link1_mass, link1(p.link1_com)),
+        (p.link2_mass, link2(p.link2_com)),
+    ] {
+        let cols = [Vec2::new(1.0, 0.0), gw, g1, g2];
+        for r in 0..4 {
+            for c in r..4 {
+                mu[(r, c)] += m * cols[r].dot(&cols[c]);
+            }
+            hu[r] += m * cols[r].dot(&acc);
         }
     }
-}
+    // link yaw inertias: link 1 turns with omega + thetadot_1, link 2 also with thetadot_2
+    let (i1, i2) = (p.link1_inertia, p.link2_inertia);
+    mu[(1, 1)] += i1 + i2;
+    mu[(1, 2)] += i1 + i2;
+    mu[(2, 2)] += i1 + i2;
+    mu[(1, 3)] += i2;
+    mu[(2, 3)] += i2;
+    mu[(3, 3)] += i2;
 
-/// The reduced dynamics and the task kinematics of one agent at `(q, nu)`.
-pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
-    let b = BaseFrame::new(p, q, nu);
-    let a = ArmFrame::new(q, nu, b.omega);
-    let d = p.cm_offset;
+    // M~ = T^T M_u T (+ wheel spin), h~ = T^T h_u, with T's columns (hr, +-k, 0, 0), e3, e4
+    let (vv, vw, ww) = (mu[(0, 0)], mu[(0, 1)], mu[(1, 1)]);
     let mut mass = Mat4::zeros();
-    let mut bias = Nu::zeros();
+    mass[(0, 0)] = hr * hr * vv + 2.0 * hr * k * vw + k * k * ww + p.wheel_spin_inertia;
+    mass[(1, 1)] = hr * hr * vv - 2.0 * hr * k * vw + k * k * ww + p.wheel_spin_inertia;
+    mass[(0, 1)] = hr * hr * vv - k * k * ww;
+    for c in 2..4 {
+        mass[(0, c)] = hr * mu[(0, c)] + k * mu[(1, c)];
+        mass[(1, c)] = hr * mu[(0, c)] - k * mu[(1, c)];
+        for r in 2..=c {
+            mass[(r, c)] = mu[(r, c)];
+        }
+    }
+    for r in 0..4 {
+        for c in 0..r {
+            mass[(r, c)] = mass[(c, r)];
+        }
+    }
+    let bias = Nu::new(hr * hu[0] + k * hu[1], hr * hu[0] - k * hu[1], hu[2], hu[3]);
 
-    // base body and wheels (point masses at their CMs, then their rotational inertia)
-    add_point_mass(
-        &mut mass,
-        &mut bias,
-        p.base_mass,
-        &b.base_point(d, 0.0, 0.0),
+    // points in the world frame
+    let rot = Rot2 { c: cphi, s: sphi };
+    let base = Vec2::new(q[0], q[1]);
+    let to_world = |pos_b: Vec2, gw: Vec2, g1: Vec2, g2: Vec2, acc: Vec2| {
+        let a = rot.apply(Vec2::new(hr, 0.0));
+        let gw = rot.apply(gw) * k;
+        PointKinematics {
+            position: base + rot.apply(pos_b),
+            jacobian: Jac2x4::from_columns(&[a + gw, a - gw, rot.apply(g1), rot.apply(g2)]),
+            bias: rot.apply(acc),
+        }
+    };
+    let shoulder = Vec2::new(p.mount_offset, 0.0);
+    let (gw, g1, g2, acc) = link2(p.link2_length);
+    let ee = to_world(shoulder + e1 * l1 + e12 * p.link2_length, gw, g1, g2, acc);
+    let la = p.lookahead;
+    let lookahead = to_world(
+        Vec2::new(la, 0.0),
+        Vec2::new(0.0, d + la),
+        Vec2::zeros(),
+        Vec2::zeros(),
+        Vec2::new(-w * w * (d + la), v * w),
     );
-    add_point_mass(
-        &mut mass,
-        &mut bias,
-        p.wheel_mass,
-        &b.base_point(d, -d, -p.half_track),
-    );
-    add_point_mass(
-        &mut mass,
-        &mut bias,
-        p.wheel_mass,
-        &b.base_point(d, -d, p.half_track),
-    );
-    let k = b.k;
-    add_rotor(
-        &mut mass,
-        p.base_inertia + 2.0 * p.wheel_diam_inertia,
-        &[k, -k, 0.0, 0.0],
-    );
-    add_rotor(&mut mass, p.wheel_spin_inertia, &[1.0, 0.0, 0.0, 0.0]);
-    add_rotor(&mut mass, p.wheel_spin_inertia, &[0.0, 1.0, 0.0, 0.0]);
-
-    // arm
-    let sh = shoulder(p, &b);
-    add_point_mass(
-        &mut mass,
-        &mut bias,
-        p.link1_mass,
-        &link1_point(&b, &a, &sh, p.link1_com),
-    );
-    add_point_mass(
-        &mut mass,
-        &mut bias,
-        p.link2_mass,
-        &link2_point(p, &b, &a, &sh, p.link2_com),
-    );
-    add_rotor(&mut mass, p.link1_inertia, &[k, -k, 1.0, 0.0]);
-    add_rotor(&mut mass, p.link2_inertia, &[k, -k, 1.0, 1.0]);
-
+    let pd = rot.apply(Vec2::new(v, d * w));
     ReducedTerms {
         mass,
         bias,
-        ee: link2_point(p, &b, &a, &sh, p.link2_length),
-        lookahead: b.base_point(d, p.lookahead, 0.0),
-        qdot: b.qdot(d, nu),
+        ee,
+        lookahead,
+        qdot: Q::from_column_slice(&[pd.x, pd.y, w, nu[0], nu[1], nu[2], nu[3]]),
     }
 }
 

@@ -75,13 +75,6 @@ impl BaseFrame {
         Jac2x4::from_columns(&[w, -w, g1, g2])
     }
 
-    /// `qdot = S(q) nu`: the CM moves with `v h + d omega n`.
-    #[inline]
-    pub fn qdot(&self, d: f64, nu: &Nu) -> Q {
-        let pd = self.h * self.v + self.n * (d * self.omega);
-        Q::from_column_slice(&[pd.x, pd.y, self.omega, nu[0], nu[1], nu[2], nu[3]])
-    }
-
     /// A point fixed on the base at base-frame coordinates `(px, py)` from the CM; `d` = cm_offset.
     #[inline]
     pub fn base_point(&self, d: f64, px: f64, py: f64) -> PointKinematics {
@@ -122,22 +115,6 @@ impl ArmFrame {
 #[inline]
 pub(crate) fn shoulder(p: &WmmParams, b: &BaseFrame) -> PointKinematics {
     b.base_point(p.cm_offset, p.mount_offset, 0.0)
-}
-
-/// A point on link 1 at distance `s` from joint 1.
-#[inline]
-pub(crate) fn link1_point(
-    b: &BaseFrame,
-    a: &ArmFrame,
-    sh: &PointKinematics,
-    s: f64,
-) -> PointKinematics {
-    let g = perp(a.e1) * s;
-    PointKinematics {
-        position: sh.position + a.e1 * s,
-        jacobian: sh.jacobian + b.rate_jacobian(g, g, Vec2::zeros()),
-        bias: sh.bias - a.e1 * (s * a.w1 * a.w1),
-    }
 }
 
 /// A point on link 2 at distance `s` from joint 2.

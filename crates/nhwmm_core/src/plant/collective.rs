@@ -17,8 +17,8 @@
 
 use crate::control::Sensors;
 use crate::error::{Error, Result};
-use crate::math::{inverse2, perp, rotate, Chol4, Mat2, Mat3, Mat4x2, Nu, Vec2, Vec3, Q};
-use crate::model::{kinematics::wrap_angle, null_space_basis, reduced_terms, WmmParams};
+use crate::math::{inverse2, perp, rotate, Chol4, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q};
+use crate::model::{kinematics::wrap_angle, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 
 /// State entries of the payload (pose and twist).
@@ -196,6 +196,7 @@ impl Collective {
         let v_o = Vec2::new(twist.x, twist.y);
         let psid = twist.z;
         let (alpha, beta) = (self.baumgarte.alpha, self.baumgarte.beta);
+        let rot = Rot2::new(pose.z);
         let mut k = self.payload.mass_matrix();
         let mut rhs = Vec3::zeros();
         for (i, p) in self.agents.iter().enumerate() {
@@ -210,7 +211,7 @@ impl Collective {
             let lambda = inverse2(&(j * minv_jt)).ok_or_else(|| Error::Singular {
                 what: format!("J M~^-1 J^T of agent {i}"),
             })?;
-            let r = rotate(pose.z, self.grasps[i]);
+            let r = rot.apply(self.grasps[i]);
             let phi = t.ee.position - (p_o + r);
             let phid = j * nu - (v_o + perp(r) * psid);
             let b = j * nudot_free
@@ -255,8 +256,9 @@ impl Collective {
         let twist = payload_twist(x);
         // passive grasp joint: payload heading relative to link 2
         let link2_angle = q[2] + q[5] + q[6];
-        let s = null_space_basis(&self.agents[i], &q) * nu;
-        let link2_rate = s[2] + nu[2] + nu[3];
+        let p = &self.agents[i];
+        let yaw_rate = 0.5 * p.wheel_radius / p.half_track * (nu[0] - nu[1]);
+        let link2_rate = yaw_rate + nu[2] + nu[3];
         AgentSensors {
             own: Sensors { q, nu, wrist_force },
             grasp_angle: wrap_angle(pose.z - link2_angle),
