@@ -13,12 +13,25 @@ fn main() -> Result<(), nhwmm_core::Error> {
         eprintln!("stopped early: {e}");
     }
     let r = &outcome.record;
-    let (t, pose, desired) = (r.get("t").unwrap(), r.get("payload_pose").unwrap(), r.get("payload_pose_desired").unwrap());
+    let (t, pose, desired) = (
+        r.get("t").unwrap(),
+        r.get("payload_pose").unwrap(),
+        r.get("payload_pose_desired").unwrap(),
+    );
     let error = |k: usize| {
-        let (p, d) = (&pose.data[3 * k..3 * k + 2], &desired.data[3 * k..3 * k + 2]);
+        let (p, d) = (
+            &pose.data[3 * k..3 * k + 2],
+            &desired.data[3 * k..3 * k + 2],
+        );
         ((p[0] - d[0]).powi(2) + (p[1] - d[1]).powi(2)).sqrt()
     };
-    println!("{} steps of {} s in {:.1} ms ({:.0}x real time)", outcome.steps, scenario.dt, wall * 1e3, scenario.duration / wall);
+    println!(
+        "{} steps of {} s in {:.1} ms ({:.0}x real time)",
+        outcome.steps,
+        scenario.dt,
+        wall * 1e3,
+        scenario.duration / wall
+    );
     for ts in [0.0, 0.5, 1.0, 2.0, 4.0, 20.0] {
         if let Some(k) = t.data.iter().position(|x| *x >= ts - 1e-9) {
             println!("t = {ts:5.1} s   payload position error {:.3e} m", error(k));

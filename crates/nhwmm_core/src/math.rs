@@ -126,25 +126,28 @@ pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> boo
     m.iter().all(|v| v.is_finite())
 }
 
-/// `L D L^T` factorization of a symmetric positive definite 4 x 4 matrix (unit lower `L`,
-/// diagonal `D`), unrolled and free of square roots: the reduced mass matrix M~ is factorized
-/// several times per step.
+/// `L D L^T` factorization of a small symmetric positive definite matrix (unit lower `L`,
+/// diagonal `D`), unrolled by the compiler and free of square roots: the reduced mass matrix M~
+/// (4 x 4) and the payload system (3 x 3) are factorized several times per step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Chol4 {
+pub struct Ldl<const N: usize> {
     /// Strict lower triangle of L.
-    l: [[f64; 4]; 4],
+    l: [[f64; N]; N],
     /// 1 / D_ii
-    inv_d: [f64; 4],
+    inv_d: [f64; N],
 }
 
-impl Chol4 {
+/// The factorization of M~.
+pub type Chol4 = Ldl<4>;
+
+impl<const N: usize> Ldl<N> {
     /// Factorizes `a` (only its lower triangle is read). `None` unless positive definite.
     #[inline]
-    pub fn new(a: &Mat4) -> Option<Self> {
-        let mut l = [[0.0; 4]; 4];
-        let mut d = [0.0; 4];
-        let mut inv_d = [0.0; 4];
-        for j in 0..4 {
+    pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> {
+        let mut l = [[0.0; N]; N];
+        let mut d = [0.0; N];
+        let mut inv_d = [0.0; N];
+        for j in 0..N {
             let mut dj = a[(j, j)];
             for k in 0..j {
                 dj -= l[j][k] * l[j][k] * d[k];
@@ -154,7 +157,7 @@ impl Chol4 {
             }
             d[j] = dj;
             inv_d[j] = 1.0 / dj;
-            for i in j + 1..4 {
+            for i in j + 1..N {
                 let mut s = a[(i, j)];
                 for k in 0..j {
                     s -= l[i][k] * l[j][k] * d[k];
@@ -162,34 +165,34 @@ impl Chol4 {
                 l[i][j] = s * inv_d[j];
             }
         }
-        Some(Chol4 { l, inv_d })
+        Some(Ldl { l, inv_d })
     }
 
     /// Solves `A x = b`.
     #[inline]
-    pub fn solve(&self, b: &Nu) -> Nu {
+    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
         let l = &self.l;
-        let mut y = [b[0], b[1], b[2], b[3]];
-        for i in 1..4 {
+        let mut y = *b;
+        for i in 1..N {
             for k in 0..i {
                 y[i] -= l[i][k] * y[k];
             }
         }
-        for i in 0..4 {
+        for i in 0..N {
             y[i] *= self.inv_d[i];
         }
-        for i in (0..3).rev() {
-            for k in i + 1..4 {
+        for i in (0..N.saturating_sub(1)).rev() {
+            for k in i + 1..N {
                 y[i] -= l[k][i] * y[k];
             }
         }
-        Nu::new(y[0], y[1], y[2], y[3])
+        y
     }
 
     /// Solves `A X = B` column by column.
     #[inline]
-    pub fn solve_mat<const C: usize>(&self, b: &SMatrix<f64, 4, C>) -> SMatrix<f64, 4, C> {
-        let mut x = SMatrix::<f64, 4, C>::zeros();
+    pub fn solve_mat<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+        let mut x = SMatrix::<f64, N, C>::zeros();
         for c in 0..C {
             x.set_column(c, &self.solve(&b.column(c).into_owned()));
         }

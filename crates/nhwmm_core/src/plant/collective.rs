@@ -17,7 +17,9 @@
 
 use crate::control::Sensors;
 use crate::error::{Error, Result};
-use crate::math::{inverse2, perp, rotate, Chol4, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q};
+use crate::math::{
+    inverse2, perp, rotate, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
+};
 use crate::model::{kinematics::wrap_angle, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 
@@ -279,5 +281,5 @@ pub struct AgentSensors {
 /// Solves a symmetric positive definite 3 x 3 system by Cholesky.
 #[inline]
 fn solve3(a: &Mat3, b: &Vec3) -> Option<Vec3> {
-    a.cholesky().map(|c| c.solve(b))
+    Ldl::<3>::new(a).map(|c| c.solve(b))
 }
