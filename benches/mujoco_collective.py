@@ -42,9 +42,8 @@ warnings, end-effector-to-grasp gap, base tilt, payload and base displacement).
 import argparse
 
 import mujoco
-import numpy as np
-
 import nhwmm._core as core
+import numpy as np
 
 WHEEL_TORQUE = 0.02
 """Constant torque on every wheel motor, N m (rolls the bases slowly forward)."""
@@ -81,9 +80,9 @@ def _agent_xml(i, q, p):
     )
     wheel_inertia = f"{p['wheel_diam_inertia']} {p['wheel_spin_inertia']} {p['wheel_diam_inertia']}"
     wheels = "\n".join(
-        f"""      <body name="wheel_{side}_{i}" pos="{-p['cm_offset']} {sign * p['half_track']} 0">
+        f"""      <body name="wheel_{side}_{i}" pos="{-p["cm_offset"]} {sign * p["half_track"]} 0">
         <joint name="wheel_{side}_{i}" type="hinge" axis="0 1 0"/>
-        <inertial pos="0 0 0" mass="{p['wheel_mass']}" diaginertia="{wheel_inertia}"/>
+        <inertial pos="0 0 0" mass="{p["wheel_mass"]}" diaginertia="{wheel_inertia}"/>
         <geom class="wheel"/>
       </body>"""
         for side, sign in (("R", -1.0), ("L", 1.0))
@@ -91,20 +90,20 @@ def _agent_xml(i, q, p):
     base_roll_pitch = p["base_inertia"] / 2.0
     l1, l2 = p["link1_length"], p["link2_length"]
     j1, j2 = p["link1_inertia"], p["link2_inertia"]
-    return f"""    <body name="base_{i}" pos="{x} {y} {p['wheel_radius']}" euler="0 0 {phi}">
+    return f"""    <body name="base_{i}" pos="{x} {y} {p["wheel_radius"]}" euler="0 0 {phi}">
       <freejoint name="base_{i}"/>
-      <inertial pos="0 0 0" mass="{p['base_mass']}"
-                diaginertia="{base_roll_pitch} {base_roll_pitch} {p['base_inertia']}"/>
+      <inertial pos="0 0 0" mass="{p["base_mass"]}"
+                diaginertia="{base_roll_pitch} {base_roll_pitch} {p["base_inertia"]}"/>
       <geom class="visual" type="box" pos="-0.05 0 0.06" size="0.25 0.15 0.04"/>
 {casters}
 {wheels}
-      <body name="link1_{i}" pos="{p['mount_offset']} 0 {ARM_HEIGHT}">
+      <body name="link1_{i}" pos="{p["mount_offset"]} 0 {ARM_HEIGHT}">
         <joint name="arm1_{i}" type="hinge" axis="0 0 1"/>
-        <inertial pos="{p['link1_com']} 0 0" mass="{p['link1_mass']}" diaginertia="{j1} {j1} {j1}"/>
+        <inertial pos="{p["link1_com"]} 0 0" mass="{p["link1_mass"]}" diaginertia="{j1} {j1} {j1}"/>
         <geom class="visual" type="capsule" fromto="0 0 0 {l1} 0 0" size="0.02"/>
         <body name="link2_{i}" pos="{l1} 0 0">
           <joint name="arm2_{i}" type="hinge" axis="0 0 1"/>
-          <inertial pos="{p['link2_com']} 0 0" mass="{p['link2_mass']}"
+          <inertial pos="{p["link2_com"]} 0 0" mass="{p["link2_mass"]}"
                     diaginertia="{j2} {j2} {j2}"/>
           <geom class="visual" type="capsule" fromto="0 0 0 {l2} 0 0" size="0.015"/>
           <site name="ee_{i}" pos="{l2} 0 0"/>
@@ -131,12 +130,12 @@ def collective_mjcf(n):
         for joint in ("wheel_R", "wheel_L", "arm1", "arm2")
     )
     xml = f"""<mujoco model="nhwmm_collective_{n}">
-  <option timestep="{cfg['dt']}" integrator="RK4"/>
+  <option timestep="{cfg["dt"]}" integrator="RK4"/>
   <default>
     <geom contype="0" conaffinity="0"/>
     <default class="visual"><geom density="0"/></default>
     <default class="wheel">
-      <geom type="cylinder" size="{p['wheel_radius']} {WHEEL_HALF_WIDTH}" zaxis="0 1 0"
+      <geom type="cylinder" size="{p["wheel_radius"]} {WHEEL_HALF_WIDTH}" zaxis="0 1 0"
             contype="2" conaffinity="1" condim="3" friction="1 0.005 0.0001" density="0"/>
     </default>
     <default class="caster">
@@ -147,10 +146,10 @@ def collective_mjcf(n):
   <worldbody>
     <geom name="ground" type="plane" size="0 0 1" contype="1" conaffinity="2"/>
 {agents}
-    <body name="payload" pos="{px} {py} {p['wheel_radius'] + ARM_HEIGHT}" euler="0 0 {psi}"
+    <body name="payload" pos="{px} {py} {p["wheel_radius"] + ARM_HEIGHT}" euler="0 0 {psi}"
           gravcomp="1">
       <freejoint name="payload"/>
-      <inertial pos="0 0 0" mass="{cfg['payload']['mass']}" diaginertia="{payload_inertia}"/>
+      <inertial pos="0 0 0" mass="{cfg["payload"]["mass"]}" diaginertia="{payload_inertia}"/>
 {grasp_sites}
     </body>
   </worldbody>
@@ -181,7 +180,7 @@ def reset(model, data, q):
     the model; the arm angles come from ``q[:, 5:7]``."""
     mujoco.mj_resetData(model, data)
     for i, angles in enumerate(q[:, 5:7]):
-        for joint, theta in zip((f"arm1_{i}", f"arm2_{i}"), angles):
+        for joint, theta in zip((f"arm1_{i}", f"arm2_{i}"), angles, strict=True):
             data.qpos[model.joint(joint).qposadr[0]] = theta
     data.ctrl[:] = np.tile([WHEEL_TORQUE, WHEEL_TORQUE, 0.0, 0.0], len(q))
     mujoco.mj_forward(model, data)
@@ -248,7 +247,8 @@ def main():
         print(
             f"N={n} ({args.solver}, nv={r['nv']}, {r['nefc']} constraint rows): "
             f"{r['seconds']:.2f} s simulated, finite={r['finite']}, warnings={r['warnings']}, "
-            f"max EE-grasp gap {r['max_gap_mm']:.3f} mm, max base tilt {r['max_tilt_deg']:.3f} deg, "
+            f"max EE-grasp gap {r['max_gap_mm']:.3f} mm, "
+            f"max base tilt {r['max_tilt_deg']:.3f} deg, "
             f"payload dz {r['payload_dz_mm']:+.3f} mm, payload dx {r['payload_dx_m']:+.3f} m, "
             f"base 0 dx {r['base0_dx_m']:+.3f} m"
         )

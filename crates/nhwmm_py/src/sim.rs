@@ -20,12 +20,13 @@ fn scenario_from(config: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     Scenario::from_value(&v).py_err()
 }
 
-fn signals<'py>(py: Python<'py>, rec: &Record) -> PyResult<Bound<'py, PyDict>> {
+/// The signals as numpy arrays of shape (T, ...); the buffers move into numpy, uncopied.
+fn signals(py: Python<'_>, rec: Record) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
-    for s in &rec.signals {
+    for s in rec.signals {
         let mut shape = vec![s.len()];
         shape.extend_from_slice(&s.shape);
-        d.set_item(&s.name, buffer_out(py, s.data.clone(), &shape)?)?;
+        d.set_item(&s.name, buffer_out(py, s.data, &shape)?)?;
     }
     Ok(d)
 }
@@ -60,10 +61,11 @@ fn error_dict<'py>(py: Python<'py>, e: &Error) -> PyResult<Bound<'py, PyDict>> {
 fn collective_result<'py>(
     py: Python<'py>,
     s: &Scenario,
-    o: &Outcome,
+    o: Outcome,
 ) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    out.set_item("signals", signals(py, &o.record)?)?;
+    let (steps, error) = (o.steps, o.error);
+    out.set_item("signals", signals(py, o.record)?)?;
     let meta = PyDict::new(py);
     let n = s.agents.len();
     meta.set_item("name", &s.name)?;
@@ -85,7 +87,7 @@ fn collective_result<'py>(
     let g = Array2::from_shape_fn((n, 2), |(r, c)| grasps[r][c]);
     meta.set_item("grasps", g.into_pyarray(py))?;
     meta.set_item("dt", s.dt)?;
-    meta.set_item("steps", o.steps)?;
+    meta.set_item("steps", steps)?;
     meta.set_item("record_every", s.record_every)?;
     meta.set_item("scenario", to_py(py, &s.to_value())?)?;
     let params = PyList::empty(py);
@@ -94,7 +96,7 @@ fn collective_result<'py>(
     }
     meta.set_item("agent_params", params)?;
     out.set_item("meta", meta)?;
-    if let Some(e) = &o.error {
+    if let Some(e) = &error {
         out.set_item("error", error_dict(py, e)?)?;
     }
     Ok(out)
@@ -139,8 +141,9 @@ fn finish<'py>(
 pub fn simulate<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario_from(config)?;
     let o = py.detach(|| sim::simulate(&s)).py_err()?;
-    let r = collective_result(py, &s, &o)?;
-    finish(py, r, &o.error)
+    let error = o.error.clone();
+    let r = collective_result(py, &s, o)?;
+    finish(py, r, &error)
 }
 
 /// Runs many scenario dicts in parallel; diverged runs carry an "error" entry instead of raising.
@@ -173,8 +176,7 @@ pub fn simulate_many<'py>(
     let outcomes = outcomes.py_err()?;
     let out = PyList::empty(py);
     for (s, o) in scenarios.iter().zip(outcomes) {
-        let o = o.py_err()?;
-        out.append(collective_result(py, s, &o)?)?;
+        out.append(collective_result(py, s, o.py_err()?)?)?;
     }
     Ok(out)
 }
@@ -318,21 +320,22 @@ pub fn simulate_single<'py>(
     let s = single_from(&v).py_err()?;
     let o = py.detach(|| sim::simulate_single(&s)).py_err()?;
     let out = PyDict::new(py);
-    out.set_item("signals", signals(py, &o.record)?)?;
+    let (steps, error) = (o.steps, o.error);
+    out.set_item("signals", signals(py, o.record)?)?;
     let meta = PyDict::new(py);
     meta.set_item("name", "single")?;
     meta.set_item("dt", s.dt)?;
-    meta.set_item("steps", o.steps)?;
+    meta.set_item("steps", steps)?;
     meta.set_item("record_every", s.record_every)?;
     meta.set_item(
         "agent_params",
         PyList::new(py, [params_dict(py, &s.params)?])?,
     )?;
     out.set_item("meta", meta)?;
-    if let Some(e) = &o.error {
+    if let Some(e) = &error {
         out.set_item("error", error_dict(py, e)?)?;
     }
-    finish(py, out, &o.error)
+    finish(py, out, &error)
 }
 
 fn grasps_from(grasps: PyReadonlyArray2<'_, f64>) -> PyResult<Vec<nhwmm_core::math::Vec2>> {

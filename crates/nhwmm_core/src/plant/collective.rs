@@ -74,6 +74,22 @@ pub struct Workspace {
     pub grasp_forces: Vec<Vec2>,
     /// Payload acceleration of the last evaluation.
     pub payload_acceleration: Vec3,
+    /// Per agent, at the state of the last evaluation: what recording needs, so it is not
+    /// computed twice.
+    pub agents: Vec<AgentEvaluation>,
+}
+
+/// Quantities of one agent at the state of the last forward-dynamics evaluation.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AgentEvaluation {
+    /// End-effector position, world frame.
+    pub ee: Vec2,
+    /// Look-ahead point P_a, world frame.
+    pub lookahead: Vec2,
+    /// Loop-closure residual `ee - (x_o + R rho)`.
+    pub closure: Vec2,
+    /// `M~ nu`: the agent's generalized momentum (its kinetic energy is `1/2 nu . M~ nu`).
+    pub momentum: Nu,
 }
 
 impl Workspace {
@@ -82,6 +98,7 @@ impl Workspace {
             scratch: vec![AgentScratch::default(); n],
             grasp_forces: vec![Vec2::zeros(); n],
             payload_acceleration: Vec3::zeros(),
+            agents: vec![AgentEvaluation::default(); n],
         }
     }
 }
@@ -225,6 +242,12 @@ impl Collective {
             let wl = w * lambda;
             k += wl * w.transpose();
             rhs += wl * b;
+            ws.agents[i] = AgentEvaluation {
+                ee: t.ee.position,
+                lookahead: t.lookahead.position,
+                closure: phi,
+                momentum: t.mass * nu,
+            };
             ws.scratch[i] = AgentScratch {
                 nudot_free,
                 minv_jt,

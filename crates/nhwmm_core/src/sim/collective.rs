@@ -9,8 +9,7 @@
 use super::{check_state, Outcome};
 use crate::control::CooperativeOutput;
 use crate::error::{Error, Result};
-use crate::math::{Nu, Rot2, Vec2};
-use crate::model::reduced_terms;
+use crate::math::{Nu, Vec2};
 use crate::plant::collective::{agent_nu, agent_q, payload_pose, payload_twist};
 use crate::plant::{Rk4, Workspace, AGENT_STATE, PAYLOAD_STATE};
 use crate::record::{Record, SignalId};
@@ -206,7 +205,6 @@ impl Simulation {
             sig.payload_pose_desired,
             self.setup.plan.reference.at(self.t).pose.as_slice(),
         );
-        let rot = Rot2::new(pose.z);
         let twist = payload_twist(x);
         let mut energy = 0.5 * c.payload.mass * (twist.x * twist.x + twist.y * twist.y)
             + 0.5 * c.payload.inertia * twist.z * twist.z;
@@ -214,25 +212,24 @@ impl Simulation {
             let o = &self.outputs[i];
             let (q, nu) = (agent_q(x, i), agent_nu(x, i));
             let p = &c.agents[i];
-            // the plant's terms (the controller's model may differ): positions and energy
-            let terms = reduced_terms(p, &q, &nu);
-            energy += 0.5 * nu.dot(&(terms.mass * nu));
+            // the plant's own evaluation at this state (the controller's model may differ)
+            let ev = &self.ws.agents[i];
+            energy += 0.5 * nu.dot(&ev.momentum);
             rec.push(sig.payload_pose_estimate, o.payload_pose.as_slice());
             rec.push(sig.q, q.as_slice());
             rec.push(sig.nu, nu.as_slice());
             rec.push(sig.tau, o.control.tau.as_slice());
-            rec.push(sig.ee, terms.ee.position.as_slice());
+            rec.push(sig.ee, ev.ee.as_slice());
             rec.push(sig.ee_desired, o.command.ee.position.as_slice());
             let (shoulder, elbow) = crate::model::arm_joints(p, &q);
             rec.push(sig.shoulder, shoulder.as_slice());
             rec.push(sig.elbow, elbow.as_slice());
-            rec.push(sig.base, terms.lookahead.position.as_slice());
+            rec.push(sig.base, ev.lookahead.as_slice());
             rec.push(sig.base_desired, o.command.base.position.as_slice());
             rec.push(sig.grasp_force, self.ws.grasp_forces[i].as_slice());
             rec.push(sig.grasp_force_desired, o.command.ee_force.as_slice());
             rec.push(sig.wrist_force, o.control.wrist_force_filtered.as_slice());
-            let grasp = Vec2::new(pose.x, pose.y) + rot.apply(c.grasps[i]);
-            rec.push1(sig.closure_residual, (terms.ee.position - grasp).norm());
+            rec.push1(sig.closure_residual, ev.closure.norm());
             rec.push1(sig.ee_condition, o.control.ee_condition);
             rec.push1(sig.base_condition, o.control.base_condition);
         }
