@@ -186,6 +186,30 @@ def reset(model, data, q):
     mujoco.mj_forward(model, data)
 
 
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The state elements saved and restored by ``settled_state`` / ``restore`` (including the
+solver warm start)."""
+
+
+def settled_state(model, data, q, steps):
+    """The state after ``steps`` steps from the initial state (``reset``), simulated with the CG
+    solver (the model's solver is left unchanged): the bases have settled on their contacts.
+    ``data`` is left at that state."""
+    solver = model.opt.solver
+    model.opt.solver = SOLVERS["CG"]
+    reset(model, data, q)
+    mujoco.mj_step(model, data, nstep=steps)
+    model.opt.solver = solver
+    state = np.empty(mujoco.mj_stateSize(model, STATE))
+    mujoco.mj_getState(model, data, state, STATE)
+    return state
+
+
+def restore(model, data, state):
+    """Set ``data`` to a state returned by ``settled_state``."""
+    mujoco.mj_setState(model, data, state, STATE)
+
+
 def closure_gap(data, n):
     """Largest end-effector-to-grasp distance over the ``n`` agents, m."""
     return max(

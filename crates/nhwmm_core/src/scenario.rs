@@ -143,19 +143,11 @@ impl Scenario {
             .collect();
         Ok(Scenario {
             name: format!("formation{n}"),
-            dt: 1e-3,
-            duration: 20.0,
-            record_every: 1,
             payload,
             payload_estimate: payload,
-            initial_payload_offset: Vec3::new(-0.05, 0.05, 0.0),
-            reference,
-            payload_gains: PayloadGains::default(),
-            agent_gains: AgentGains::default(),
             internal_force: vec![-5.0; 2 * n - 3],
-            baumgarte: Baumgarte::default(),
             agents,
-            divergence_limit: 1e6,
+            ..Scenario::paper_case1()
         })
     }
 
@@ -327,17 +319,17 @@ pub struct Setup {
 
 // ---- reading and writing the Value tree -----------------------------------------------------
 
-fn vec2(a: [f64; 2]) -> Vec2 {
+pub(crate) fn vec2(a: [f64; 2]) -> Vec2 {
     Vec2::new(a[0], a[1])
 }
-fn arr2(v: &Vec2) -> [f64; 2] {
+pub(crate) fn arr2(v: &Vec2) -> [f64; 2] {
     [v.x, v.y]
 }
 fn arr3(v: &Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-fn read_params(base: WmmParams, t: Option<TableReader<'_>>) -> Result<WmmParams> {
+pub(crate) fn read_params(base: WmmParams, t: Option<TableReader<'_>>) -> Result<WmmParams> {
     let mut p = base;
     if let Some(mut t) = t {
         for (k, v) in t.remaining() {
@@ -358,6 +350,46 @@ fn read_params(base: WmmParams, t: Option<TableReader<'_>>) -> Result<WmmParams>
         t.finish()?;
     }
     Ok(p)
+}
+
+/// Reads the agent-controller keys of a `control` table (`ee_kp`, `ee_kv`, `ee_kf`, `base_kp`,
+/// `base_kv`, `force_filter_time`, `singularity_threshold`, `null_space`) over `base`.
+pub(crate) fn read_agent_gains(t: &mut TableReader<'_>, base: AgentGains) -> Result<AgentGains> {
+    let mut a = base;
+    a.ee = ImpedanceGains {
+        kp: t.f64_or("ee_kp", a.ee.kp)?,
+        kv: t.f64_or("ee_kv", a.ee.kv)?,
+        kf: t.f64_or("ee_kf", a.ee.kf)?,
+    };
+    a.base = BaseGains {
+        kp: t.f64_or("base_kp", a.base.kp)?,
+        kv: t.f64_or("base_kv", a.base.kv)?,
+    };
+    a.force_filter_time = t.f64_or("force_filter_time", a.force_filter_time)?;
+    a.singularity_threshold = t.f64_or("singularity_threshold", a.singularity_threshold)?;
+    let mode = t.text_or("null_space", mode_name(a.null_space))?;
+    a.null_space = match mode.as_str() {
+        "prioritized" => NullSpaceMode::Prioritized,
+        "paper" => NullSpaceMode::Paper,
+        other => {
+            return Err(Error::Config {
+                key: t.path("null_space"),
+                message: format!("unknown mode `{other}`; known: prioritized, paper"),
+            })
+        }
+    };
+    Ok(a)
+}
+
+/// Reads a [`LineSine`] table (`origin`, `velocity`, `amplitude`, `omega`, `phase`) over `base`.
+pub(crate) fn read_line_sine(t: &mut TableReader<'_>, base: LineSine) -> Result<LineSine> {
+    Ok(LineSine {
+        origin: vec2(t.array_or("origin", arr2(&base.origin), false)?),
+        velocity: vec2(t.array_or("velocity", arr2(&base.velocity), false)?),
+        amplitude: vec2(t.array_or("amplitude", arr2(&base.amplitude), false)?),
+        omega: t.f64_or("omega", base.omega)?,
+        phase: t.f64_or("phase", base.phase)?,
+    })
 }
 
 fn params_diff(p: &WmmParams, base: &WmmParams) -> Value {
@@ -435,12 +467,7 @@ impl Scenario {
             t.finish()?;
         }
         if let Some(mut t) = r.table("reference")? {
-            let p = &mut s.reference.position;
-            p.origin = vec2(t.array_or("origin", arr2(&p.origin), false)?);
-            p.velocity = vec2(t.array_or("velocity", arr2(&p.velocity), false)?);
-            p.amplitude = vec2(t.array_or("amplitude", arr2(&p.amplitude), false)?);
-            p.omega = t.f64_or("omega", p.omega)?;
-            p.phase = t.f64_or("phase", p.phase)?;
+            s.reference.position = read_line_sine(&mut t, s.reference.position)?;
             s.reference.heading = t.f64_or("heading", s.reference.heading)?;
             s.reference.heading_rate = t.f64_or("heading_rate", s.reference.heading_rate)?;
             t.finish()?;
@@ -450,29 +477,7 @@ impl Scenario {
             let g = &mut s.payload_gains;
             g.kp = Vec3::from(t.array_or("payload_kp", arr3(&g.kp), true)?);
             g.kv = Vec3::from(t.array_or("payload_kv", arr3(&g.kv), true)?);
-            let a = &mut s.agent_gains;
-            a.ee = ImpedanceGains {
-                kp: t.f64_or("ee_kp", a.ee.kp)?,
-                kv: t.f64_or("ee_kv", a.ee.kv)?,
-                kf: t.f64_or("ee_kf", a.ee.kf)?,
-            };
-            a.base = BaseGains {
-                kp: t.f64_or("base_kp", a.base.kp)?,
-                kv: t.f64_or("base_kv", a.base.kv)?,
-            };
-            a.force_filter_time = t.f64_or("force_filter_time", a.force_filter_time)?;
-            a.singularity_threshold = t.f64_or("singularity_threshold", a.singularity_threshold)?;
-            let mode = t.text_or("null_space", mode_name(a.null_space))?;
-            a.null_space = match mode.as_str() {
-                "prioritized" => NullSpaceMode::Prioritized,
-                "paper" => NullSpaceMode::Paper,
-                other => {
-                    return Err(Error::Config {
-                        key: t.path("null_space"),
-                        message: format!("unknown mode `{other}`; known: prioritized, paper"),
-                    })
-                }
-            };
+            s.agent_gains = read_agent_gains(&mut t, s.agent_gains)?;
             internal = t.numbers("internal_force")?;
             t.finish()?;
         }

@@ -211,101 +211,6 @@ pub fn preset<'py>(py: Python<'py>, name: &str, n_agents: usize) -> PyResult<Bou
     to_py(py, &s.to_value())
 }
 
-fn single_from(v: &Value) -> Result<SingleScenario, Error> {
-    use nhwmm_core::config::TableReader;
-    let mut r = TableReader::new("", v)?;
-    let mut s = SingleScenario::default();
-    let read_params =
-        |base: nhwmm_core::WmmParams, t: Option<TableReader<'_>>| -> Result<_, Error> {
-            let mut p = base;
-            if let Some(mut t) = t {
-                for (k, v) in t.remaining() {
-                    match v {
-                        Value::Number(x) => p.set(&k, *x).map_err(|_| Error::Config {
-                            key: t.path(&k),
-                            message: "unknown WMM parameter".into(),
-                        })?,
-                        _ => {
-                            return Err(Error::Config {
-                                key: t.path(&k),
-                                message: "expected a number".into(),
-                            })
-                        }
-                    }
-                }
-            }
-            p.validate()?;
-            Ok(p)
-        };
-    s.params = read_params(s.params, r.table("params")?)?;
-    s.model = if r.has("model") {
-        read_params(s.params, r.table("model")?)?
-    } else {
-        s.params
-    };
-    if let Some(mut t) = r.table("control")? {
-        let g = &mut s.gains;
-        g.ee.kp = t.f64_or("ee_kp", g.ee.kp)?;
-        g.ee.kv = t.f64_or("ee_kv", g.ee.kv)?;
-        g.ee.kf = t.f64_or("ee_kf", g.ee.kf)?;
-        g.base.kp = t.f64_or("base_kp", g.base.kp)?;
-        g.base.kv = t.f64_or("base_kv", g.base.kv)?;
-        g.force_filter_time = t.f64_or("force_filter_time", g.force_filter_time)?;
-        g.singularity_threshold = t.f64_or("singularity_threshold", g.singularity_threshold)?;
-        let mode = t.text_or("null_space", "prioritized")?;
-        g.null_space = match mode.as_str() {
-            "prioritized" => nhwmm_core::control::NullSpaceMode::Prioritized,
-            "paper" => nhwmm_core::control::NullSpaceMode::Paper,
-            other => {
-                return Err(Error::Config {
-                    key: "control.null_space".into(),
-                    message: format!("unknown mode `{other}`"),
-                })
-            }
-        };
-        t.finish()?;
-    }
-    for (key, path) in [("ee_reference", 0), ("base_reference", 1)] {
-        if let Some(mut t) = r.table(key)? {
-            let l = if path == 0 {
-                &mut s.ee_reference
-            } else {
-                &mut s.base_reference
-            };
-            let o = t.array_or("origin", [l.origin.x, l.origin.y], false)?;
-            let v = t.array_or("velocity", [l.velocity.x, l.velocity.y], false)?;
-            let a = t.array_or("amplitude", [l.amplitude.x, l.amplitude.y], false)?;
-            l.origin = o.into();
-            l.velocity = v.into();
-            l.amplitude = a.into();
-            l.omega = t.f64_or("omega", l.omega)?;
-            l.phase = t.f64_or("phase", l.phase)?;
-            t.finish()?;
-        }
-    }
-    s.initial_ee_offset = r
-        .array_or(
-            "initial_ee_offset",
-            [s.initial_ee_offset.x, s.initial_ee_offset.y],
-            false,
-        )?
-        .into();
-    s.initial_base_offset = r
-        .array_or(
-            "initial_base_offset",
-            [s.initial_base_offset.x, s.initial_base_offset.y],
-            false,
-        )?
-        .into();
-    s.initial_heading = r.f64_or("initial_heading", s.initial_heading)?;
-    s.elbow = r.f64_or("elbow", s.elbow)?;
-    s.dt = r.f64_or("dt", s.dt)?;
-    s.duration = r.f64_or("duration", s.duration)?;
-    s.record_every = r.usize_or("record_every", s.record_every)?;
-    r.finish()?;
-    Ok(s)
-}
-
 /// One WMM without payload (see `nhwmm.simulate_single`).
 #[pyfunction]
 #[pyo3(signature = (config = None))]
@@ -317,7 +222,7 @@ pub fn simulate_single<'py>(
         Some(c) => from_py(c, "")?,
         None => Value::table(),
     };
-    let s = single_from(&v).py_err()?;
+    let s = SingleScenario::from_value(&v).py_err()?;
     let o = py.detach(|| sim::simulate_single(&s)).py_err()?;
     let out = PyDict::new(py);
     let (steps, error) = (o.steps, o.error);

@@ -40,7 +40,5 @@ pub fn lookahead_acceleration(
     position: &Vec2,
     velocity: &Vec2,
 ) -> Vec2 {
-    reference.acceleration
-        + (reference.velocity - velocity) * g.kv
-        + (reference.position - position) * g.kp
+    super::impedance::pd_acceleration(g.kp, g.kv, reference, position, velocity)
 }

@@ -27,6 +27,20 @@ pub struct PointReference {
     pub acceleration: Vec2,
 }
 
+/// The tracking acceleration `xdd_d + k_v (xd_d - xd) + k_p (x_d - x)`, shared by eqs. (15) and (19).
+#[inline]
+pub fn pd_acceleration(
+    kp: f64,
+    kv: f64,
+    reference: &PointReference,
+    position: &Vec2,
+    velocity: &Vec2,
+) -> Vec2 {
+    reference.acceleration
+        + (reference.velocity - velocity) * kv
+        + (reference.position - position) * kp
+}
+
 /// u of eq. (15).
 #[inline]
 pub fn hybrid_impedance(
@@ -37,8 +51,6 @@ pub fn hybrid_impedance(
     velocity: &Vec2,
     force_measured: &Vec2,
 ) -> Vec2 {
-    reference.acceleration
-        + (reference.velocity - velocity) * g.kv
-        + (reference.position - position) * g.kp
+    pd_acceleration(g.kp, g.kv, reference, position, velocity)
         + (force_desired - force_measured) * g.kf
 }

@@ -2,6 +2,7 @@
 //! The first runnable scenario (robot 1 of the paper's case study, without the payload).
 
 use super::{check_state, Outcome};
+use crate::config::{TableReader, Value};
 use crate::control::{AgentCommand, AgentController, AgentGains, Sensors};
 use crate::error::{Error, Result};
 use crate::math::{unit, Nu, Vec2, Q};
@@ -12,6 +13,7 @@ use crate::model::{
 use crate::plant::Rk4;
 use crate::record::Record;
 use crate::reference::LineSine;
+use crate::scenario::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
 
 /// A single-agent scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,6 +61,45 @@ impl Default for SingleScenario {
 }
 
 impl SingleScenario {
+    /// Reads a single-agent scenario (keys: `params`, `model`, `control`, `ee_reference`,
+    /// `base_reference`, `initial_ee_offset`, `initial_base_offset`, `initial_heading`, `elbow`,
+    /// `dt`, `duration`, `record_every`) over the defaults; unknown keys are errors.
+    pub fn from_value(v: &Value) -> Result<Self> {
+        let mut r = TableReader::new("", v)?;
+        let mut s = SingleScenario::default();
+        s.params = read_params(s.params, r.table("params")?)?;
+        s.model = if r.has("model") {
+            read_params(s.params, r.table("model")?)?
+        } else {
+            s.params
+        };
+        if let Some(mut t) = r.table("control")? {
+            s.gains = read_agent_gains(&mut t, s.gains)?;
+            t.finish()?;
+        }
+        if let Some(mut t) = r.table("ee_reference")? {
+            s.ee_reference = read_line_sine(&mut t, s.ee_reference)?;
+            t.finish()?;
+        }
+        if let Some(mut t) = r.table("base_reference")? {
+            s.base_reference = read_line_sine(&mut t, s.base_reference)?;
+            t.finish()?;
+        }
+        s.initial_ee_offset =
+            vec2(r.array_or("initial_ee_offset", arr2(&s.initial_ee_offset), false)?);
+        s.initial_base_offset =
+            vec2(r.array_or("initial_base_offset", arr2(&s.initial_base_offset), false)?);
+        s.initial_heading = r.f64_or("initial_heading", s.initial_heading)?;
+        s.elbow = r.f64_or("elbow", s.elbow)?;
+        s.dt = r.f64_or("dt", s.dt)?;
+        s.duration = r.f64_or("duration", s.duration)?;
+        s.record_every = r.usize_or("record_every", s.record_every)?;
+        r.finish()?;
+        s.params.validate()?;
+        s.model.validate()?;
+        Ok(s)
+    }
+
     /// The initial state `(q, nu)`: base offset from its path, arm by inverse kinematics, at rest.
     pub fn initial_state(&self) -> Result<(Q, Nu)> {
         let h = unit(self.initial_heading);
