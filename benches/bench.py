@@ -204,7 +204,7 @@ def bench_pinocchio(reps):
 
     timer = timeit.Timer(agent_step)
     number, _ = timer.autorange()
-    return 1e6 * statistics.median(timer.repeat(max(reps, 3), number)) / number
+    return 1e6 * statistics.median(timer.repeat(reps, number)) / number
 
 
 def _time_mujoco(model, data, state, n, reps, target_seconds):

@@ -57,6 +57,9 @@ CASTER_X = (0.2, -0.3)
 """Caster positions along the base axis, m ahead of the CM."""
 SOLVERS = {"Newton": mujoco.mjtSolver.mjSOL_NEWTON, "CG": mujoco.mjtSolver.mjSOL_CG}
 """Constraint solvers by name, for ``model.opt.solver``."""
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The state elements saved and restored by ``settled_state`` / ``restore`` (including the
+solver warm start)."""
 
 
 def _scenario(n):
@@ -184,11 +187,6 @@ def reset(model, data, q):
             data.qpos[model.joint(joint).qposadr[0]] = theta
     data.ctrl[:] = np.tile([WHEEL_TORQUE, WHEEL_TORQUE, 0.0, 0.0], len(q))
     mujoco.mj_forward(model, data)
-
-
-STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-"""The state elements saved and restored by ``settled_state`` / ``restore`` (including the
-solver warm start)."""
 
 
 def settled_state(model, data, q, steps):
