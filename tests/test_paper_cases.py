@@ -79,3 +79,16 @@ def test_batches_are_bitwise_identical_whatever_the_thread_count() -> None:
     for a, b in zip(one[:2], alone):
         for name in a.signal_names:
             assert np.array_equal(a[name], b[name]), name
+
+
+def test_grasp_description_from_python() -> None:
+    grasps = np.array([[0.0, 0.2], [0.0, -0.2]])
+    d = nhwmm.grasp_description(grasps, 0.3)
+    assert np.allclose(d["G"] @ d["G_inv"], np.eye(4), atol=1e-12)
+    assert np.abs(d["W"] @ d["E"]).max() < 1e-13
+    # a squeeze of 5 N: equal and opposite forces along the bar, pushing inward
+    u = d["E"][2:, 0]  # unit vector from grasp 0 to grasp 1 (world frame)
+    forces = np.array([5.0 * u, -5.0 * u])
+    assert nhwmm.internal_forces(grasps, 0.3, forces) == pytest.approx([-5.0], abs=1e-12)
+    with pytest.raises(nhwmm.ScenarioError):
+        nhwmm.grasp_description(np.zeros((2, 2)), 0.0)

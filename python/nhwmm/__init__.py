@@ -16,7 +16,7 @@ Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`.
 from __future__ import annotations
 
 from . import errors
-from ._core import Wmm, WmmParams, __version__
+from ._core import Wmm, WmmParams, __version__, grasp_description, internal_forces
 from .errors import (
     ConfigError,
     DivergenceError,
@@ -52,4 +52,6 @@ __all__ = [
     "simulate_many",
     "simulate_single",
     "Result",
+    "grasp_description",
+    "internal_forces",
 ]
