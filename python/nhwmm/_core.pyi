@@ -24,7 +24,7 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
 """
 
-from typing import Any, TypedDict
+from typing import Any, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,6 +32,19 @@ from numpy.typing import ArrayLike, NDArray
 __version__: str
 
 _F64 = NDArray[np.float64]
+
+__all__ = [
+    "__version__",
+    "Wmm",
+    "WmmParams",
+    "grasp_description",
+    "internal_forces",
+    "preset",
+    "resolve_scenario",
+    "simulate",
+    "simulate_many",
+    "simulate_single",
+]
 
 class _GraspDescription(TypedDict):  # stub-only type
     """The virtual-linkage grasp description of N grasp points, M = 2N - 3 members."""
@@ -98,6 +111,7 @@ def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> _GraspDescription:
 def internal_forces(grasps: ArrayLike, psi: float, forces: ArrayLike) -> _F64:
     """Internal forces (M,) (member tensions, eq. 4) of grasp forces ``forces`` (N, 2)."""
 
+@final
 class WmmParams:
     """Physical parameters of one NH-WMM (SI units). Keyword arguments override the defaults
     (the paper's Table 1)."""
@@ -121,7 +135,7 @@ class WmmParams:
     link2_inertia: float
     link2_com: float
 
-    def __init__(self, **kwargs: float) -> None: ...
+    def __new__(cls, **kwargs: float) -> WmmParams: ...
     def replace(self, **kwargs: float) -> WmmParams:
         """A copy with some fields changed."""
     def to_dict(self) -> dict[str, float]:
@@ -129,12 +143,13 @@ class WmmParams:
     @staticmethod
     def field_names() -> list[str]:
         """The field names, in order."""
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
 
+@final
 class Wmm:
     """One NH-WMM's model: M, V, A, S, reduced dynamics, task kinematics."""
 
-    def __init__(self, params: WmmParams | None = None) -> None: ...
+    def __new__(cls, params: WmmParams | None = None) -> Wmm: ...
     @property
     def params(self) -> WmmParams:
         """The parameters."""
