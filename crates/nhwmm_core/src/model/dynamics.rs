@@ -12,8 +12,8 @@
 //! ([`reduced_terms`]); [`mass_matrix`] and [`bias_forces`] are the 7-coordinate forms, kept
 //! for users and as an independent check (`S^T M S` equals `M~` in the tests).
 
-use crate::math::{perp, unit, Jac2x4, Jac2x7, Mat4, Mat7, Nu, Rot2, Vec2, Q};
-use crate::model::kinematics::PointKinematics;
+use crate::math::{perp, unit, Jac2x4, Jac2x7, Mat4, Mat7, Nu, Vec2, Q};
+use crate::model::kinematics::{BaseFrameKinematics, PointKinematics};
 use crate::model::WmmParams;
 
 /// Everything the plant and the controller need of one agent at one state, computed in one pass.
@@ -39,44 +39,8 @@ pub struct ReducedTerms {
 /// configuration, through `theta_1` and `theta_1 + theta_2`. Then `M~ = T^T M_u T + I_w`
 /// (the wheels' spin) and `h~ = T^T h_u`; points are rotated into the world frame last.
 pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
-    let (sphi, cphi) = q[2].sin_cos();
-    let (s1, c1) = q[5].sin_cos();
-    let (s12, c12) = (q[5] + q[6]).sin_cos();
-    let hr = 0.5 * p.wheel_radius;
-    let k = hr / p.half_track;
-    let v = hr * (nu[0] + nu[1]);
-    let w = k * (nu[0] - nu[1]);
-    let w1 = w + nu[2];
-    let w12 = w1 + nu[3];
-    let d = p.cm_offset;
-    let l1 = p.link1_length;
-
-    // base-frame link directions and their normals
-    let e1 = Vec2::new(c1, s1);
-    let e12 = Vec2::new(c12, s12);
-    let (n1, n12) = (perp(e1), perp(e12));
-    // the shoulder: its omega-column and its acceleration at nudot = 0
-    let g_sh = Vec2::new(0.0, d + p.mount_offset);
-    let a_sh = Vec2::new(-w * w * (d + p.mount_offset), v * w);
-
-    // (g_omega, g_1, g_2) columns and bias of a point on link 1 at s, and on link 2 at s
-    let link1 = |s: f64| {
-        (
-            g_sh + n1 * s,
-            n1 * s,
-            Vec2::zeros(),
-            a_sh - e1 * (s * w1 * w1),
-        )
-    };
-    let link2 = |s: f64| {
-        let g1 = n1 * l1 + n12 * s;
-        (
-            g_sh + g1,
-            g1,
-            n12 * s,
-            a_sh - e1 * (l1 * w1 * w1) - e12 * (s * w12 * w12),
-        )
-    };
+    let kin = BaseFrameKinematics::new(p, q, nu);
+    let (hr, k, v, w, d) = (kin.hr, kin.k, kin.v, kin.w, kin.d);
 
     // M_u and h_u: base body and wheels (constant geometry), then the links
     let mw2 = 2.0 * p.wheel_mass;
@@ -87,16 +51,16 @@ pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
         + p.base_inertia
         + 2.0 * p.wheel_diam_inertia;
     let mut hu = Nu::new(-p.base_mass * d * w * w, p.base_mass * d * v * w, 0.0, 0.0);
-    for (m, (gw, g1, g2, acc)) in [
-        (p.link1_mass, link1(p.link1_com)),
-        (p.link2_mass, link2(p.link2_com)),
+    for (m, pt) in [
+        (p.link1_mass, kin.link1_point(p.link1_com)),
+        (p.link2_mass, kin.link2_point(p.link2_com)),
     ] {
-        let cols = [Vec2::new(1.0, 0.0), gw, g1, g2];
+        let cols = [Vec2::new(1.0, 0.0), pt.g_omega, pt.g1, pt.g2];
         for r in 0..4 {
             for c in r..4 {
                 mu[(r, c)] += m * cols[r].dot(&cols[c]);
             }
-            hu[r] += m * cols[r].dot(&acc);
+            hu[r] += m * cols[r].dot(&pt.bias);
         }
     }
     // link yaw inertias: link 1 turns with omega + thetadot_1, link 2 also with thetadot_2
@@ -128,35 +92,12 @@ pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
     }
     let bias = Nu::new(hr * hu[0] + k * hu[1], hr * hu[0] - k * hu[1], hu[2], hu[3]);
 
-    // points in the world frame
-    let rot = Rot2 { c: cphi, s: sphi };
-    let base = Vec2::new(q[0], q[1]);
-    let to_world = |pos_b: Vec2, gw: Vec2, g1: Vec2, g2: Vec2, acc: Vec2| {
-        let a = rot.apply(Vec2::new(hr, 0.0));
-        let gw = rot.apply(gw) * k;
-        PointKinematics {
-            position: base + rot.apply(pos_b),
-            jacobian: Jac2x4::from_columns(&[a + gw, a - gw, rot.apply(g1), rot.apply(g2)]),
-            bias: rot.apply(acc),
-        }
-    };
-    let shoulder = Vec2::new(p.mount_offset, 0.0);
-    let (gw, g1, g2, acc) = link2(p.link2_length);
-    let ee = to_world(shoulder + e1 * l1 + e12 * p.link2_length, gw, g1, g2, acc);
-    let la = p.lookahead;
-    let lookahead = to_world(
-        Vec2::new(la, 0.0),
-        Vec2::new(0.0, d + la),
-        Vec2::zeros(),
-        Vec2::zeros(),
-        Vec2::new(-w * w * (d + la), v * w),
-    );
-    let pd = rot.apply(Vec2::new(v, d * w));
+    let pd = kin.rot.apply(Vec2::new(v, d * w));
     ReducedTerms {
         mass,
         bias,
-        ee,
-        lookahead,
+        ee: kin.to_world(&kin.link2_point(p.link2_length)),
+        lookahead: kin.to_world(&kin.base_point(p.lookahead, 0.0)),
         qdot: Q::from_column_slice(&[pd.x, pd.y, w, nu[0], nu[1], nu[2], nu[3]]),
     }
 }

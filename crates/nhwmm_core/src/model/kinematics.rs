@@ -1,20 +1,23 @@
 //! Kinematics of one NH-WMM: points on its bodies, their Jacobians in the reduced velocities
 //! `nu`, and the acceleration terms `Jdot nu`.
 //!
-//! Every point of the mechanism moves with the base (speed `v`, yaw rate `omega`) and the arm
-//! joints. With `nu = [thetadot_R, thetadot_L, thetadot_1, thetadot_2]`:
+//! Every point of the mechanism moves with the base (axle speed `v`, yaw rate `omega`) and the
+//! arm joints. With `nu = [thetadot_R, thetadot_L, thetadot_1, thetadot_2]`:
 //!
 //! ```text
 //! v     = r (thetadot_R + thetadot_L) / 2        (axle-centre speed)
 //! omega = r (thetadot_R - thetadot_L) / (2 b)    (yaw rate, phidot)
-//! pdot  = v h + omega g_omega + thetadot_1 g_1 + thetadot_2 g_2
+//! pdot  = R(phi) [ v (1, 0) + omega g_omega + thetadot_1 g_1 + thetadot_2 g_2 ]
 //! ```
-//! with `h = (cos phi, sin phi)`, `n = (-sin phi, cos phi)`. The columns of the 2 x 4 Jacobian
-//! are then `(r/2) h +- (r/2b) g_omega`, `g_1`, `g_2`, and the acceleration with `nudot = 0` is the
-//! bias term `Jdot nu`.
+//! with the columns `g` in the base frame, where they depend on `theta_1` and `theta_1 + theta_2`
+//! only. The 2 x 4 Jacobian's columns are `R ((r/2)(1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`,
+//! and the acceleration with `nudot = 0` is the bias term `Jdot nu`. [`reduced_terms`] builds the
+//! reduced dynamics from the same points.
+//!
+//! [`reduced_terms`]: crate::model::reduced_terms
 
 use crate::error::{Error, Result};
-use crate::math::{perp, unit, Jac2x4, Mat2, Nu, Vec2, Q};
+use crate::math::{perp, unit, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
 use crate::model::WmmParams;
 
 /// A point of the mechanism: position, Jacobian in `nu` (`pdot = J nu`) and `Jdot nu`.
@@ -28,132 +31,147 @@ pub struct PointKinematics {
     pub bias: Vec2,
 }
 
-/// Base velocity terms shared by every point: heading frame, `v`, `omega`.
+/// The kinematic state of one agent in its base frame (x ahead, y to the left, origin at the
+/// base CM) and in the unicycle velocities `u = (v, omega, thetadot_1, thetadot_2)`: what every
+/// point of the mechanism is computed from. Only `theta_1` and `theta_1 + theta_2` enter; the
+/// heading is applied last, by [`to_world`](Self::to_world).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct BaseFrame {
-    pub p: Vec2,
-    pub h: Vec2,
-    pub n: Vec2,
-    pub v: f64,
-    pub omega: f64,
-    /// r / 2
-    pub half_r: f64,
-    /// r / (2 b)
+pub(crate) struct BaseFrameKinematics {
+    /// Heading rotation and the base CM, world frame.
+    pub rot: Rot2,
+    pub base: Vec2,
+    /// r / 2 and r / (2 b): `v = (r/2)(thetadot_R + thetadot_L)`, `omega = (r/2b)(thetadot_R - thetadot_L)`.
+    pub hr: f64,
     pub k: f64,
-}
-
-impl BaseFrame {
-    #[inline]
-    pub fn new(p: &WmmParams, q: &Q, nu: &Nu) -> Self {
-        let h = unit(q[2]);
-        let half_r = 0.5 * p.wheel_radius;
-        let k = half_r / p.half_track;
-        BaseFrame {
-            p: Vec2::new(q[0], q[1]),
-            h,
-            n: perp(h),
-            v: half_r * (nu[0] + nu[1]),
-            omega: k * (nu[0] - nu[1]),
-            half_r,
-            k,
-        }
-    }
-
-    /// The Jacobian of a velocity `v h + omega g_omega + thetadot_1 g_1 + thetadot_2 g_2`.
-    #[inline]
-    fn jacobian(&self, g_omega: Vec2, g1: Vec2, g2: Vec2) -> Jac2x4 {
-        let a = self.h * self.half_r;
-        let w = g_omega * self.k;
-        Jac2x4::from_columns(&[a + w, a - w, g1, g2])
-    }
-
-    /// The Jacobian of a velocity increment `omega g_omega + thetadot_1 g_1 + thetadot_2 g_2`
-    /// (a point on the arm relative to the shoulder).
-    #[inline]
-    fn rate_jacobian(&self, g_omega: Vec2, g1: Vec2, g2: Vec2) -> Jac2x4 {
-        let w = g_omega * self.k;
-        Jac2x4::from_columns(&[w, -w, g1, g2])
-    }
-
-    /// A point fixed on the base at base-frame coordinates `(px, py)` from the CM; `d` = cm_offset.
-    #[inline]
-    pub fn base_point(&self, d: f64, px: f64, py: f64) -> PointKinematics {
-        let g_omega = self.n * (d + px) - self.h * py;
-        PointKinematics {
-            position: self.p + self.h * px + self.n * py,
-            jacobian: self.jacobian(g_omega, Vec2::zeros(), Vec2::zeros()),
-            bias: self.n * (self.v * self.omega)
-                - (self.h * (d + px) + self.n * py) * (self.omega * self.omega),
-        }
-    }
-}
-
-/// Arm terms: link directions and absolute rates.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct ArmFrame {
+    pub v: f64,
+    pub w: f64,
+    /// `omega + thetadot_1`, `omega + thetadot_1 + thetadot_2`: the links' absolute yaw rates.
+    pub w1: f64,
+    pub w12: f64,
+    /// Link directions in the base frame and their normals.
     pub e1: Vec2,
     pub e12: Vec2,
-    /// phidot + thetadot_1
-    pub w1: f64,
-    /// phidot + thetadot_1 + thetadot_2
-    pub w12: f64,
+    pub n1: Vec2,
+    pub n12: Vec2,
+    /// d (cm_offset), a (mount_offset), l_1.
+    pub d: f64,
+    pub a: f64,
+    pub l1: f64,
 }
 
-impl ArmFrame {
+/// A body point in the base frame: position, its velocity's columns along `omega`,
+/// `thetadot_1`, `thetadot_2` (the `v` column is `(1, 0)` for every point), and its
+/// acceleration at `nudot = 0`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BasePoint {
+    pub position: Vec2,
+    pub g_omega: Vec2,
+    pub g1: Vec2,
+    pub g2: Vec2,
+    pub bias: Vec2,
+}
+
+impl BaseFrameKinematics {
     #[inline]
-    pub fn new(q: &Q, nu: &Nu, omega: f64) -> Self {
-        ArmFrame {
-            e1: unit(q[2] + q[5]),
-            e12: unit(q[2] + q[5] + q[6]),
-            w1: omega + nu[2],
-            w12: omega + nu[2] + nu[3],
+    pub fn new(p: &WmmParams, q: &Q, nu: &Nu) -> Self {
+        let (s1, c1) = q[5].sin_cos();
+        let (s12, c12) = (q[5] + q[6]).sin_cos();
+        let hr = 0.5 * p.wheel_radius;
+        let k = hr / p.half_track;
+        let w = k * (nu[0] - nu[1]);
+        let (e1, e12) = (Vec2::new(c1, s1), Vec2::new(c12, s12));
+        BaseFrameKinematics {
+            rot: Rot2::new(q[2]),
+            base: Vec2::new(q[0], q[1]),
+            hr,
+            k,
+            v: hr * (nu[0] + nu[1]),
+            w,
+            w1: w + nu[2],
+            w12: w + nu[2] + nu[3],
+            e1,
+            e12,
+            n1: perp(e1),
+            n12: perp(e12),
+            d: p.cm_offset,
+            a: p.mount_offset,
+            l1: p.link1_length,
         }
     }
-}
 
-/// The shoulder's kinematics (arm joint 1, on the base).
-#[inline]
-pub(crate) fn shoulder(p: &WmmParams, b: &BaseFrame) -> PointKinematics {
-    b.base_point(p.cm_offset, p.mount_offset, 0.0)
-}
+    /// A point fixed on the base at `(px, py)` from the CM: velocity `v h + omega ((d + px) n - py h)`.
+    #[inline]
+    pub fn base_point(&self, px: f64, py: f64) -> BasePoint {
+        let (v, w, d) = (self.v, self.w, self.d);
+        BasePoint {
+            position: Vec2::new(px, py),
+            g_omega: Vec2::new(-py, d + px),
+            g1: Vec2::zeros(),
+            g2: Vec2::zeros(),
+            bias: Vec2::new(-w * w * (d + px), v * w - w * w * py),
+        }
+    }
 
-/// A point on link 2 at distance `s` from joint 2.
-#[inline]
-pub(crate) fn link2_point(
-    p: &WmmParams,
-    b: &BaseFrame,
-    a: &ArmFrame,
-    sh: &PointKinematics,
-    s: f64,
-) -> PointKinematics {
-    let l1 = p.link1_length;
-    let g1 = perp(a.e1) * l1 + perp(a.e12) * s;
-    let g2 = perp(a.e12) * s;
-    PointKinematics {
-        position: sh.position + a.e1 * l1 + a.e12 * s,
-        jacobian: sh.jacobian + b.rate_jacobian(g1, g1, g2),
-        bias: sh.bias - a.e1 * (l1 * a.w1 * a.w1) - a.e12 * (s * a.w12 * a.w12),
+    /// A point on link 1 at distance `s` from the shoulder.
+    #[inline]
+    pub fn link1_point(&self, s: f64) -> BasePoint {
+        let sh = self.base_point(self.a, 0.0);
+        BasePoint {
+            position: sh.position + self.e1 * s,
+            g_omega: sh.g_omega + self.n1 * s,
+            g1: self.n1 * s,
+            g2: Vec2::zeros(),
+            bias: sh.bias - self.e1 * (s * self.w1 * self.w1),
+        }
+    }
+
+    /// A point on link 2 at distance `s` from the elbow.
+    #[inline]
+    pub fn link2_point(&self, s: f64) -> BasePoint {
+        let sh = self.base_point(self.a, 0.0);
+        let g1 = self.n1 * self.l1 + self.n12 * s;
+        BasePoint {
+            position: sh.position + self.e1 * self.l1 + self.e12 * s,
+            g_omega: sh.g_omega + g1,
+            g1,
+            g2: self.n12 * s,
+            bias: sh.bias
+                - self.e1 * (self.l1 * self.w1 * self.w1)
+                - self.e12 * (s * self.w12 * self.w12),
+        }
+    }
+
+    /// The point in the world frame, with its Jacobian in `nu`: columns
+    /// `R ((r/2) (1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`.
+    #[inline]
+    pub fn to_world(&self, pt: &BasePoint) -> PointKinematics {
+        let rot = &self.rot;
+        let a = rot.apply(Vec2::new(self.hr, 0.0));
+        let gw = rot.apply(pt.g_omega) * self.k;
+        PointKinematics {
+            position: self.base + rot.apply(pt.position),
+            jacobian: Jac2x4::from_columns(&[a + gw, a - gw, rot.apply(pt.g1), rot.apply(pt.g2)]),
+            bias: rot.apply(pt.bias),
+        }
     }
 }
 
 /// The end-effector (end of link 2): position, J (2 x 4) and `Jdot nu`.
 pub fn end_effector(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
-    let b = BaseFrame::new(p, q, nu);
-    let a = ArmFrame::new(q, nu, b.omega);
-    let sh = shoulder(p, &b);
-    link2_point(p, &b, &a, &sh, p.link2_length)
+    let k = BaseFrameKinematics::new(p, q, nu);
+    k.to_world(&k.link2_point(p.link2_length))
+}
+
+/// The look-ahead point P_a (`lookahead` ahead of the base CM): position, `[Phi, 0]` and `Phidot z_a`.
+pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
+    let k = BaseFrameKinematics::new(p, q, nu);
+    k.to_world(&k.base_point(p.lookahead, 0.0))
 }
 
 /// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.
 pub fn arm_joints(p: &WmmParams, q: &Q) -> (Vec2, Vec2) {
     let shoulder = Vec2::new(q[0], q[1]) + unit(q[2]) * p.mount_offset;
     (shoulder, shoulder + unit(q[2] + q[5]) * p.link1_length)
-}
-
-/// The look-ahead point P_a (`lookahead` ahead of the base CM): position, `[Phi, 0]` and `Phidot z_a`.
-pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
-    let b = BaseFrame::new(p, q, nu);
-    b.base_point(p.cm_offset, p.lookahead, 0.0)
 }
 
 /// Phi of eq. (17): the 2 x 2 map from the wheel rates `[thetadot_R, thetadot_L]` to the velocity
