@@ -92,3 +92,13 @@ def test_grasp_description_from_python() -> None:
     assert nhwmm.internal_forces(grasps, 0.3, forces) == pytest.approx([-5.0], abs=1e-12)
     with pytest.raises(nhwmm.ScenarioError):
         nhwmm.grasp_description(np.zeros((2, 2)), 0.0)
+
+
+@pytest.mark.parametrize("n", [2, 5, 12])
+def test_formation_bases_clear_each_other(n: int) -> None:
+    r = nhwmm.simulate(nhwmm.formation(n).replace(duration=20.0, record_every=50))
+    base = r.q[:, :, :2]  # base CMs, (T, N, 2)
+    gaps = np.linalg.norm(base[:, :, None, :] - base[:, None, :, :], axis=-1)
+    gaps[:, np.arange(n), np.arange(n)] = np.inf
+    # a base is about 0.35 m long and 0.34 m wide: keep 0.5 m between centres
+    assert gaps.min() > 0.5
