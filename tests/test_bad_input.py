@@ -112,3 +112,10 @@ def test_errors_are_ordinary_exceptions() -> None:
     # Exception` misses; every nhwmm error is an Exception
     for cls in (nhwmm.ShapeError, nhwmm.DivergenceError, nhwmm.SingularError):
         assert issubclass(cls, nhwmm.NhwmmError) and issubclass(cls, Exception)
+
+
+def test_runs_too_large_to_record_are_refused_before_allocating() -> None:
+    with pytest.raises(nhwmm.ParameterError, match="record_every"):
+        nhwmm.simulate(nhwmm.paper_case1().replace(duration=1e7))
+    with pytest.raises(nhwmm.ParameterError, match="duration"):
+        nhwmm.simulate_single(duration=1e9)

@@ -63,6 +63,14 @@ pub struct Scenario {
     pub divergence_limit: f64,
 }
 
+/// Values recorded per agent per sample (an upper bound used to refuse runs whose record would
+/// not fit in memory before allocating it).
+const RECORD_WIDTH_PER_AGENT: f64 = 45.0;
+/// The largest record a run may allocate, bytes.
+const MAX_RECORD_BYTES: f64 = 16e9;
+/// The most steps a run may take.
+const MAX_STEPS: f64 = 1e10;
+
 /// Length of the paper's payload, m (Table 1).
 pub const PAPER_PAYLOAD_LENGTH: f64 = 0.4;
 
@@ -171,6 +179,23 @@ impl Scenario {
                     requirement: "positive and finite",
                 });
             }
+        }
+        if self.duration / self.dt > MAX_STEPS {
+            return Err(Error::InvalidParameter {
+                name: "duration".into(),
+                value: self.duration,
+                requirement: "at most 1e10 steps of dt",
+            });
+        }
+        let n = self.agents.len() as f64;
+        let samples = (self.steps() / self.record_every.max(1) + 2) as f64;
+        let bytes = samples * (RECORD_WIDTH_PER_AGENT * n + 4.0 * n + 16.0) * 8.0;
+        if bytes > MAX_RECORD_BYTES {
+            return Err(Error::InvalidParameter {
+                name: "record_every".into(),
+                value: self.record_every as f64,
+                requirement: "large enough for the record to fit in 16 GB (raise record_every or shorten duration)",
+            });
         }
         if self.record_every == 0 {
             return Err(Error::InvalidParameter {

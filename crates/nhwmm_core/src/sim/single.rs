@@ -133,6 +133,16 @@ pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
             requirement: "positive duration and record_every >= 1",
         });
     }
+    if !(s.dt > 0.0)
+        || s.duration / s.dt > 1e10
+        || (s.duration / s.dt) / s.record_every as f64 * 30.0 * 8.0 > 16e9
+    {
+        return Err(Error::InvalidParameter {
+            name: "duration / record_every".into(),
+            value: s.duration,
+            requirement: "at most 1e10 steps, and a record that fits in 16 GB (raise record_every)",
+        });
+    }
     let mut ctrl = AgentController::new(s.model, s.gains, s.dt)?;
     let (q0, nu0) = s.initial_state()?;
     let steps = (s.duration / s.dt).round() as usize;
