@@ -16,7 +16,14 @@ Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`.
 from __future__ import annotations
 
 from . import errors
-from ._core import Wmm, WmmParams, __version__, grasp_description, internal_forces
+from ._core import (
+    AgentController,
+    Wmm,
+    WmmParams,
+    __version__,
+    grasp_description,
+    internal_forces,
+)
 from .errors import (
     ConfigError,
     DivergenceError,
@@ -32,6 +39,7 @@ from .scenarios import Scenario, formation, paper_case1, paper_case2
 from .simulate import simulate, simulate_many, simulate_single
 
 __all__ = [
+    "AgentController",
     "Wmm",
     "WmmParams",
     "errors",

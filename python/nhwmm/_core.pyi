@@ -35,6 +35,7 @@ _F64 = NDArray[np.float64]
 
 __all__ = [
     "__version__",
+    "AgentController",
     "Wmm",
     "WmmParams",
     "grasp_description",
@@ -189,3 +190,29 @@ class Wmm:
     ) -> tuple[float, float]:
         """Arm joint angles (theta_1, theta_2) putting the end-effector at ``target`` for a base
         at ``(x, y, phi)``; ``elbow`` = +1 or -1 picks the branch."""
+
+@final
+class AgentController:
+    """One agent's controller: end-effector hybrid impedance (eq. 15) as the primary task, the
+    base's look-ahead point in the null space (eqs. 16-19). It sees only what it is given."""
+
+    def __new__(
+        cls,
+        model: WmmParams | None = None,
+        gains: dict[str, Any] | None = None,
+        dt: float = 1e-3,
+    ) -> AgentController: ...
+    def control(
+        self,
+        q: ArrayLike,
+        nu: ArrayLike,
+        ee: ArrayLike | None = None,
+        base: ArrayLike | None = None,
+        ee_force: ArrayLike | None = None,
+        wrist_force: ArrayLike | None = None,
+    ) -> dict[str, Any]:
+        """Torques for the sensed state; ``ee`` and ``base`` are (2, 3): desired position,
+        velocity, acceleration as columns. Returns tau (4,), ee_acceleration (2,),
+        ee_condition, base_condition."""
+    def reset(self) -> None:
+        """Forgets the wrist-force filter's state."""

@@ -406,6 +406,16 @@ pub(crate) fn read_agent_gains(t: &mut TableReader<'_>, base: AgentGains) -> Res
     Ok(a)
 }
 
+/// Agent-controller gains from a table of the keys of [`read_agent_gains`] over the defaults;
+/// unknown keys are errors.
+pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
+    let mut t = TableReader::new("control", v)?;
+    let g = read_agent_gains(&mut t, AgentGains::default())?;
+    t.finish()?;
+    g.validate()?;
+    Ok(g)
+}
+
 /// Reads a [`LineSine`] table (`origin`, `velocity`, `amplitude`, `omega`, `phase`) over `base`.
 pub(crate) fn read_line_sine(t: &mut TableReader<'_>, base: LineSine) -> Result<LineSine> {
     Ok(LineSine {

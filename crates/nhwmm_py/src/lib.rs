@@ -1,6 +1,7 @@
 //! `nhwmm._core`: the PyO3 layer over `nhwmm_core`. Thin: converts, checks shapes, maps errors,
 //! releases the GIL for whole runs. No physics here.
 
+mod controller;
 mod conv;
 mod errors;
 mod sim;
@@ -13,6 +14,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<wmm::PyWmmParams>()?;
     m.add_class::<wmm::PyWmm>()?;
+    m.add_class::<controller::PyAgentController>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_single, m)?)?;
