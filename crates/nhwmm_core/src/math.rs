@@ -137,6 +137,16 @@ pub struct Ldl<const N: usize> {
     inv_d: [f64; N],
 }
 
+impl<const N: usize> Default for Ldl<N> {
+    /// The factorization of the identity.
+    fn default() -> Self {
+        Ldl {
+            l: [[0.0; N]; N],
+            inv_d: [1.0; N],
+        }
+    }
+}
+
 /// The factorization of M~.
 pub type Chol4 = Ldl<4>;
 
@@ -189,6 +199,73 @@ impl<const N: usize> Ldl<N> {
         y
     }
 
+    /// The forward half of a solve: `y = L^-1 b`.
+    #[inline]
+    pub fn forward(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut y = *b;
+        for i in 1..N {
+            for k in 0..i {
+                y[i] -= self.l[i][k] * y[k];
+            }
+        }
+        y
+    }
+
+    /// The backward half: `x = L^-T D^-1 y`, so that `solve(b) = back(forward(b))`.
+    #[inline]
+    pub fn back(&self, y: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut x = *y;
+        for i in 0..N {
+            x[i] *= self.inv_d[i];
+        }
+        for i in (0..N.saturating_sub(1)).rev() {
+            for k in i + 1..N {
+                x[i] -= self.l[k][i] * x[k];
+            }
+        }
+        x
+    }
+
+    /// `u^T A^-1 v` from forward halves `y_u = L^-1 u`, `y_v = L^-1 v`: `y_u^T D^-1 y_v`.
+    #[inline]
+    pub fn inner(&self, yu: &SVector<f64, N>, yv: &SVector<f64, N>) -> f64 {
+        let mut s = 0.0;
+        for i in 0..N {
+            s += yu[i] * self.inv_d[i] * yv[i];
+        }
+        s
+    }
+
+    /// `L^-1 B`, column by column.
+    #[inline]
+    pub fn forward_mat<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+        let mut y = SMatrix::<f64, N, C>::zeros();
+        for c in 0..C {
+            y.set_column(c, &self.forward(&b.column(c).into_owned()));
+        }
+        y
+    }
+
+    /// `Y_u^T D^-1 Y_v`: with `Y = L^-1 B`, this is `U^T A^-1 V` for forward halves of `U`, `V`.
+    #[inline]
+    pub fn weighted<const C1: usize, const C2: usize>(
+        &self,
+        yu: &SMatrix<f64, N, C1>,
+        yv: &SMatrix<f64, N, C2>,
+    ) -> SMatrix<f64, C1, C2> {
+        let mut g = SMatrix::<f64, C1, C2>::zeros();
+        for a in 0..C1 {
+            for b in 0..C2 {
+                let mut s = 0.0;
+                for i in 0..N {
+                    s += yu[(i, a)] * self.inv_d[i] * yv[(i, b)];
+                }
+                g[(a, b)] = s;
+            }
+        }
+        g
+    }
+
     /// Solves `A X = B` column by column.
     #[inline]
     pub fn solve_mat<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
@@ -232,6 +309,23 @@ mod tests {
             assert!((m * x - b).norm() < 1e-11 * (1.0 + x.norm()));
         }
         assert!(Chol4::new(&(-Mat4::identity())).is_none());
+    }
+
+    #[test]
+    fn ldl_halves_compose_to_a_solve() {
+        let mut rng = Rng::new(33);
+        let a = Mat4::from_fn(|_, _| rng.uniform(-1.0, 1.0));
+        let m = a * a.transpose() + Mat4::identity() * 0.1;
+        let f = Chol4::new(&m).unwrap();
+        let (u, v) = (
+            Nu::from_fn(|_, _| rng.uniform(-1.0, 1.0)),
+            Nu::from_fn(|_, _| rng.uniform(-1.0, 1.0)),
+        );
+        assert!((f.back(&f.forward(&u)) - f.solve(&u)).norm() < 1e-14);
+        let exact = u.dot(&(m.try_inverse().unwrap() * v));
+        assert!(
+            (f.inner(&f.forward(&u), &f.forward(&v)) - exact).abs() < 1e-12 * (1.0 + exact.abs())
+        );
     }
 
     #[test]

@@ -17,9 +17,9 @@
 
 use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
 use super::impedance::{hybrid_impedance, ImpedanceGains, PointReference};
-use super::operational_space::OperationalSpace;
+use super::operational_space::{damped_inverse, OperationalSpace};
 use crate::error::{Error, Result};
-use crate::math::{Chol4, Jac2x4, Mat2, Nu, Vec2, Q};
+use crate::math::{Chol4, Mat2, Nu, Vec2, Q};
 use crate::model::{reduced_terms, ReducedTerms, WmmParams};
 
 /// Gains and options of one agent's controller. Defaults: `docs/parameters.md`.
@@ -123,6 +123,44 @@ pub struct ControlOutput {
     pub wrist_force_filtered: Vec2,
 }
 
+/// The strictly prioritized law (primary eqs. 14-15, the base task through `J_a N`), computed with
+/// the forward halves `Y = L^-1 X^T` of `M~ = L D L^T` so that every `X M~^-1 Z^T` is a weighted
+/// product `Y_x^T D^-1 Y_z` and no projector is formed:
+///
+/// ```text
+/// F_1 = Lambda (u - Jdot nu + J M~^-1 h~) + F_d,   tau_1 = J^T F_1
+/// J_a|1 = J_a N = J_a - (J_a M~^-1 J^T) Lambda J
+/// F_2 = Lambda_a|1 (u_a - Jdot_a nu - J_a nudot_1),   nudot_1 = M~^-1 (J^T (F_1 - F_E) - h~)
+/// tau = tau_1 + J_a|1^T F_2
+/// ```
+/// Returns the torques and both tasks' condition numbers.
+fn prioritized(
+    chol: &Chol4,
+    t: &ReducedTerms,
+    u: &Vec2,
+    ua: &Vec2,
+    force_desired: &Vec2,
+    force_measured: &Vec2,
+    threshold: f64,
+) -> (Nu, f64, f64) {
+    let (j, ja) = (&t.ee.jacobian, &t.lookahead.jacobian);
+    let yj = chol.forward_mat(&j.transpose());
+    let ya = chol.forward_mat(&ja.transpose());
+    let yh = chol.forward(&t.bias);
+    let (lambda, ee_condition) = damped_inverse(&chol.weighted(&yj, &yj), threshold);
+    let f1 = lambda * (u - t.ee.bias + chol.weighted(&yj, &yh.into())) + force_desired;
+    let tau1 = j.transpose() * f1;
+    // J_a nudot_1 with L^-1 (J^T (F_1 - F_E) - h~) = Y_J (F_1 - F_E) - y_h
+    let y1 = yj * (f1 - force_measured) - yh;
+    let ja_nudot1 = chol.weighted(&ya, &y1.into());
+    let coupling = chol.weighted(&ya, &yj) * lambda; // (J_a M~^-1 J^T) Lambda
+    let ja1 = ja - coupling * j;
+    let y_ja1 = ya - yj * coupling.transpose();
+    let (lambda_a, base_condition) = damped_inverse(&chol.weighted(&y_ja1, &y_ja1), threshold);
+    let f2 = lambda_a * (ua - t.lookahead.bias - Vec2::new(ja_nudot1[0], ja_nudot1[1]));
+    (tau1 + ja1.transpose() * f2, ee_condition, base_condition)
+}
+
 /// One agent's controller.
 #[derive(Debug, Clone)]
 pub struct AgentController {
@@ -197,9 +235,8 @@ impl AgentController {
         let g = &self.gains;
         let thr = g.singularity_threshold;
 
-        // primary task: end-effector hybrid impedance, eqs. (14)-(15)
         let j = &t.ee.jacobian;
-        let os = OperationalSpace::new(&chol, j, thr);
+        let ja = &t.lookahead.jacobian;
         let u = hybrid_impedance(
             &g.ee,
             &c.ee,
@@ -208,37 +245,29 @@ impl AgentController {
             &(j * s.nu),
             &f_meas,
         );
-        let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + c.ee_force;
-        let tau1 = j.transpose() * f1;
-
-        // secondary task: look-ahead point, eqs. (16)-(19)
-        let ja = &t.lookahead.jacobian;
         let ua = lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &(ja * s.nu));
-        // acceleration the primary command produces (with the measured contact force)
-        let nudot1 = chol.solve(&(tau1 - t.bias - j.transpose() * f_meas));
-        let nproj = os.null_space_projector(j);
-        let (tau, base_condition) = match g.null_space {
-            NullSpaceMode::Prioritized => {
-                let ja1: Jac2x4 = ja * nproj;
-                let os2 = OperationalSpace::new(&chol, &ja1, thr);
-                let f2 = os2.lambda * (ua - t.lookahead.bias - ja * nudot1);
-                (tau1 + ja1.transpose() * f2, os2.condition)
-            }
+        let (tau, ee_condition, base_condition) = match g.null_space {
+            NullSpaceMode::Prioritized => prioritized(&chol, t, &u, &ua, &c.ee_force, &f_meas, thr),
             NullSpaceMode::Paper => {
+                // the paper's form, eqs. (14)-(17), with the explicit projector N^T
+                let os = OperationalSpace::new(&chol, j, thr);
+                let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + c.ee_force;
+                let tau1 = j.transpose() * f1;
+                let nudot1 = chol.solve(&(tau1 - t.bias - j.transpose() * f_meas));
                 let phi: Mat2 = ja.fixed_view::<2, 2>(0, 0).into_owned();
                 let phi_inv = phi.try_inverse().ok_or_else(|| Error::Singular {
                     what: "Phi of eq. (17)".into(),
                 })?;
                 let zdd = phi_inv * (ua - t.lookahead.bias);
                 let acc = Nu::new(zdd[0], zdd[1], nudot1[2], nudot1[3]);
-                let ext = j.transpose() * f_meas;
-                let rows = t.mass * acc + t.bias + ext;
+                let rows = t.mass * acc + t.bias + j.transpose() * f_meas;
                 let tau0 = Nu::new(rows[0], rows[1], 0.0, 0.0);
-                let cond_a = {
-                    let c_a = ja * chol.solve_mat(&ja.transpose());
-                    super::operational_space::damped_inverse(&c_a, thr).1
-                };
-                (tau1 + nproj.transpose() * tau0, cond_a)
+                let cond_a = damped_inverse(&(ja * chol.solve_mat(&ja.transpose())), thr).1;
+                (
+                    tau1 + os.null_space_projector(j).transpose() * tau0,
+                    os.condition,
+                    cond_a,
+                )
             }
         };
         if !tau.iter().all(|v| v.is_finite()) {
@@ -249,9 +278,114 @@ impl AgentController {
         Ok(ControlOutput {
             tau,
             ee_acceleration: u,
-            ee_condition: os.condition,
+            ee_condition,
             base_condition,
             wrist_force_filtered: f_meas,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Sensors;
+    use crate::testutil::Rng;
+
+    /// The prioritized law written with the textbook objects: Lambda, Jbar, the projector N and
+    /// the projected Jacobian's own operational-space inertia.
+    fn textbook(chol: &Chol4, t: &ReducedTerms, u: &Vec2, ua: &Vec2, fd: &Vec2, fm: &Vec2) -> Nu {
+        let (j, ja) = (&t.ee.jacobian, &t.lookahead.jacobian);
+        let os = OperationalSpace::new(chol, j, 1e-3);
+        let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + fd;
+        let tau1 = j.transpose() * f1;
+        let nudot1 = chol.solve(&(tau1 - t.bias - j.transpose() * fm));
+        let ja1 = ja * os.null_space_projector(j);
+        let os2 = OperationalSpace::new(chol, &ja1, 1e-3);
+        tau1 + ja1.transpose() * (os2.lambda * (ua - t.lookahead.bias - ja * nudot1))
+    }
+
+    #[test]
+    fn prioritized_law_equals_the_textbook_form() {
+        let p = WmmParams::default();
+        let mut rng = Rng::new(41);
+        for _ in 0..300 {
+            let (q, nu) = (rng.q(), rng.nu());
+            let t = reduced_terms(&p, &q, &nu);
+            let chol = Chol4::new(&t.mass).unwrap();
+            let mut v2 = || Vec2::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
+            let (u, ua, fd, fm) = (v2(), v2(), v2(), v2());
+            let (fast, _, cond) = prioritized(&chol, &t, &u, &ua, &fd, &fm, 1e-3);
+            if cond > 1e3 {
+                continue; // damped region: both forms damp the same compliance, compared elsewhere
+            }
+            let slow = textbook(&chol, &t, &u, &ua, &fd, &fm);
+            assert!(
+                (fast - slow).norm() < 1e-9 * (1.0 + slow.norm()),
+                "{fast} vs {slow}"
+            );
+        }
+    }
+
+    #[test]
+    fn primary_task_is_met_exactly_and_the_base_task_in_its_null_space() {
+        // apply the torques to the model itself: xdd = u + Lambda^-1 (F_d - F_E), xdd_a = u_a
+        let p = WmmParams::default();
+        let mut rng = Rng::new(42);
+        let mut ctrl = AgentController::new(
+            p,
+            AgentGains {
+                force_filter_time: 0.0,
+                ..Default::default()
+            },
+            1e-3,
+        )
+        .unwrap();
+        for _ in 0..100 {
+            let (q, nu) = (rng.q(), rng.nu());
+            let t = reduced_terms(&p, &q, &nu);
+            let fd = Vec2::zeros();
+            let cmd = AgentCommand {
+                ee: PointReference {
+                    position: t.ee.position + Vec2::new(0.01, -0.02),
+                    ..Default::default()
+                },
+                ee_force: fd,
+                base: PointReference {
+                    position: t.lookahead.position + Vec2::new(-0.03, 0.01),
+                    ..Default::default()
+                },
+            };
+            let out = ctrl
+                .control(
+                    &Sensors {
+                        q,
+                        nu,
+                        wrist_force: fd,
+                    },
+                    &cmd,
+                )
+                .unwrap();
+            if out.base_condition > 1e3 {
+                continue;
+            }
+            let nudot = t.mass.cholesky().unwrap().solve(&(out.tau - t.bias));
+            let xdd = t.ee.jacobian * nudot + t.ee.bias;
+            let xdd_a = t.lookahead.jacobian * nudot + t.lookahead.bias;
+            let ua = lookahead_acceleration(
+                &ctrl.gains.base,
+                &cmd.base,
+                &t.lookahead.position,
+                &(t.lookahead.jacobian * nu),
+            );
+            assert!(
+                (xdd - out.ee_acceleration).norm() < 1e-8 * (1.0 + xdd.norm()),
+                "ee {xdd} vs {}",
+                out.ee_acceleration
+            );
+            assert!(
+                (xdd_a - ua).norm() < 1e-8 * (1.0 + ua.norm()),
+                "base {xdd_a} vs {ua}"
+            );
+        }
     }
 }

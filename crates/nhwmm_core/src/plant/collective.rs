@@ -59,8 +59,11 @@ pub struct Collective {
 /// Per-agent scratch of the forward dynamics, kept between its two passes.
 #[derive(Debug, Clone, Copy, Default)]
 struct AgentScratch {
-    nudot_free: Nu,
-    minv_jt: Mat4x2,
+    /// The factorization `M~ = L D L^T`.
+    chol: Chol4,
+    /// `L^-1 (tau - h~)` and `L^-1 J^T`: forward halves of the solves, finished in the second pass.
+    y_free: Nu,
+    y_jt: Mat4x2,
     lambda: Mat2,
     b: Vec2,
     r: Vec2,
@@ -225,15 +228,22 @@ impl Collective {
                 quantity: format!("state of agent {i}"),
             })?;
             let j = &t.ee.jacobian;
-            let nudot_free = chol.solve(&(tau[i] - t.bias));
-            let minv_jt = chol.solve_mat(&j.transpose());
-            let lambda = inverse2(&(j * minv_jt)).ok_or_else(|| Error::Singular {
+            // M~^-1 = L^-T D^-1 L^-1: J M~^-1 J^T and J M~^-1 (tau - h~) need only the forward halves
+            let y_free = chol.forward(&(tau[i] - t.bias));
+            let (y0, y1) = (
+                chol.forward(&j.row(0).transpose()),
+                chol.forward(&j.row(1).transpose()),
+            );
+            let c01 = chol.inner(&y0, &y1);
+            let compliance = Mat2::new(chol.inner(&y0, &y0), c01, c01, chol.inner(&y1, &y1));
+            let lambda = inverse2(&compliance).ok_or_else(|| Error::Singular {
                 what: format!("J M~^-1 J^T of agent {i}"),
             })?;
+            let j_nudot_free = Vec2::new(chol.inner(&y0, &y_free), chol.inner(&y1, &y_free));
             let r = rot.apply(self.grasps[i]);
             let phi = t.ee.position - (p_o + r);
             let phid = j * nu - (v_o + perp(r) * psid);
-            let b = j * nudot_free
+            let b = j_nudot_free
                 + t.ee.bias
                 + r * (psid * psid)
                 + phid * (2.0 * alpha)
@@ -249,8 +259,9 @@ impl Collective {
                 momentum: t.mass * nu,
             };
             ws.scratch[i] = AgentScratch {
-                nudot_free,
-                minv_jt,
+                chol,
+                y_free,
+                y_jt: Mat4x2::from_columns(&[y0, y1]),
                 lambda,
                 b,
                 r,
@@ -267,7 +278,7 @@ impl Collective {
         for (i, s) in ws.scratch.iter().enumerate() {
             let f = s.lambda * (s.b - grasp_map(s.r).transpose() * acc);
             ws.grasp_forces[i] = f;
-            let nudot = s.nudot_free - s.minv_jt * f;
+            let nudot = s.chol.back(&(s.y_free - s.y_jt * f));
             let o = PAYLOAD_STATE + AGENT_STATE * i + 7;
             xdot[o..o + 4].copy_from_slice(nudot.as_slice());
         }
