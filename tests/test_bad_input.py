@@ -119,3 +119,11 @@ def test_runs_too_large_to_record_are_refused_before_allocating() -> None:
         nhwmm.simulate(nhwmm.paper_case1().replace(duration=1e7))
     with pytest.raises(nhwmm.ParameterError, match="duration"):
         nhwmm.simulate_single(duration=1e9)
+
+
+def test_zero_and_one_agents_are_refused() -> None:
+    for agents in ([], [{"grasp": [0.0, 0.2]}]):
+        with pytest.raises(nhwmm.ScenarioError, match="at least 2 agents"):
+            nhwmm.Scenario.from_dict({"agents": agents})
+    with pytest.raises(nhwmm.ScenarioError, match="at least 2 agents"):
+        nhwmm.formation(0)
