@@ -1,0 +1,25 @@
+"""The example scripts run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_mass_uncertainty_sweep(tmp_path) -> None:
+    out = tmp_path / "sweep.png"
+    run = subprocess.run(
+        [sys.executable, str(EXAMPLES / "mass_uncertainty_sweep.py"), "--out", str(out),
+         "--points", "3", "--duration", "6"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert run.returncode == 0, run.stderr
+    assert out.stat().st_size > 0
+    rows = [line.split() for line in run.stdout.splitlines() if line.strip()[:1].isdigit()]
+    assert len(rows) == 3
+    rms = [float(r[1]) for r in rows]
+    # estimates 0.5, 2.25, 4 kg (truth 2 kg): the error grows away from the truth either way
+    assert rms[1] < rms[0] and rms[1] < rms[2]
