@@ -20,6 +20,9 @@
 //! Model constant, workspace mutable, algorithms as functions: `&WmmParams` describes a robot,
 //! free functions compute its quantities.
 
+// `!(x > 0.0)` is how this crate rejects NaN together with non-positive values: keep it.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod config;
 pub mod control;
 pub mod error;

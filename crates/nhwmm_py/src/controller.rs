@@ -56,6 +56,7 @@ impl PyAgentController {
     /// of the end-effector on the payload, `wrist_force` the measured one (both default zero).
     /// Returns a dict: tau (4,), ee_acceleration (2,), ee_condition, base_condition.
     #[pyo3(signature = (q, nu, ee = None, base = None, ee_force = None, wrist_force = None))]
+    #[allow(clippy::too_many_arguments)] // the Python signature
     fn control<'py>(
         &mut self,
         py: Python<'py>,

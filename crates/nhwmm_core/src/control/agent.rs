@@ -148,11 +148,11 @@ fn prioritized(
     let ya = chol.forward_mat(&ja.transpose());
     let yh = chol.forward(&t.bias);
     let (lambda, ee_condition) = damped_inverse(&chol.weighted(&yj, &yj), threshold);
-    let f1 = lambda * (u - t.ee.bias + chol.weighted(&yj, &yh.into())) + force_desired;
+    let f1 = lambda * (u - t.ee.bias + chol.weighted(&yj, &yh)) + force_desired;
     let tau1 = j.transpose() * f1;
     // J_a nudot_1 with L^-1 (J^T (F_1 - F_E) - h~) = Y_J (F_1 - F_E) - y_h
     let y1 = yj * (f1 - force_measured) - yh;
-    let ja_nudot1 = chol.weighted(&ya, &y1.into());
+    let ja_nudot1 = chol.weighted(&ya, &y1);
     let coupling = chol.weighted(&ya, &yj) * lambda; // (J_a M~^-1 J^T) Lambda
     let ja1 = ja - coupling * j;
     let y_ja1 = ya - yj * coupling.transpose();

@@ -1,5 +1,5 @@
 //! The high-level payload controller, eq. (8), and the distribution of its wrench to the agents
-//! by the inverse grasp description matrix, eq. (6).
+//! by the inverse grasp description matrix, eq. (6) (`VirtualLinkage::agent_share`).
 //!
 //! ```text
 //! F_o = C_o + M^_o (xdd_o^d + K_ov (xd_o^d - xd_o) + K_op (x_o^d - x_o))      (eq. 8)
@@ -11,7 +11,7 @@
 use super::impedance::PointReference;
 use crate::error::{Error, Result};
 use crate::math::{perp, Rot2, Vec2, Vec3};
-use crate::payload::{PayloadInertia, VirtualLinkage};
+use crate::payload::PayloadInertia;
 use crate::reference::LineSine;
 
 /// Gains of eq. (8), per axis `[x, y, psi]`.
@@ -128,15 +128,4 @@ pub fn resultant_wrench(
     let ed = reference.twist - twist;
     let a = reference.acceleration + gains.kv.component_mul(&ed) + gains.kp.component_mul(&e);
     model.mass_matrix() * a
-}
-
-/// Agent i's desired grasp force: its rows of eq. (6).
-pub fn distribute(
-    linkage: &VirtualLinkage,
-    agent: usize,
-    heading: f64,
-    wrench: &Vec3,
-    internal_desired: &[f64],
-) -> Vec2 {
-    linkage.agent_share(agent, heading, wrench, internal_desired)
 }

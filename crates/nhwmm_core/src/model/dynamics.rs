@@ -96,8 +96,8 @@ pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
     ReducedTerms {
         mass,
         bias,
-        ee: kin.to_world(&kin.link2_point(p.link2_length)),
-        lookahead: kin.to_world(&kin.base_point(p.lookahead, 0.0)),
+        ee: kin.point_in_world(&kin.link2_point(p.link2_length)),
+        lookahead: kin.point_in_world(&kin.base_point(p.lookahead, 0.0)),
         qdot: Q::from_column_slice(&[pd.x, pd.y, w, nu[0], nu[1], nu[2], nu[3]]),
     }
 }

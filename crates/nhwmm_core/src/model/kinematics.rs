@@ -34,7 +34,7 @@ pub struct PointKinematics {
 /// The kinematic state of one agent in its base frame (x ahead, y to the left, origin at the
 /// base CM) and in the unicycle velocities `u = (v, omega, thetadot_1, thetadot_2)`: what every
 /// point of the mechanism is computed from. Only `theta_1` and `theta_1 + theta_2` enter; the
-/// heading is applied last, by [`to_world`](Self::to_world).
+/// heading is applied last, by [`point_in_world`](Self::point_in_world).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BaseFrameKinematics {
     /// Heading rotation and the base CM, world frame.
@@ -144,7 +144,7 @@ impl BaseFrameKinematics {
     /// The point in the world frame, with its Jacobian in `nu`: columns
     /// `R ((r/2) (1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`.
     #[inline]
-    pub fn to_world(&self, pt: &BasePoint) -> PointKinematics {
+    pub fn point_in_world(&self, pt: &BasePoint) -> PointKinematics {
         let rot = &self.rot;
         let a = rot.apply(Vec2::new(self.hr, 0.0));
         let gw = rot.apply(pt.g_omega) * self.k;
@@ -159,13 +159,13 @@ impl BaseFrameKinematics {
 /// The end-effector (end of link 2): position, J (2 x 4) and `Jdot nu`.
 pub fn end_effector(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     let k = BaseFrameKinematics::new(p, q, nu);
-    k.to_world(&k.link2_point(p.link2_length))
+    k.point_in_world(&k.link2_point(p.link2_length))
 }
 
 /// The look-ahead point P_a (`lookahead` ahead of the base CM): position, `[Phi, 0]` and `Phidot z_a`.
 pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     let k = BaseFrameKinematics::new(p, q, nu);
-    k.to_world(&k.base_point(p.lookahead, 0.0))
+    k.point_in_world(&k.base_point(p.lookahead, 0.0))
 }
 
 /// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.

@@ -111,7 +111,7 @@ pub const PARAM_NAMES: [&str; 18] = fields!(names);
 impl WmmParams {
     /// Reads a field by its name.
     pub fn get(&self, name: &str) -> Option<f64> {
-        self.field(name).map(|f| *f)
+        self.field(name).copied()
     }
 
     /// Writes a field by its name; `Err(Config)` for an unknown name. Call [`validate`](Self::validate) after.

@@ -256,7 +256,7 @@ impl Simulation {
         let mut error = None;
         while self.step <= steps {
             let last = self.step == steps;
-            let record = last || self.step % every == 0;
+            let record = last || self.step.is_multiple_of(every);
             if let Err(e) = self.period(record.then_some((&mut rec, &sig)), !last) {
                 error = Some(e);
                 break;
