@@ -142,7 +142,7 @@ def plot_single(
 
 
 def plot_internal_force(
-    result: Result, ax: Axes | None = None, legend_cap: int = LEGEND_CAP
+    result: Result, ax: Axes | None = None, legend_cap: int = LEGEND_CAP, inset: float | None = 2.0
 ) -> tuple[Figure, Axes]:
     """Figure 8(c) / 10(c): the internal forces (virtual-linkage member tensions) and their set
     points against time.
@@ -155,6 +155,10 @@ def plot_internal_force(
         Axes to draw in; default: a new figure.
     legend_cap : int, default 6
         At most this many members are named in the legend (all are drawn).
+    inset : float or None, default 2.0
+        Also show the first ``inset`` seconds in an inset, magnified around the values taken
+        after the first 5 % of that window (the settling after the initial transient); ``None``
+        for no inset.
 
     Returns
     -------
@@ -174,7 +178,21 @@ def plot_internal_force(
     title = "internal force" if len(members) == 1 else "internal forces"
     _time(ax, f"(c) {title}", "tension (N)  (< 0: squeeze)")
     legend_title = f"first {legend_cap} of {len(members)}" if len(members) > legend_cap else None
-    ax.legend(loc="best", fontsize="small", title=legend_title)
+    ax.legend(loc="lower right", fontsize="small", title=legend_title)
+    if inset is not None and result.t.size > 1 and result.t[-1] > 2 * inset:
+        early = result.t <= inset
+        sub = ax.inset_axes((0.45, 0.3, 0.5, 0.4))
+        for k in range(len(members)):
+            sub.plot(result.t[early], force[early, k], color=f"C{k % 10}", lw=1)
+            sub.plot(result.t[early], desired[early, k], "--", color=f"C{k % 10}", lw=0.8)
+        settle = early & (result.t >= 0.05 * inset)
+        lo = min(force[settle].min(), desired[settle].min())
+        hi = max(force[settle].max(), desired[settle].max())
+        pad = max(0.2 * (hi - lo), 1e-3)
+        sub.set_ylim(lo - pad, hi + pad)
+        sub.set_title(f"first {inset:g} s, magnified", fontsize="small")
+        sub.tick_params(labelsize="x-small")
+        sub.grid(True, alpha=0.3)
     return fig, ax
 
 
