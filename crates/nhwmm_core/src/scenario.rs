@@ -537,12 +537,12 @@ impl Scenario {
                     elbow: 1.0,
                 });
                 let params = read_params(d.params, t.table("params")?)?;
-                let model_base = if t.has("params") && !t.has("model") {
-                    params
+                // `model` lists where the controller's belief differs from `params`
+                let model = if t.has("params") || t.has("model") {
+                    read_params(params, t.table("model")?)?
                 } else {
                     d.model
                 };
-                let model = read_params(model_base, t.table("model")?)?;
                 let a = AgentSpec {
                     params,
                     model,
@@ -592,7 +592,7 @@ impl Scenario {
                     .with("initial_base_offset", arr2(&a.initial_base_offset))
                     .with("elbow", a.elbow)
                     .with("params", params_diff(&a.params, &def))
-                    .with("model", params_diff(&a.model, &def));
+                    .with("model", params_diff(&a.model, &a.params));
                 if let Some(h) = a.initial_heading {
                     t = t.with("initial_heading", h);
                 }
