@@ -387,6 +387,19 @@ def test_cli_formation_with_animation(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
 
 
+def test_cli_paper_writes_figures_7_to_10(tmp_path):
+    code = main(["run", "paper", "--out", str(tmp_path), "--duration", "1", "--record-every", "10",
+                 "--no-animation"])
+    assert code == EXIT_OK
+    for name in ("case1/fig7_payload.png", "case1/fig8a_robot1.png", "case1/fig8b_robot2.png",
+                 "case1/fig8c_internal_force.png", "case2/fig9_payload.png",
+                 "case2/fig10_errors.png", "case1/metrics.json", "case2/metrics.json"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    m1 = json.loads((tmp_path / "case1/metrics.json").read_text())
+    m2 = json.loads((tmp_path / "case2/metrics.json").read_text())
+    assert m1["name"] == "case1" and m2["name"] == "case2"
+
+
 def test_cli_single(tmp_path, capsys):
     code = main(["single", "--out", str(tmp_path), "--duration", "0.5", "--record-every", "50"])
     assert code == EXIT_OK

@@ -1,7 +1,7 @@
 """Command line: ``nhwmm run case1 --out DIR``, ``nhwmm single --out DIR``, ``nhwmm --version``.
 
-``nhwmm run TARGET`` runs a scenario (TARGET: ``case1``, ``case2``, ``formation`` with
-``--agents N``, or a TOML file) and writes into ``--out``: the figures (the paper's for case1 and
+``nhwmm run TARGET`` runs a scenario (TARGET: ``case1``, ``case2``, ``paper`` for both cases
+into ``OUT/case1`` and ``OUT/case2``, ``formation`` with ``--agents N``, or a TOML file) and writes into ``--out``: the figures (the paper's for case1 and
 case2; for the others ``payload.png``, ``agent0.png``, ``internal_force.png``),
 ``animation.gif`` (unless ``--no-animation``), ``result.npz`` and ``metrics.json``; then prints a
 metrics table and the paths. ``nhwmm single`` runs one WMM without payload and writes
@@ -29,7 +29,7 @@ from .errors import DivergenceError, NhwmmError
 from .plotting import plot_single, save_overview_figures, save_paper_figures
 from .results import Result
 from .scenarios import Scenario
-from .simulate import simulate, simulate_single
+from .simulate import simulate, simulate_many, simulate_single
 
 __all__ = ["main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED"]
 
@@ -71,7 +71,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="subcommand", required=True)
 
     run = sub.add_parser("run", help="run a scenario of the collective")
-    run.add_argument("target", help="case1, case2, formation, or a TOML scenario file")
+    run.add_argument("target", help="case1, case2, paper (both cases: Figures 7-10), formation, "
+                                    "or a TOML scenario file")
     run.add_argument("--agents", type=int, default=3,
                      help="number of agents of `formation` (default 3)")
     _common_options(run)
@@ -97,6 +98,8 @@ def _common_options(p: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.target == "paper" and not Path(args.target).is_file():
+        return _run_paper(args)
     scenario, case = _scenario(args)
     out = args.out or Path(f"nhwmm-{scenario.name}")
     try:
@@ -107,6 +110,25 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_DIVERGED
     _write_run(result, out, case, not args.no_animation)
     return EXIT_OK
+
+
+def _run_paper(args: argparse.Namespace) -> int:
+    """Both case studies of the paper, run in parallel: Figures 7-8 in ``OUT/case1``, 9-10 in
+    ``OUT/case2``, and the two metrics side by side."""
+    out = args.out or Path("nhwmm-paper")
+    changes = _overrides(args)
+    scenarios = [Scenario.from_preset(case) for case in _PAPER_CASES]
+    if changes:
+        scenarios = [s.replace(changes) for s in scenarios]
+    results = simulate_many(scenarios)
+    status = EXIT_OK
+    for case, result in zip(_PAPER_CASES, results):
+        print(f"== {case} ==")
+        if result.diverged:
+            print(f"nhwmm: {case}: {result.error['message']}", file=sys.stderr)
+            status = EXIT_DIVERGED
+        _write_run(result, out / case, case, not args.no_animation)
+    return status
 
 
 def _single(args: argparse.Namespace) -> int:
