@@ -127,3 +127,18 @@ def test_zero_and_one_agents_are_refused() -> None:
             nhwmm.Scenario.from_dict({"agents": agents})
     with pytest.raises(nhwmm.ScenarioError, match="at least 2 agents"):
         nhwmm.formation(0)
+
+
+@pytest.mark.parametrize("kw, name", [({"dt": 0.0}, "dt"), ({"dt": float("nan")}, "dt"),
+                                       ({"duration": -1.0}, "duration"),
+                                       ({"record_every": 0}, "record_every")])
+def test_single_run_settings_are_checked(kw: dict, name: str) -> None:
+    with pytest.raises(nhwmm.ParameterError, match=name):
+        nhwmm.simulate_single(**kw)
+
+
+@pytest.mark.parametrize("key, value", [("dt", 0.0), ("dt", -1e-3), ("duration", 0.0),
+                                         ("record_every", 0)])
+def test_collective_run_settings_are_checked(key: str, value: float) -> None:
+    with pytest.raises(nhwmm.ParameterError, match=key):
+        nhwmm.simulate({key: value})

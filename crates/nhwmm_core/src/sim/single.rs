@@ -133,10 +133,14 @@ pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
             requirement: "positive duration and record_every >= 1",
         });
     }
-    if !(s.dt > 0.0)
-        || s.duration / s.dt > 1e10
-        || (s.duration / s.dt) / s.record_every as f64 * 30.0 * 8.0 > 16e9
-    {
+    if !(s.dt > 0.0 && s.dt.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: "dt".into(),
+            value: s.dt,
+            requirement: "positive and finite",
+        });
+    }
+    if s.duration / s.dt > 1e10 || (s.duration / s.dt) / s.record_every as f64 * 30.0 * 8.0 > 16e9 {
         return Err(Error::InvalidParameter {
             name: "duration / record_every".into(),
             value: s.duration,
