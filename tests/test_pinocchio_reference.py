@@ -151,6 +151,7 @@ def test_params_round_trip():
 
 def test_mass_matrix(case):
     worst = max(_mass_matrix_error(case.wmm, case.model, case.data, q) for q, _ in _states(1))
+    print(f"worst relative error of M vs Pinocchio: {worst:.1e}")  # shown with pytest -s
     assert worst <= TOL
 
 
@@ -158,6 +159,7 @@ def test_bias_forces(case):
     worst = max(
         _bias_error(case.wmm, case.model, case.data, q, qdot) for q, qdot in _states(2)
     )
+    print(f"worst relative error of V vs Pinocchio: {worst:.1e}")  # shown with pytest -s
     assert worst <= TOL
 
 

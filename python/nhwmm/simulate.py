@@ -47,14 +47,7 @@ def simulate(scenario: ScenarioLike) -> Result:
     ConfigError, ScenarioError, ParameterError
         The scenario is invalid.
     """
-    config = scenario_config(scenario)
-    start = time.perf_counter()
-    try:
-        out = _core.simulate(config)
-    except DivergenceError as e:
-        _wrap_divergence(e, time.perf_counter() - start)
-        raise
-    return Result.from_core(out, wall_time=time.perf_counter() - start)
+    return _timed(_core.simulate, scenario_config(scenario))
 
 
 def simulate_many(
@@ -124,13 +117,7 @@ def simulate_single(**config: Any) -> Result:
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
     """
-    start = time.perf_counter()
-    try:
-        out = _core.simulate_single(config)
-    except DivergenceError as e:
-        _wrap_divergence(e, time.perf_counter() - start)
-        raise
-    return Result.from_core(out, wall_time=time.perf_counter() - start)
+    return _timed(_core.simulate_single, config)
 
 
 def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
@@ -167,6 +154,18 @@ def _simulate_captured(config: dict[str, Any]) -> Result:
         return simulate(config)
     except DivergenceError as e:
         return e.result
+
+
+def _timed(run: Any, config: dict[str, Any]) -> Result:
+    """Calls a ``_core`` run function, timing it; a divergence's partial result becomes a
+    :class:`Result` too."""
+    start = time.perf_counter()
+    try:
+        out = run(config)
+    except DivergenceError as e:
+        _wrap_divergence(e, time.perf_counter() - start)
+        raise
+    return Result.from_core(out, wall_time=time.perf_counter() - start)
 
 
 def _wrap_divergence(e: DivergenceError, wall_time: float) -> None:

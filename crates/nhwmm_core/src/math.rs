@@ -181,22 +181,7 @@ impl<const N: usize> Ldl<N> {
     /// Solves `A x = b`.
     #[inline]
     pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
-        let l = &self.l;
-        let mut y = *b;
-        for i in 1..N {
-            for k in 0..i {
-                y[i] -= l[i][k] * y[k];
-            }
-        }
-        for i in 0..N {
-            y[i] *= self.inv_d[i];
-        }
-        for i in (0..N.saturating_sub(1)).rev() {
-            for k in i + 1..N {
-                y[i] -= l[k][i] * y[k];
-            }
-        }
-        y
+        self.back(&self.forward(b))
     }
 
     /// The forward half of a solve: `y = L^-1 b`.

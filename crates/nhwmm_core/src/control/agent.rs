@@ -308,6 +308,7 @@ mod tests {
     fn prioritized_law_equals_the_textbook_form() {
         let p = WmmParams::default();
         let mut rng = Rng::new(41);
+        let mut compared = 0;
         for _ in 0..300 {
             let (q, nu) = (rng.q(), rng.nu());
             let t = reduced_terms(&p, &q, &nu);
@@ -331,6 +332,7 @@ mod tests {
         // apply the torques to the model itself: xdd = u + Lambda^-1 (F_d - F_E), xdd_a = u_a
         let p = WmmParams::default();
         let mut rng = Rng::new(42);
+        let mut checked = 0;
         let mut ctrl = AgentController::new(
             p,
             AgentGains {
