@@ -7,15 +7,22 @@ case2; for the others ``payload.png``, ``agent0.png``, ``internal_force.png``),
 metrics table and the paths. ``nhwmm single`` runs one WMM without payload and writes
 ``single.png``, ``result.npz`` and ``metrics.json``.
 
-Exit codes: 0 success; 2 bad input (the message is printed, without a traceback); 3 the
-simulation diverged (what was computed up to the divergence is still written).
+Exit codes (the table in docs/errors.md): 0 success; 2 bad input (the message is printed,
+without a traceback); 3 the simulation diverged (what was computed up to the divergence is still
+written); 4 out of memory (a record or buffer did not fit); 130 interrupted by Ctrl-C (what was
+computed up to the interrupt is written, without the animation). Output folders that the
+command names itself (``nhwmm-<scenario name>``) keep only the characters ``[A-Za-z0-9._-]`` of
+the name; ``--out`` is checked to be writable before the run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import re
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -31,11 +38,15 @@ from .results import Result
 from .scenarios import Scenario
 from .simulate import simulate, simulate_many, simulate_single
 
-__all__ = ["main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED"]
+__all__ = [
+    "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
+]
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_OUT_OF_MEMORY = 4
+EXIT_INTERRUPTED = 130
 
 _PAPER_CASES = ("case1", "case2")
 
@@ -57,9 +68,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     matplotlib.use("Agg")
     try:
         return args.command(args)
+    except MemoryError as e:
+        print(f"nhwmm: out of memory: {e or 'an allocation failed'}", file=sys.stderr)
+        return EXIT_OUT_OF_MEMORY
     except (NhwmmError, ValueError, OSError) as e:
         print(f"nhwmm: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("nhwmm: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -73,7 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario of the collective")
     run.add_argument("target", help="case1, case2, paper (both cases: Figures 7-10), formation, "
                                     "or a TOML scenario file")
-    run.add_argument("--agents", type=int, default=3,
+    run.add_argument("--agents", type=_int_at_least(2), default=3,
                      help="number of agents of `formation` (default 3)")
     _common_options(run)
     run.add_argument("--no-animation", action="store_true", help="do not write animation.gif")
@@ -88,8 +105,9 @@ def _parser() -> argparse.ArgumentParser:
 def _common_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default: ./nhwmm-<scenario name>)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time, s")
-    p.add_argument("--record-every", type=int, default=None,
+    p.add_argument("--duration", type=_positive_float(), default=None,
+                   help="simulated time, s")
+    p.add_argument("--record-every", type=_int_at_least(1), default=None,
                    help="record every k-th step (default: the scenario's)")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
                    help="set a scenario key by its dotted path, e.g. control.null_space=paper or "
@@ -97,17 +115,95 @@ def _common_options(p: argparse.ArgumentParser) -> None:
                         "a string)")
 
 
+_MAX_INT_DIGITS = 18
+"""Longest integer an option takes (beyond, the option is refused before anything runs)."""
+
+
+def _int_at_least(low: int) -> Any:
+    """An argparse type: an integer >= ``low`` with at most 18 digits (argparse names the option
+    in the error)."""
+    def parse(text: str) -> int:
+        digits = text.strip().lstrip("+-")
+        if len(digits) > _MAX_INT_DIGITS:
+            raise argparse.ArgumentTypeError(f"an integer of {len(digits)} digits is "
+                                             "too large")
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") \
+                from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be at least {low}, got {value}")
+        return value
+    return parse
+
+
+def _positive_float() -> Any:
+    """An argparse type: a finite number > 0 (argparse names the option in the error)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") \
+                from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be a finite number > 0, got "
+                                             f"{text!r}")
+        return value
+    return parse
+
+
+def _folder_name(name: str) -> str:
+    """``name`` reduced to ``[A-Za-z0-9._-]`` (other characters become ``_``; never empty, never
+    ``.`` or ``..``), for the output folders the command names itself."""
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+    return safe if safe.strip(".") else safe.replace(".", "_") or "_"
+
+
+def _writable_out(out: Path) -> Path:
+    """Checks, before a run, that ``out`` is (or can be created as) a folder to write files in:
+    a temporary file is made in ``out`` or its nearest existing parent. A ValueError naming
+    ``--out`` otherwise. Nothing is created."""
+    existing = out.absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    try:
+        if not existing.is_dir():
+            raise NotADirectoryError(f"{existing} is not a folder")
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as e:
+        raise ValueError(f"--out {out}: cannot write there ({e.strerror or e})") from None
+    return out
+
+
+def _interrupted(e: KeyboardInterrupt) -> list[Result]:
+    """The partial results an interrupted run carries (``e.result``: a Result, or a list of them
+    for parallel runs); empty if it carries none."""
+    partial = getattr(e, "result", None)
+    if isinstance(partial, Result):
+        return [partial]
+    if isinstance(partial, (list, tuple)):
+        return [r for r in partial if isinstance(r, Result)]
+    return []
+
+
 def _run(args: argparse.Namespace) -> int:
     if args.target == "paper" and not Path(args.target).is_file():
         return _run_paper(args)
     scenario, case = _scenario(args)
-    out = args.out or Path(f"nhwmm-{scenario.name}")
+    out = _writable_out(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"))
     try:
         result = simulate(scenario)
     except DivergenceError as e:
         print(f"nhwmm: {e}", file=sys.stderr)
         _write_run(e.result, out, case, not args.no_animation)
         return EXIT_DIVERGED
+    except KeyboardInterrupt as e:
+        print("nhwmm: interrupted; writing what was computed", file=sys.stderr)
+        for partial in _interrupted(e):
+            _write_run(partial, out, case, animation=False)
+        return EXIT_INTERRUPTED
     _write_run(result, out, case, not args.no_animation)
     return EXIT_OK
 
@@ -120,7 +216,15 @@ def _run_paper(args: argparse.Namespace) -> int:
     scenarios = [Scenario.from_preset(case) for case in _PAPER_CASES]
     if changes:
         scenarios = [s.replace(changes) for s in scenarios]
-    results = simulate_many(scenarios)
+    for case in _PAPER_CASES:
+        _writable_out(out / case)
+    try:
+        results = simulate_many(scenarios)
+    except KeyboardInterrupt as e:
+        print("nhwmm: interrupted; writing what was computed", file=sys.stderr)
+        for case, partial in zip(_PAPER_CASES, _interrupted(e)):
+            _write_run(partial, out / case, case, animation=False)
+        return EXIT_INTERRUPTED
     status = EXIT_OK
     for case, result in zip(_PAPER_CASES, results):
         print(f"== {case} ==")
@@ -132,13 +236,19 @@ def _run_paper(args: argparse.Namespace) -> int:
 
 
 def _single(args: argparse.Namespace) -> int:
-    out = args.out or Path("nhwmm-single")
+    config = _nested(_overrides(args))
+    out = _writable_out(args.out or Path("nhwmm-single"))
     try:
-        result = simulate_single(**_nested(_overrides(args)))
+        result = simulate_single(**config)
     except DivergenceError as e:
         print(f"nhwmm: {e}", file=sys.stderr)
         _write_single(e.result, out)
         return EXIT_DIVERGED
+    except KeyboardInterrupt as e:
+        print("nhwmm: interrupted; writing what was computed", file=sys.stderr)
+        for partial in _interrupted(e):
+            _write_single(partial, out)
+        return EXIT_INTERRUPTED
     _write_single(result, out)
     return EXIT_OK
 
@@ -172,6 +282,10 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
             changes[key] = json.loads(text)
         except json.JSONDecodeError:
             changes[key] = text
+        except (RecursionError, ValueError) as e:
+            # JSON nested too deep, or an integer with more digits than Python converts
+            raise ValueError(f"--set {key}: unreadable value ({type(e).__name__}: "
+                             f"{str(e)[:80]})") from None
     return changes
 
 
@@ -183,6 +297,8 @@ def _nested(changes: dict[str, Any]) -> dict[str, Any]:
         node = out
         for p in parents:
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"--set {key}: `{p}` is set to a value, not a table")
         node[leaf] = value
     return out
 

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import copy
 import os
+import reprlib
+import stat
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -30,10 +32,19 @@ import numpy as np
 from . import _core
 from .errors import ConfigError, NonFiniteError, ParameterError, ScenarioError, ShapeError
 
-__all__ = ["Scenario", "PRESETS", "paper_case1", "paper_case2", "formation"]
+__all__ = [
+    "Scenario", "PRESETS", "MAX_TOML_BYTES", "MAX_NESTING", "paper_case1", "paper_case2",
+    "formation",
+]
 
 PRESETS = ("case1", "case2", "formation")
 """Names accepted by :meth:`Scenario.from_preset`."""
+
+MAX_TOML_BYTES = 16 * 1024 * 1024
+"""Largest scenario file :meth:`Scenario.from_toml` reads, bytes (16 MiB)."""
+
+MAX_NESTING = 64
+"""Deepest nesting of tables and lists a scenario value may have (a scenario needs 4)."""
 
 
 class Scenario:
@@ -97,8 +108,22 @@ class Scenario:
         Returns
         -------
         Scenario
+
+        Raises
+        ------
+        ConfigError
+            ``name`` is no preset name, or ``n_agents`` is not an integer.
+        ScenarioError
+            ``n_agents`` < 2 (or too large to address).
         """
-        return cls(_core.preset(name, n_agents))
+        if not isinstance(name, str):
+            raise ConfigError(f"preset name: expected a string, got {type(name).__name__}")
+        if isinstance(n_agents, bool) or not isinstance(n_agents, (int, np.integer)):
+            raise ConfigError(f"n_agents: expected an integer, got {type(n_agents).__name__}")
+        if not 0 <= n_agents < 2**32:
+            raise ScenarioError(f"n_agents: a scenario needs at least 2 agents, got {n_agents}"
+                                if n_agents < 2 else f"n_agents: {n_agents} agents is too many")
+        return cls(_core.preset(name, int(n_agents)))
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
@@ -127,18 +152,17 @@ class Scenario:
         Raises
         ------
         ConfigError
-            The file is not valid TOML, or a key is unknown or has the wrong type. The message
-            starts with the file name.
+            The file is not a regular file (a directory, a device such as ``/dev/zero``, a FIFO),
+            is larger than :data:`MAX_TOML_BYTES` (16 MiB), is not UTF-8, is not valid TOML,
+            nests deeper than :data:`MAX_NESTING`, or a key is unknown or has the wrong type.
+            The message starts with the file name.
         ScenarioError, ParameterError
             As for the constructor; the message starts with the file name.
         OSError
-            The file cannot be read.
+            The file does not exist or cannot be read (permissions).
         """
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"{path}: invalid TOML: {e}") from e
+        data = _read_toml(path)
         try:
             return cls(data)
         except (ConfigError, ScenarioError, ParameterError, ShapeError, NonFiniteError) as e:
@@ -178,10 +202,19 @@ class Scenario:
             A path goes through a value that is not a table or list, or indexes past the end of a
             list; or the core rejects the changed dict (unknown key, wrong type).
         """
+        if changes is not None and not isinstance(changes, Mapping):
+            raise ConfigError(
+                f"replace: expected a mapping of dotted paths, got {type(changes).__name__}"
+            )
         all_changes = dict(changes or {})
         all_changes.update(kwargs)
         config = self.to_dict()
         for path, value in all_changes.items():
+            if not isinstance(path, str):
+                raise ConfigError(
+                    f"config key {_short(path)}: a key is a dotted path string, got "
+                    f"{type(path).__name__}"
+                )
             _set_path(config, path, value)
         return Scenario(config)
 
@@ -265,16 +298,77 @@ def formation(n: int) -> Scenario:
     return Scenario.from_preset("formation", n)
 
 
-def _plain(value: Any) -> Any:
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The table of the TOML file ``path``: only a regular file up to :data:`MAX_TOML_BYTES`,
+    UTF-8, at most :data:`MAX_NESTING` deep; any other ConfigError names the file."""
+    try:
+        with open(path, "rb", opener=_open_nonblocking) as f:
+            info = os.fstat(f.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise ConfigError(f"{path}: not a regular file (a scenario is a TOML file)")
+            if info.st_size > MAX_TOML_BYTES:
+                raise ConfigError(f"{path}: {info.st_size} bytes, larger than the "
+                                  f"{MAX_TOML_BYTES} bytes a scenario file may have")
+            raw = f.read(MAX_TOML_BYTES + 1)
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: not a regular file (a scenario is a TOML file)") from None
+    if len(raw) > MAX_TOML_BYTES:
+        raise ConfigError(f"{path}: larger than the {MAX_TOML_BYTES} bytes a scenario file "
+                          "may have")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: invalid TOML: {e}") from e
+    except RecursionError:
+        raise ConfigError(f"{path}: nested deeper than {MAX_NESTING} levels") from None
+    try:
+        return _plain(data)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+
+
+def _open_nonblocking(file: str, flags: int) -> int:
+    """``os.open`` that does not block on a FIFO without a writer (it is refused after)."""
+    return os.open(file, flags | getattr(os, "O_NONBLOCK", 0))
+
+
+def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
     """A deep copy of ``value`` with mappings as dicts, tuples and arrays as lists and numpy
-    scalars as Python numbers (what the core reads)."""
+    scalars as Python numbers (what the core reads).
+
+    Raises ConfigError naming the key path (``where``) for nesting deeper than
+    :data:`MAX_NESTING` and for integers beyond the range of a float."""
+    if depth > MAX_NESTING:
+        shown = where if len(where) <= 60 else where[:57] + "..."
+        raise ConfigError(f"config key `{shown}`: nested deeper than {MAX_NESTING} levels")
     if isinstance(value, (np.ndarray, np.generic)):
-        return value.tolist()
+        return _plain(value.tolist(), where, depth)
     if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): _plain(v, f"{where}.{k}" if where else str(k), depth + 1)
+                for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
+        return [_plain(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            raise ConfigError(
+                f"config key `{where}`: the integer {_short(value)} is beyond the range of a "
+                "float"
+            ) from None
     return value
+
+
+def _short(value: Any, width: int = 40) -> str:
+    """``repr(value)`` cut to ``width`` characters (a 400-digit integer, a huge list ...)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"{'-' if value < 0 else ''}<{len(str(abs(value)))}-digit integer>"
+    text = reprlib.repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _set_path(config: dict[str, Any], path: str, value: Any) -> None:
@@ -303,12 +397,12 @@ def _set_path(config: dict[str, Any], path: str, value: Any) -> None:
                     f"{len(node)} entries)"
                 )
             if last:
-                node[index] = _plain(value)
+                node[index] = _plain(value, where)
             else:
                 node = node[index]
         elif isinstance(node, dict):
             if last:
-                node[part] = _plain(value)
+                node[part] = _plain(value, where)
             else:
                 node = node.setdefault(part, {})
         else:

@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import DivergenceError
+from .errors import ConfigError, DivergenceError
 from .results import Result
-from .scenarios import PRESETS, Scenario, _plain
+from .scenarios import PRESETS, Scenario, _plain, _short
 
 __all__ = ["ScenarioLike", "simulate", "simulate_many", "simulate_single"]
 
@@ -117,7 +117,7 @@ def simulate_single(**config: Any) -> Result:
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
     """
-    return _timed(_core.simulate_single, config)
+    return _timed(_core.simulate_single, _plain(config))
 
 
 def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
@@ -133,19 +133,44 @@ def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
     Returns
     -------
     dict
+
+    Raises
+    ------
+    ConfigError
+        A string that is neither a preset name nor an existing path; a file that
+        :meth:`Scenario.from_toml` refuses; a value nested too deep or an integer beyond the
+        float range (naming the key).
+    OSError
+        A path object whose file cannot be read.
+    TypeError
+        ``scenario`` is none of the accepted types.
     """
     if isinstance(scenario, Scenario):
         return scenario.to_dict()
     if isinstance(scenario, Mapping):
         return _plain(scenario)
-    if isinstance(scenario, str) and scenario in PRESETS and not Path(scenario).is_file():
-        return Scenario.from_preset(scenario).to_dict()
+    if isinstance(scenario, str):
+        exists = _exists(scenario)
+        if scenario in PRESETS and not exists:
+            return Scenario.from_preset(scenario).to_dict()
+        if not exists:
+            raise ConfigError(
+                f"{_short(scenario)}: neither a preset name ({', '.join(PRESETS)}) nor a file"
+            )
     if isinstance(scenario, (str, os.PathLike)):
         return Scenario.from_toml(scenario).to_dict()
     raise TypeError(
         "expected a Scenario, a scenario dict, a preset name or a TOML path, got "
         f"{type(scenario).__name__}"
     )
+
+
+def _exists(name: str) -> bool:
+    """Whether the path ``name`` exists (False for names no file can have)."""
+    try:
+        return Path(name).exists()
+    except (OSError, ValueError):
+        return False
 
 
 def _simulate_captured(config: dict[str, Any]) -> Result:
