@@ -345,8 +345,10 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
     if depth > MAX_NESTING:
         shown = where if len(where) <= 60 else where[:57] + "..."
         raise ConfigError(f"config key `{shown}`: nested deeper than {MAX_NESTING} levels")
-    if isinstance(value, (np.ndarray, np.generic)):
+    if isinstance(value, np.ndarray):
         return _plain(value.tolist(), where, depth)
+    if isinstance(value, np.generic):
+        return _plain(_python_scalar(value), where, depth)
     if isinstance(value, Mapping):
         return {str(k): _plain(v, f"{where}.{k}" if where else str(k), depth + 1)
                 for k, v in value.items()}
@@ -361,6 +363,21 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
                 "float"
             ) from None
     return value
+
+
+def _python_scalar(value: np.generic) -> Any:
+    """The Python number (or bool, str) of a numpy scalar; ``np.longdouble`` becomes a float
+    (infinite beyond the float range, which the core then refuses)."""
+    out = value.item()
+    if not isinstance(out, np.generic):
+        return out
+    if isinstance(value, np.floating):
+        with np.errstate(over="ignore"):
+            return float(value)
+    if isinstance(value, np.complexfloating):
+        with np.errstate(over="ignore"):
+            return complex(value)
+    return str(value)
 
 
 def _short(value: Any, width: int = 40) -> str:

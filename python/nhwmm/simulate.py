@@ -6,6 +6,7 @@ the inputs into scenario dicts and the outputs into :class:`~nhwmm.results.Resul
 
 from __future__ import annotations
 
+import operator
 import os
 import time
 from collections.abc import Iterable, Mapping
@@ -14,7 +15,7 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import ConfigError, DivergenceError
+from .errors import ConfigError, DivergenceError, ParameterError
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
 
@@ -23,6 +24,10 @@ __all__ = ["ScenarioLike", "simulate", "simulate_many", "simulate_single"]
 ScenarioLike: TypeAlias = "Scenario | Mapping[str, Any] | str | os.PathLike[str]"
 """What the run functions accept: a :class:`Scenario`, a (partial) scenario dict, a preset name
 (``"case1"``, ``"case2"``, ``"formation"``) or the path of a TOML file."""
+
+
+MAX_THREADS = 1024
+"""Most worker threads :func:`simulate_many` takes."""
 
 
 def simulate(scenario: ScenarioLike) -> Result:
@@ -66,7 +71,8 @@ def simulate_many(
     scenarios : iterable of Scenario, Mapping, str or os.PathLike
         As for :func:`simulate`.
     threads : int, optional
-        Worker threads of the core's pool (default: one per CPU). Not with ``executor``.
+        Worker threads of the core's pool, 1 to :data:`MAX_THREADS` (default: one per CPU).
+        Not with ``executor``.
     executor : concurrent.futures.Executor, optional
         Run each scenario as one :func:`simulate` call mapped over this executor instead (a
         process pool, a dask ``distributed`` client's executor ...). Scenarios and results are
@@ -81,9 +87,23 @@ def simulate_many(
     ------
     ValueError
         Both ``threads`` and ``executor`` were given.
+    ConfigError, ParameterError
+        ``threads`` is not an integer, or not 1 to :data:`MAX_THREADS`; or as for
+        :func:`simulate`.
     """
     if threads is not None and executor is not None:
         raise ValueError("give `threads` or `executor`, not both")
+    if threads is not None:
+        try:
+            if isinstance(threads, bool):
+                raise TypeError
+            threads = operator.index(threads)
+        except TypeError:
+            raise ConfigError(
+                f"threads: expected an integer, got {type(threads).__name__}"
+            ) from None
+        if not 1 <= threads <= MAX_THREADS:
+            raise ParameterError(f"threads: must be 1 to {MAX_THREADS}, got {_short(threads)}")
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
         return list(executor.map(_simulate_captured, configs))
