@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -142,3 +146,120 @@ def test_single_run_settings_are_checked(kw: dict, name: str) -> None:
 def test_collective_run_settings_are_checked(key: str, value: float) -> None:
     with pytest.raises(nhwmm.ParameterError, match=key):
         nhwmm.simulate({key: value})
+
+
+# ---- scenario files and values that name nothing unless checked -----------------------------
+
+def test_scenario_files_must_be_regular_files(tmp_path) -> None:
+    for path in ("/dev/zero", "/dev/null", str(tmp_path)):
+        with pytest.raises(nhwmm.ConfigError, match=f"{path}: not a regular file"):
+            nhwmm.simulate(path)
+    link = tmp_path / "zero.toml"
+    link.symlink_to("/dev/zero")
+    with pytest.raises(nhwmm.ConfigError, match="zero.toml: not a regular file"):
+        nhwmm.Scenario.from_toml(link)
+
+
+def test_a_fifo_is_refused_at_once(tmp_path) -> None:
+    # in a child process: a regression would block on the FIFO forever
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    code = ("import nhwmm\ntry:\n    nhwmm.simulate(%r)\nexcept nhwmm.ConfigError as e:\n"
+            "    print(e)\n" % str(fifo))
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert f"{fifo}: not a regular file" in p.stdout
+
+
+def test_scenario_files_above_16_mib_are_refused(tmp_path) -> None:
+    big = tmp_path / "big.toml"
+    with open(big, "w") as f:
+        f.write("duration = 1.0\n")
+        f.write(("# " + "x" * 1022 + "\n") * (16 * 1024))
+    assert big.stat().st_size > nhwmm.scenarios.MAX_TOML_BYTES == 16 * 2**20
+    with pytest.raises(nhwmm.ConfigError, match="big.toml: .*larger than the 16777216 bytes"):
+        nhwmm.Scenario.from_toml(big)
+
+
+def test_non_utf8_and_deep_toml_name_the_file(tmp_path) -> None:
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes(b'name = "caf\xe9"\n')
+    with pytest.raises(nhwmm.ConfigError, match=r"latin1.toml: not UTF-8 text \(byte 11"):
+        nhwmm.Scenario.from_toml(bad)
+    deep = tmp_path / "deep.toml"
+    for depth in (100, 600, 5000):
+        deep.write_text("dt = " + "[" * depth + "1.0" + "]" * depth + "\n")
+        with pytest.raises(nhwmm.ConfigError, match="deep.toml: .*nested deeper than 64"):
+            nhwmm.Scenario.from_toml(deep)
+
+
+def test_a_string_that_is_neither_preset_nor_file_is_named() -> None:
+    with pytest.raises(nhwmm.ConfigError, match="'case3': neither a preset name"):
+        nhwmm.simulate("case3")
+    with pytest.raises(nhwmm.ConfigError, match="neither a preset name"):
+        nhwmm.simulate("x" * 10_000)  # too long for a file name
+
+
+@pytest.mark.parametrize("run", [
+    lambda v: nhwmm.simulate({"dt": v}),
+    lambda v: nhwmm.Scenario.from_dict({"dt": v}),
+    lambda v: nhwmm.paper_case1().replace(dt=v),
+    lambda v: nhwmm.simulate_single(dt=v),
+])
+def test_integers_beyond_the_float_range_name_the_key(run) -> None:
+    for v in (10**400, -(10**400)):
+        with pytest.raises(nhwmm.ConfigError, match=r"`dt`: the integer -?<401-digit integer> is "
+                                                    "beyond the range of a float"):
+            run(v)
+    with pytest.raises(nhwmm.ConfigError, match=r"agents\[1\]\.params\.base_mass"):
+        nhwmm.simulate({"agents": [{}, {"params": {"base_mass": 10**400}}]})
+
+
+def test_values_nested_too_deep_name_the_key() -> None:
+    v: object = 1.0
+    for _ in range(20_000):
+        v = {"a": v}
+    for run in (lambda: nhwmm.simulate({"control": {"ee_kp": v}}),
+                lambda: nhwmm.simulate_single(control={"ee_kp": v}),
+                lambda: nhwmm.paper_case1().replace({"control.ee_kp": v})):
+        with pytest.raises(nhwmm.ConfigError, match=r"`control\.ee_kp\.a\.a.*nested deeper "
+                                                    "than 64 levels"):
+            run()
+    # a scenario needs 4 levels; 64 are accepted by the Python layer (the core judges the value)
+    shallow: object = 1.0
+    for _ in range(60):
+        shallow = [shallow]
+    with pytest.raises(nhwmm.ConfigError, match="dt"):
+        nhwmm.simulate({"dt": shallow})
+
+
+def test_replace_names_keys_that_are_not_paths() -> None:
+    s = nhwmm.paper_case1()
+    for key in (1, None, (1, 2), b"dt"):
+        with pytest.raises(nhwmm.ConfigError, match="a key is a dotted path string"):
+            s.replace({key: 2})
+    with pytest.raises(nhwmm.ConfigError, match="expected a mapping"):
+        s.replace([("dt", 1e-3)])  # type: ignore[arg-type]
+
+
+def test_numpy_scalars_beyond_float_become_infinite_and_are_refused() -> None:
+    with np.errstate(over="ignore"):
+        huge = np.longdouble(1e308) * 10
+    with pytest.raises(nhwmm.ParameterError, match="dt"):
+        nhwmm.simulate({"dt": huge})
+    with pytest.raises(nhwmm.ConfigError, match="dt"):
+        nhwmm.simulate({"dt": np.datetime64("2020-01-01")})
+
+
+def test_formation_sizes_and_simulate_many_threads_are_checked() -> None:
+    with pytest.raises(nhwmm.ScenarioError, match="at least 2 agents, got -1"):
+        nhwmm.formation(-1)
+    with pytest.raises(nhwmm.ConfigError, match="n_agents: expected an integer"):
+        nhwmm.formation(2.5)  # type: ignore[arg-type]
+    for threads in (0, -1, 10**400, 1025):
+        with pytest.raises(nhwmm.ParameterError, match="threads: must be 1 to 1024"):
+            nhwmm.simulate_many([{"duration": 0.01}], threads=threads)
+    for threads in ("2", 2.0, True):
+        with pytest.raises(nhwmm.ConfigError, match="threads: expected an integer"):
+            nhwmm.simulate_many([{"duration": 0.01}], threads=threads)  # type: ignore[arg-type]
+    assert len(nhwmm.simulate_many([{"duration": 0.01}], threads=np.int64(1))) == 1

@@ -36,7 +36,7 @@ from .errors import DivergenceError, NhwmmError
 from .plotting import plot_single, save_overview_figures, save_paper_figures
 from .results import Result
 from .scenarios import Scenario
-from .simulate import simulate, simulate_many, simulate_single
+from .simulate import scenario_config, simulate, simulate_many, simulate_single
 
 __all__ = [
     "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
@@ -264,7 +264,7 @@ def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
     elif target == "formation" and not Path(target).is_file():
         scenario = Scenario.from_preset("formation", args.agents)
     else:
-        scenario = Scenario.from_toml(target)
+        scenario = Scenario(scenario_config(target))  # a TOML file; names a missing one
     changes = _overrides(args)
     return (scenario.replace(changes) if changes else scenario), case
 
