@@ -169,3 +169,17 @@ def test_ctrl_c_during_a_run_writes_what_was_computed_and_exits_130(argv, tmp_pa
         partial = Result.load_npz(folder / "result.npz")
         assert 1 <= partial.n_samples and partial.t[-1] < 36000.0
         assert json.loads((folder / "metrics.json").read_text())["final_time"] < 36000.0
+
+
+def test_the_error_table_lists_every_class_and_exit_code():
+    # docs/errors.md is the one table of errors: a class or exit code added later needs its row
+    text = (Path(__file__).resolve().parents[1] / "docs" / "errors.md").read_text()
+    classes = [name for name, obj in vars(errors).items()
+               if isinstance(obj, type) and issubclass(obj, BaseException)
+               and obj.__module__ == errors.__name__]
+    assert "NhwmmError" in classes and "DivergenceError" in classes
+    for name in classes:
+        assert f"| `{name}` |" in text, name
+    for name in dir(cli):
+        if name.startswith("EXIT_"):
+            assert f"\n| {getattr(cli, name)} |" in text, name

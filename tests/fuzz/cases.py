@@ -155,8 +155,6 @@ SCALAR_ARGS = {"elbow": 1.0, "psi": 0.3, "dt": 1e-3}
 def valid_arg(name: str, rng: random.Random) -> Any:
     if name in SCALAR_ARGS:
         return SCALAR_ARGS[name]
-    if name in ("ee", "base") and name not in ARG_SIZES:  # pragma: no cover
-        pass
     n = ARG_SIZES.get(name, 2)
     return np.array([rng.uniform(-1, 1) for _ in range(n)])
 
@@ -473,7 +471,8 @@ def toml_file(rng: random.Random) -> Case:
     elif kind == "malformed":
         text = to_toml(config)
         cut = rng.randrange(len(text))
-        junk = rng.choice(["[", "]", "=", '"', "\n[[agents]]\n", "{", "\\u", "'''", "x = 1\nx = 2\n"])
+        junk = rng.choice(["[", "]", "=", '"', "\n[[agents]]\n", "{", "\\u", "'''",
+                           "x = 1\nx = 2\n"])
         file.write_text(text[:cut] + junk + text[cut:], encoding="utf-8")
         detail = f"malformed at {cut}: {junk!r}"
     elif kind == "binary":
@@ -519,8 +518,6 @@ def toml_file(rng: random.Random) -> Case:
         ("nhwmm.simulate", lambda: nhwmm.simulate(arg)),
         ("Scenario.from_toml", lambda: nhwmm.Scenario.from_toml(arg).to_dict()),
     ])
-    if "duration = 0.01" not in detail and kind in ("value", "malformed"):
-        pass  # short_run already set duration in the file
     return Case("toml_file", target, f"{detail} ({file})", run, cleanup=[_rm(folder)])
 
 
@@ -697,9 +694,6 @@ def cli(rng: random.Random) -> Case:
             continue
         if opt == "--duration" or rng.random() < 0.4:
             argv += [opt, value]
-    if "--duration" in argv and argv[argv.index("--duration") + 1] not in ("0.01", "0.02"):
-        # a bad duration: refused before running (a good one would make a long run)
-        pass
     if rng.random() < 0.6:
         leaf = rng.choice(preset_paths()["case1"] if target != "single"
                           else leaves(single_template()))
