@@ -38,8 +38,9 @@ class Case:
     """One generated input: ``run()`` performs it and returns what the API returned.
 
     ``allow`` lists exception classes accepted besides the project's errors, MemoryError and
-    KeyboardInterrupt: only TypeError, and only where a Python argument of the wrong Python type
-    goes to a typed function parameter (``psi="x"``, ``Wmm(5)``), as for any Python function.
+    KeyboardInterrupt: only where a value goes to a float parameter of a function signature
+    (``psi``, ``dt``, ``elbow``), TypeError for no real number and OverflowError for an integer
+    beyond the float range, as for any Python function (see :func:`_scalar_allow`).
     ``cli`` marks command-line cases: ``run()`` returns the exit code.
     """
 
@@ -303,7 +304,9 @@ def scaled(rng: random.Random, original: Any, run_length: bool) -> Any:
     if isinstance(original, bool) or original is None:
         return original
     if isinstance(original, int):
-        return int(original * f) if abs(f) < 1e18 else original * 10**18
+        if abs(original) > 2**60 or abs(f) >= 1e18:
+            return original * 10**18
+        return int(original * f)
     if isinstance(original, float):
         return original * f
     if isinstance(original, list):
@@ -538,13 +541,27 @@ def wmm_method(rng: random.Random) -> Case:
     for p in bad:
         if p in SCALAR_ARGS:
             args[p] = hostile(rng, SCALAR_ARGS[p])
-            if not _is_real_number(args[p]):
-                allow = (TypeError,)
+            allow = _scalar_allow(args[p])
         else:
             args[p] = hostile_array(rng, args[p]) if rng.random() < 0.7 else hostile(rng, args[p])
     wmm = nhwmm.Wmm(_random_params(rng))
     return Case("wmm_method", f"Wmm.{name}", show(args), lambda: getattr(wmm, name)(**args),
                 allow)
+
+
+def _scalar_allow(x: Any) -> tuple[type[BaseException], ...]:
+    """What a float parameter of a function signature (``psi``, ``dt``, ``elbow``) may raise
+    besides the project's errors, as any Python function does (``math.sin("x")``,
+    ``math.sin(10**400)``): TypeError for a value that is no real number, OverflowError for an
+    integer beyond the float range."""
+    if not _is_real_number(x):
+        return (TypeError,)
+    if isinstance(x, int):
+        try:
+            float(x)
+        except OverflowError:
+            return (OverflowError,)
+    return ()
 
 
 def _is_real_number(x: Any) -> bool:
@@ -586,7 +603,7 @@ def controller(rng: random.Random) -> Case:
         detail.append(f"gains.{key}={show(gains[key], 80)}")
     elif rng.random() < 0.3:
         dt = hostile(rng, 1e-3)
-        allow = () if _is_real_number(dt) else (TypeError,)
+        allow = _scalar_allow(dt)
         detail.append(f"dt={show(dt)}")
     args = {p: valid_arg(p, rng) for p in ("q", "nu", "ee_force", "wrist_force")}
     args["ee"] = np.array([[0.4, 0.1, 0.0], [0.2, 0.0, 0.0]])
@@ -618,7 +635,7 @@ def grasp(rng: random.Random) -> Case:
         forces = hostile_array(rng, forces) if rng.random() < 0.7 else hostile(rng, forces)
     elif which == "psi":
         psi = hostile(rng, psi)
-        allow = () if _is_real_number(psi) else (TypeError,)
+        allow = _scalar_allow(psi)
     elif which == "size":
         n = rng.choice([1, 0, 20000])
         grasps = np.array([[0.3 * math.cos(k), 0.3 * math.sin(k)] for k in range(n)]).reshape(n, 2)
