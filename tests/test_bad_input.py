@@ -119,7 +119,9 @@ def test_errors_are_ordinary_exceptions() -> None:
 
 
 def test_runs_too_large_to_record_are_refused_before_allocating() -> None:
-    with pytest.raises(nhwmm.ParameterError, match="record_every"):
+    # the core's record limit raises MemoryLimitError where it is built in, ParameterError before
+    refused = getattr(nhwmm.errors, "MemoryLimitError", nhwmm.ParameterError)
+    with pytest.raises(refused, match="record_every"):
         nhwmm.simulate(nhwmm.paper_case1().replace(duration=1e7))
     with pytest.raises(nhwmm.ParameterError, match="duration"):
         nhwmm.simulate_single(duration=1e9)
@@ -189,7 +191,7 @@ def test_non_utf8_and_deep_toml_name_the_file(tmp_path) -> None:
     deep = tmp_path / "deep.toml"
     for depth in (100, 600, 5000):
         deep.write_text("dt = " + "[" * depth + "1.0" + "]" * depth + "\n")
-        with pytest.raises(nhwmm.ConfigError, match="deep.toml: .*nested deeper than 64"):
+        with pytest.raises(nhwmm.ConfigError, match="deep.toml: .*nested more than 64 levels"):
             nhwmm.Scenario.from_toml(deep)
 
 
@@ -222,8 +224,8 @@ def test_values_nested_too_deep_name_the_key() -> None:
     for run in (lambda: nhwmm.simulate({"control": {"ee_kp": v}}),
                 lambda: nhwmm.simulate_single(control={"ee_kp": v}),
                 lambda: nhwmm.paper_case1().replace({"control.ee_kp": v})):
-        with pytest.raises(nhwmm.ConfigError, match=r"`control\.ee_kp\.a\.a.*nested deeper "
-                                                    "than 64 levels"):
+        with pytest.raises(nhwmm.ConfigError, match=r"`control\.ee_kp\.a\.a.*nested more "
+                                                    "than 64 levels deep"):
             run()
     # a scenario needs 4 levels; 64 are accepted by the Python layer (the core judges the value)
     shallow: object = 1.0
@@ -257,9 +259,9 @@ def test_formation_sizes_and_simulate_many_threads_are_checked() -> None:
     with pytest.raises(nhwmm.ConfigError, match="n_agents: expected an integer"):
         nhwmm.formation(2.5)  # type: ignore[arg-type]
     for threads in (0, -1, 10**400, 1025):
-        with pytest.raises(nhwmm.ParameterError, match="threads: must be 1 to 1024"):
+        with pytest.raises(nhwmm.ConfigError, match="`threads`: expected 1 to 1024 worker"):
             nhwmm.simulate_many([{"duration": 0.01}], threads=threads)
     for threads in ("2", 2.0, True):
-        with pytest.raises(nhwmm.ConfigError, match="threads: expected an integer"):
+        with pytest.raises(nhwmm.ConfigError, match="`threads`: expected an integer"):
             nhwmm.simulate_many([{"duration": 0.01}], threads=threads)  # type: ignore[arg-type]
     assert len(nhwmm.simulate_many([{"duration": 0.01}], threads=np.int64(1))) == 1

@@ -25,7 +25,8 @@ def _cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedPro
 
 
 @pytest.mark.parametrize("args, named", [
-    (["run", "formation", "--agents", "-1"], "--agents: must be at least 2, got -1"),
+    (["run", "formation", "--agents", "-1"], "--agents: must be at least 0, got -1"),
+    (["run", "formation", "--agents", "1"], "at least 2 agents"),
     (["run", "formation", "--agents", "9" * 400], "--agents: an integer of 400 digits"),
     (["run", "case1", "--record-every", "0"], "--record-every: must be at least 1"),
     (["run", "case1", "--duration", "nan"], "--duration: must be a finite number > 0"),
@@ -56,7 +57,8 @@ def test_bad_scenario_files_exit_2_naming_the_file(tmp_path):
     deep = tmp_path / "deep.toml"
     deep.write_text("dt = " + "[" * 600 + "1.0" + "]" * 600 + "\n")
     for path, named in ((fifo, "not a regular file"), (latin, "not UTF-8 text"),
-                        (deep, "nested deeper than 64 levels"), (tmp_path, "not a regular file")):
+                        (deep, "nested more than 64 levels deep"),
+                        (tmp_path, "not a regular file")):
         p = _cli("run", str(path), "--out", "out", cwd=tmp_path)
         assert p.returncode == EXIT_BAD_INPUT, p.stderr
         assert f"{path}: {named}" in p.stderr and "Traceback" not in p.stderr

@@ -90,7 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario of the collective")
     run.add_argument("target", help="case1, case2, paper (both cases: Figures 7-10), formation, "
                                     "or a TOML scenario file")
-    run.add_argument("--agents", type=_int_at_least(2), default=3,
+    run.add_argument("--agents", type=_int_at_least(0), default=3,
                      help="number of agents of `formation` (default 3)")
     _common_options(run)
     run.add_argument("--no-animation", action="store_true", help="do not write animation.gif")

@@ -324,7 +324,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: invalid TOML: {e}") from e
     except RecursionError:
-        raise ConfigError(f"{path}: nested deeper than {MAX_NESTING} levels") from None
+        raise ConfigError(f"{path}: nested more than {MAX_NESTING} levels deep") from None
     try:
         return _plain(data)
     except ConfigError as e:
@@ -344,7 +344,7 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
     :data:`MAX_NESTING` and for integers beyond the range of a float."""
     if depth > MAX_NESTING:
         shown = where if len(where) <= 60 else where[:57] + "..."
-        raise ConfigError(f"config key `{shown}`: nested deeper than {MAX_NESTING} levels")
+        raise ConfigError(f"config key `{shown}`: nested more than {MAX_NESTING} levels deep")
     if isinstance(value, np.ndarray):
         return _plain(value.tolist(), where, depth)
     if isinstance(value, np.generic):

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import ConfigError, DivergenceError, ParameterError
+from .errors import ConfigError, DivergenceError
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
 
@@ -87,23 +87,13 @@ def simulate_many(
     ------
     ValueError
         Both ``threads`` and ``executor`` were given.
-    ConfigError, ParameterError
-        ``threads`` is not an integer, or not 1 to :data:`MAX_THREADS`; or as for
-        :func:`simulate`.
+    ConfigError
+        ``threads`` is not an integer of 1 to :data:`MAX_THREADS`; or as for :func:`simulate`.
     """
     if threads is not None and executor is not None:
         raise ValueError("give `threads` or `executor`, not both")
     if threads is not None:
-        try:
-            if isinstance(threads, bool):
-                raise TypeError
-            threads = operator.index(threads)
-        except TypeError:
-            raise ConfigError(
-                f"threads: expected an integer, got {type(threads).__name__}"
-            ) from None
-        if not 1 <= threads <= MAX_THREADS:
-            raise ParameterError(f"threads: must be 1 to {MAX_THREADS}, got {_short(threads)}")
+        threads = _thread_count(threads)
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
         return list(executor.map(_simulate_captured, configs))
@@ -183,6 +173,25 @@ def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
         "expected a Scenario, a scenario dict, a preset name or a TOML path, got "
         f"{type(scenario).__name__}"
     )
+
+
+def _thread_count(threads: Any) -> int:
+    """``threads`` as an int of 1 to :data:`MAX_THREADS`; a ConfigError naming `threads`
+    otherwise."""
+    try:
+        if isinstance(threads, bool):
+            raise TypeError
+        count = operator.index(threads)
+    except TypeError:
+        raise ConfigError(
+            f"config key `threads`: expected an integer, got {type(threads).__name__}"
+        ) from None
+    if not 1 <= count <= MAX_THREADS:
+        raise ConfigError(
+            f"config key `threads`: expected 1 to {MAX_THREADS} worker threads, got "
+            f"{_short(count)}"
+        )
+    return count
 
 
 def _exists(name: str) -> bool:
