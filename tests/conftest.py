@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-DEFAULT_FUZZ_CASES = 5000
+DEFAULT_FUZZ_CASES = 10000
 DEFAULT_FUZZ_SEED = 7
 
 

@@ -1,6 +1,6 @@
 """The fuzz suite: seeded hostile inputs through the Python API and the command line.
 
-The corpus (default 5,000 cases, seed 7; ``pytest tests/test_fuzz.py --fuzz-cases 20000
+The corpus (default 10,000 cases, seed 7; ``pytest tests/test_fuzz.py --fuzz-cases 20000
 --fuzz-seed 3`` or env ``NHWMM_FUZZ_CASES`` / ``NHWMM_FUZZ_SEED`` for others) runs in worker
 processes (one per core) under a 3 GB address-space limit and a 30 s timeout per case. The test
 fails on any crash (a signal, an abort), hang (timeout), PanicException, non-finite value in a
