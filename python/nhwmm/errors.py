@@ -56,3 +56,31 @@ class DivergenceError(NhwmmError, RuntimeError):
         self.quantity = quantity
         self.agent = agent
         self.result = result
+
+
+class MemoryLimitError(NhwmmError, MemoryError):
+    """A record or buffer would not fit in memory; refused before allocating. The message names
+    the size, the limit and the remedy (raise ``record_every``, shorten ``duration``, or raise
+    the ``record_limit`` run setting / the ``NHWMM_RECORD_LIMIT`` environment variable)."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """A run was stopped by Ctrl-C (SIGINT) within about 50 ms; ``except KeyboardInterrupt``
+    catches it. Not an :class:`NhwmmError`, so ``except Exception`` does not swallow Ctrl-C.
+
+    Attributes
+    ----------
+    time, step
+        Where the run stopped: simulated time (s) and steps done.
+    result
+        What was computed: for one run, a :class:`nhwmm.Result` of everything recorded up to the
+        stop, its ``error`` set (``quantity`` ``"interrupted"``); for :func:`nhwmm.simulate_many`,
+        a list of :class:`nhwmm.Result`, one per scenario, each partial or complete.
+    """
+
+    def __init__(self, message: str, time: float = float("nan"), step: int = 0,
+                 result: Any = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.step = step
+        self.result = result

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import DivergenceError
+from .errors import DivergenceError, RunInterrupted
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain
 
@@ -44,6 +44,10 @@ def simulate(scenario: ScenarioLike) -> Result:
     DivergenceError
         The run produced a non-finite or huge value. Its ``result`` attribute is a
         :class:`Result` with everything recorded up to the last good step, its ``error`` set.
+    RunInterrupted
+        Ctrl-C (a KeyboardInterrupt subclass); its ``result`` holds what was recorded so far.
+    MemoryLimitError
+        The record would not fit in memory (see the ``record_limit`` run setting).
     ConfigError, ScenarioError, ParameterError
         The scenario is invalid.
     """
@@ -81,13 +85,23 @@ def simulate_many(
     ------
     ValueError
         Both ``threads`` and ``executor`` were given.
+    RunInterrupted
+        Ctrl-C stopped every run; its ``result`` is the list of (partial) results.
+    MemoryLimitError
+        The records of all runs together would not fit in memory.
     """
     if threads is not None and executor is not None:
         raise ValueError("give `threads` or `executor`, not both")
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
         return list(executor.map(_simulate_captured, configs))
-    return [Result.from_core(out) for out in _core.simulate_many(configs, threads)]
+    try:
+        outs = _core.simulate_many(configs, threads)
+    except RunInterrupted as e:
+        if isinstance(e.result, list):
+            e.result = [Result.from_core(out) for out in e.result]
+        raise
+    return [Result.from_core(out) for out in outs]
 
 
 def simulate_single(**config: Any) -> Result:
@@ -164,6 +178,10 @@ def _timed(run: Any, config: dict[str, Any]) -> Result:
         out = run(config)
     except DivergenceError as e:
         _wrap_divergence(e, time.perf_counter() - start)
+        raise
+    except RunInterrupted as e:
+        if isinstance(e.result, Mapping):
+            e.result = Result.from_core(e.result, wall_time=time.perf_counter() - start)
         raise
     return Result.from_core(out, wall_time=time.perf_counter() - start)
 

@@ -42,6 +42,17 @@ pub enum Error {
     },
     /// A configuration key or value is invalid (unknown key, wrong type).
     Config { key: String, message: String },
+    /// A run was stopped by its [`Monitor`](crate::sim::Monitor) (Ctrl-C, a stop flag) at `time`
+    /// (s) after `step` steps; the outcome's record holds every sample up to then.
+    Interrupted { time: f64, step: usize },
+    /// A buffer would not fit in memory: `bytes` needed, `limit` allowed (see [`crate::memory`]);
+    /// refused before allocating, or the allocator said no.
+    OutOfMemory {
+        what: String,
+        bytes: u64,
+        limit: u64,
+        remedy: String,
+    },
 }
 
 impl fmt::Display for Error {
@@ -66,17 +77,28 @@ impl fmt::Display for Error {
                  outside the reachable annulus [{min:.4}, {max:.4}] m"
             ),
             Error::Singular { what } => write!(f, "singular matrix: {what}"),
-            Error::Diverged { time, step, quantity, agent } => match agent {
-                Some(i) => write!(
-                    f,
-                    "simulation diverged at t = {time:.6} s (step {step}): `{quantity}` of agent {i} is NaN, infinite or huge"
-                ),
-                None => write!(
-                    f,
-                    "simulation diverged at t = {time:.6} s (step {step}): `{quantity}` is NaN, infinite or huge"
-                ),
-            },
+            Error::Diverged { time, step, quantity, agent } => {
+                write!(f, "simulation diverged at t = {time:.6} s (step {step}): ")?;
+                // a quantity that is itself an error message already quotes what it names
+                match (quantity.contains('`'), agent) {
+                    (true, Some(i)) => write!(f, "agent {i}: {quantity}"),
+                    (true, None) => write!(f, "{quantity}"),
+                    (false, Some(i)) => {
+                        write!(f, "`{quantity}` of agent {i} is NaN, infinite or beyond its limit")
+                    }
+                    (false, None) => write!(f, "`{quantity}` is NaN, infinite or beyond its limit"),
+                }
+            }
             Error::Config { key, message } => write!(f, "config key `{key}`: {message}"),
+            Error::Interrupted { time, step } => {
+                write!(f, "run interrupted at t = {time:.6} s (step {step})")
+            }
+            Error::OutOfMemory { what, bytes, limit, remedy } => write!(
+                f,
+                "{what} needs {:.3} GB, more than the {:.3} GB allowed; {remedy}",
+                *bytes as f64 / 1e9,
+                *limit as f64 / 1e9
+            ),
         }
     }
 }

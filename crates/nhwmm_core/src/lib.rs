@@ -27,6 +27,7 @@ pub mod config;
 pub mod control;
 pub mod error;
 pub mod math;
+pub mod memory;
 pub mod model;
 pub mod payload;
 pub mod plant;

@@ -1,4 +1,5 @@
-//! Columnar time series: one `Vec<f64>` per signal, reserved once, filled without allocation.
+//! Columnar time series: one `Vec<f64>` per signal, reserved once (fallibly, within a limit:
+//! [`Record::reserve`]), filled without allocation.
 
 /// A recorded signal: name, shape of one sample, and the samples back to back (row-major).
 #[derive(Debug, Clone, PartialEq)]
@@ -43,15 +44,34 @@ impl Record {
         }
     }
 
-    /// Declares a signal with the given sample shape; reserves its storage.
+    /// Declares a signal with the given sample shape (storage comes with [`reserve`](Self::reserve)).
     pub fn add(&mut self, name: &str, shape: &[usize]) -> SignalId {
-        let width: usize = shape.iter().product();
         self.signals.push(Signal {
             name: name.to_string(),
             shape: shape.to_vec(),
-            data: Vec::with_capacity(width * self.capacity),
+            data: Vec::new(),
         });
         SignalId(self.signals.len() - 1)
+    }
+
+    /// Bytes the declared signals take at full capacity.
+    pub fn bytes(&self) -> u64 {
+        let width: u64 = self.signals.iter().map(|s| s.width() as u64).sum();
+        width
+            .saturating_mul(self.capacity as u64)
+            .saturating_mul(8)
+    }
+
+    /// Reserves every signal's storage, refusing (before allocating) a record above `limit`
+    /// bytes or one the allocator cannot give; errors name the size and `remedy`.
+    pub fn reserve(&mut self, limit: u64, remedy: &str) -> crate::Result<()> {
+        crate::memory::check("the record", self.bytes(), limit, remedy)?;
+        let cap = self.capacity;
+        for s in &mut self.signals {
+            let n = s.width().saturating_mul(cap);
+            crate::memory::try_reserve(&mut s.data, n, "the record", remedy)?;
+        }
+        Ok(())
     }
 
     /// Appends one sample (its length must equal the signal's width).

@@ -61,13 +61,12 @@ pub struct Scenario {
     pub agents: Vec<AgentSpec>,
     /// A state entry above this magnitude counts as diverged. Default 1e6.
     pub divergence_limit: f64,
+    /// A loop-closure residual above this (m) counts as diverged. Default 1e-3.
+    pub closure_limit: f64,
+    /// The largest record the run may reserve, bytes (default: [`crate::memory`]).
+    pub record_limit: Option<u64>,
 }
 
-/// Values recorded per agent per sample (an upper bound used to refuse runs whose record would
-/// not fit in memory before allocating it).
-const RECORD_WIDTH_PER_AGENT: f64 = 45.0;
-/// The largest record a run may allocate, bytes.
-const MAX_RECORD_BYTES: f64 = 16e9;
 /// The most steps a run may take.
 const MAX_STEPS: f64 = 1e10;
 
@@ -107,6 +106,8 @@ impl Scenario {
             baumgarte: Baumgarte::default(),
             agents: vec![agent(1.0), agent(-1.0)],
             divergence_limit: 1e6,
+            closure_limit: 1e-3,
+            record_limit: None,
         }
     }
 
@@ -164,12 +165,14 @@ impl Scenario {
         (self.duration / self.dt).round() as usize
     }
 
-    /// Checks everything that can be checked without building.
+    /// Checks everything that can be checked without building. (Whether the record fits in
+    /// memory is checked when the run starts, on the settings it runs with.)
     pub fn validate(&self) -> Result<()> {
         let positive = [
             ("dt", self.dt),
             ("duration", self.duration),
             ("divergence_limit", self.divergence_limit),
+            ("closure_limit", self.closure_limit),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -187,14 +190,13 @@ impl Scenario {
                 requirement: "at most 1e10 steps of dt",
             });
         }
-        let n = self.agents.len() as f64;
-        let samples = (self.steps() / self.record_every.max(1) + 2) as f64;
-        let bytes = samples * (RECORD_WIDTH_PER_AGENT * n + 4.0 * n + 16.0) * 8.0;
-        if bytes > MAX_RECORD_BYTES {
-            return Err(Error::InvalidParameter {
-                name: "record_every".into(),
-                value: self.record_every as f64,
-                requirement: "large enough for the record to fit in 16 GB (raise record_every or shorten duration)",
+        if self.steps() == 0 {
+            return Err(Error::Config {
+                key: "duration".into(),
+                message: format!(
+                    "`duration` = {} s is less than half of `dt` = {} s: the run would take 0 steps",
+                    self.duration, self.dt
+                ),
             });
         }
         if self.record_every == 0 {
@@ -210,7 +212,16 @@ impl Scenario {
             });
         }
         self.payload.validate("payload")?;
-        self.payload_estimate.validate("payload.estimated")?;
+        self.payload_estimate
+            .validate("payload")
+            .map_err(|e| match e {
+                Error::InvalidParameter { name, value, requirement } => Error::InvalidParameter {
+                    name: name.replace("payload.", "payload.estimated_"),
+                    value,
+                    requirement,
+                },
+                other => other,
+            })?;
         self.payload_gains.validate()?;
         self.agent_gains.validate()?;
         self.reference.position.validate("reference")?;
@@ -235,13 +246,18 @@ impl Scenario {
             a.model
                 .validate()
                 .map_err(|e| prefix(e, &format!("agents[{i}].model")))?;
-            let vals = a
-                .grasp
-                .iter()
-                .chain(a.base_start.iter())
-                .chain(a.base_velocity.iter())
-                .chain(a.initial_base_offset.iter());
-            crate::error::check_finite(&format!("agents[{i}]"), vals)?;
+            let fields = [
+                ("grasp", a.grasp),
+                ("base_start", a.base_start),
+                ("base_velocity", a.base_velocity),
+                ("initial_base_offset", a.initial_base_offset),
+            ];
+            for (name, v) in fields {
+                crate::error::check_finite(&format!("agents[{i}].{name}"), v.iter())?;
+            }
+            if let Some(h) = a.initial_heading {
+                crate::error::check_finite(&format!("agents[{i}].initial_heading"), [h].iter())?;
+            }
             if a.elbow != 1.0 && a.elbow != -1.0 {
                 return Err(Error::InvalidParameter {
                     name: format!("agents[{i}].elbow"),
@@ -309,11 +325,26 @@ impl Scenario {
             steps: self.steps(),
             record_every: self.record_every,
             divergence_limit: self.divergence_limit,
+            closure_limit: self.closure_limit,
+            record_limit: self.record_limit,
         })
     }
 }
 
-fn prefix(e: Error, path: &str) -> Error {
+/// Reads the `record_limit` key (bytes, at least 1) over `base`.
+pub(crate) fn read_record_limit(r: &mut TableReader<'_>, base: Option<u64>) -> Result<Option<u64>> {
+    match r.opt_f64("record_limit")? {
+        None => Ok(base),
+        Some(v) if v >= 1.0 && v < 1.8e19 => Ok(Some(v as u64)),
+        Some(v) => Err(Error::InvalidParameter {
+            name: "record_limit".into(),
+            value: v,
+            requirement: "a number of bytes, at least 1",
+        }),
+    }
+}
+
+pub(crate) fn prefix(e: Error, path: &str) -> Error {
     match e {
         Error::InvalidParameter {
             name,
@@ -340,6 +371,8 @@ pub struct Setup {
     pub steps: usize,
     pub record_every: usize,
     pub divergence_limit: f64,
+    pub closure_limit: f64,
+    pub record_limit: Option<u64>,
 }
 
 // ---- reading and writing the Value tree -----------------------------------------------------
@@ -472,6 +505,8 @@ impl Scenario {
         s.duration = r.f64_or("duration", s.duration)?;
         s.record_every = r.usize_or("record_every", s.record_every)?;
         s.divergence_limit = r.f64_or("divergence_limit", s.divergence_limit)?;
+        s.closure_limit = r.f64_or("closure_limit", s.closure_limit)?;
+        s.record_limit = read_record_limit(&mut r, s.record_limit)?;
 
         if let Some(mut t) = r.table("payload")? {
             let mass = t.f64_or("mass", s.payload.mass)?;
@@ -491,7 +526,7 @@ impl Scenario {
             )?;
             let est_inertia = t
                 .opt_f64("estimated_inertia")?
-                .unwrap_or(inertia * est_mass / mass);
+                .unwrap_or(inertia * (est_mass / mass));
             s.payload = PayloadInertia { mass, inertia };
             s.payload_estimate = PayloadInertia {
                 mass: est_mass,
@@ -601,12 +636,17 @@ impl Scenario {
             .collect();
         let p = &self.reference.position;
         let g = &self.agent_gains;
-        Value::table()
-            .with("name", self.name.as_str())
+        let root = Value::table();
+        let root = match self.record_limit {
+            Some(l) => root.with("record_limit", l as f64),
+            None => root,
+        };
+        root.with("name", self.name.as_str())
             .with("dt", self.dt)
             .with("duration", self.duration)
             .with("record_every", self.record_every)
             .with("divergence_limit", self.divergence_limit)
+            .with("closure_limit", self.closure_limit)
             .with(
                 "payload",
                 Value::table()

@@ -61,7 +61,7 @@ fn recorded_runs_allocate_the_same_for_any_length() {
         let setup = s.build().unwrap();
         let sim = Simulation::new(setup).unwrap();
         allocations_of(move || {
-            let o = sim.run();
+            let o = sim.run().unwrap();
             assert!(o.error.is_none());
         })
     };

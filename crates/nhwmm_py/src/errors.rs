@@ -16,6 +16,8 @@ fn class_name(e: &Error) -> &'static str {
         }
         Error::Singular { .. } => "SingularError",
         Error::Diverged { .. } => "DivergenceError",
+        Error::Interrupted { .. } => "RunInterrupted",
+        Error::OutOfMemory { .. } => "MemoryLimitError",
         _ => "NhwmmError",
     }
 }

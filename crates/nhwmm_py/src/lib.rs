@@ -4,14 +4,32 @@
 mod controller;
 mod conv;
 mod errors;
+mod monitor;
 mod sim;
 mod value;
 mod wmm;
 
 use pyo3::prelude::*;
 
+/// Loads numpy's C API now, where a failure (a Ctrl-C during the import, say) is an exception;
+/// later uses find it loaded and cannot fail (the numpy crate panics if loading fails there).
+fn load_numpy_api(py: Python<'_>) -> PyResult<()> {
+    let numpy = py.import("numpy")?;
+    let core = if numpy.hasattr("_core")? {
+        "numpy._core.multiarray"
+    } else {
+        "numpy.core.multiarray"
+    };
+    py.import(core)?;
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        numpy::PyArray1::<f64>::zeros(py, 0, false);
+    }))
+    .map_err(|_| pyo3::exceptions::PyImportError::new_err("numpy's C API could not be loaded"))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    load_numpy_api(m.py())?;
     m.add_class::<wmm::PyWmmParams>()?;
     m.add_class::<wmm::PyWmm>()?;
     m.add_class::<controller::PyAgentController>()?;

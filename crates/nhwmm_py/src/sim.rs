@@ -1,7 +1,8 @@
 //! Whole runs: one call, GIL released; results as dicts of numpy arrays.
 
-use crate::conv::buffer_out;
+use crate::conv::{buffer_out, points};
 use crate::errors::{to_pyerr, to_pyerr_with, IntoPy};
+use crate::monitor::{simulate_many_interruptible, SignalMonitor};
 use crate::value::{from_py, to_py};
 use nhwmm_core::config::Value;
 use nhwmm_core::model::PARAM_NAMES;
@@ -11,8 +12,9 @@ use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{self, Outcome, SingleScenario};
 use nhwmm_core::Error;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyReadonlyArray2};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 fn scenario_from(config: &Bound<'_, PyAny>) -> PyResult<Scenario> {
@@ -53,6 +55,12 @@ fn error_dict<'py>(py: Python<'py>, e: &Error) -> PyResult<Bound<'py, PyDict>> {
         d.set_item("step", step)?;
         d.set_item("quantity", quantity)?;
         d.set_item("agent", agent)?;
+    }
+    if let Error::Interrupted { time, step } = e {
+        d.set_item("time", time)?;
+        d.set_item("step", step)?;
+        d.set_item("quantity", "interrupted")?;
+        d.set_item("agent", py.None())?;
     }
     Ok(d)
 }
@@ -102,14 +110,17 @@ fn collective_result<'py>(
     Ok(out)
 }
 
-/// Raises DivergenceError carrying `result` if the run stopped early.
+/// Raises DivergenceError (or RunInterrupted, or the exception a signal handler raised)
+/// carrying `result` if the run stopped early.
 fn finish<'py>(
     py: Python<'py>,
     result: Bound<'py, PyDict>,
     error: &Option<Error>,
+    signal: Option<PyErr>,
 ) -> PyResult<Bound<'py, PyDict>> {
     match error {
         None => Ok(result),
+        Some(e @ Error::Interrupted { .. }) => Err(interrupted(py, e, result.into_any(), signal)),
         Some(e) => {
             let (time, step, quantity, agent) = match e {
                 Error::Diverged {
@@ -136,49 +147,122 @@ fn finish<'py>(
     }
 }
 
-/// Runs a scenario dict (see `nhwmm.scenarios`); the whole run happens in Rust without the GIL.
+/// The exception for an interrupted run: `RunInterrupted(message, time, step, result)` when the
+/// signal handler raised KeyboardInterrupt; what it raised otherwise (the result is then lost).
+fn interrupted<'py>(
+    py: Python<'py>,
+    e: &Error,
+    result: Bound<'py, PyAny>,
+    signal: Option<PyErr>,
+) -> PyErr {
+    match signal {
+        Some(err) if !err.is_instance_of::<PyKeyboardInterrupt>(py) => err,
+        _ => {
+            let (time, step) = match e {
+                Error::Interrupted { time, step } => (*time, *step),
+                _ => (f64::NAN, 0),
+            };
+            match (e.to_string(), time, step, result).into_pyobject(py) {
+                Ok(args) => to_pyerr_with(py, e, args),
+                Err(err) => err,
+            }
+        }
+    }
+}
+
+/// Runs a scenario dict (see `nhwmm.scenarios`); the whole run happens in Rust without the GIL,
+/// which is taken every 50 ms only to run Python's signal handlers (Ctrl-C stops the run).
 #[pyfunction]
 pub fn simulate<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario_from(config)?;
-    let o = py.detach(|| sim::simulate(&s)).py_err()?;
+    let mut monitor = SignalMonitor::new();
+    let o = py
+        .detach(|| sim::simulate_monitored(&s, &mut monitor))
+        .py_err()?;
     let error = o.error.clone();
     let r = collective_result(py, &s, o)?;
-    finish(py, r, &error)
+    finish(py, r, &error, monitor.take_signal())
+}
+
+/// The most worker threads `simulate_many` accepts.
+pub const MAX_THREADS: i64 = 1024;
+
+fn threads_from(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    let Some(t) = threads else { return Ok(None) };
+    let bad = |message: String| {
+        to_pyerr(Error::Config {
+            key: "threads".into(),
+            message,
+        })
+    };
+    if t.is_instance_of::<pyo3::types::PyBool>() || !t.is_instance_of::<pyo3::types::PyInt>() {
+        return Err(bad(format!(
+            "expected an integer, got {}",
+            t.get_type().name()?
+        )));
+    }
+    match t.extract::<i64>() {
+        Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(Some(n as usize)),
+        _ => Err(bad(format!(
+            "expected 1 to {MAX_THREADS} worker threads, got {}",
+            t.str()?
+        ))),
+    }
 }
 
 /// Runs many scenario dicts in parallel; diverged runs carry an "error" entry instead of raising.
+/// Ctrl-C stops every run and raises RunInterrupted whose `result` is the list of (partial) results.
 #[pyfunction]
 #[pyo3(signature = (configs, threads = None))]
 pub fn simulate_many<'py>(
     py: Python<'py>,
     configs: &Bound<'py, PyAny>,
-    threads: Option<usize>,
+    threads: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
+    let threads = threads_from(threads)?;
     let mut scenarios = Vec::new();
     for c in configs.try_iter()? {
         scenarios.push(scenario_from(&c?)?);
     }
-    let outcomes = py.detach(|| -> Result<Vec<_>, Error> {
-        match threads {
-            None => Ok(sim::simulate_many(&scenarios)),
-            Some(t) => {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(t.max(1))
-                    .build()
-                    .map_err(|e| Error::Config {
+    let pool = match threads {
+        None => None,
+        Some(t) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| {
+                    to_pyerr(Error::Config {
                         key: "threads".into(),
                         message: e.to_string(),
-                    })?;
-                Ok(pool.install(|| sim::simulate_many(&scenarios)))
-            }
-        }
-    });
+                    })
+                })?,
+        ),
+    };
+    let (outcomes, signal) = simulate_many_interruptible(py, &scenarios, pool.as_ref())?;
     let outcomes = outcomes.py_err()?;
     let out = PyList::empty(py);
+    let mut stopped: Option<Error> = None;
     for (s, o) in scenarios.iter().zip(outcomes) {
-        out.append(collective_result(py, s, o.py_err()?)?)?;
+        let o = o.py_err()?;
+        if let Some(e @ Error::Interrupted { .. }) = &o.error {
+            stopped.get_or_insert_with(|| e.clone());
+        }
+        out.append(collective_result(py, s, o)?)?;
     }
-    Ok(out)
+    match (stopped, signal) {
+        (Some(e), signal) => Err(interrupted(py, &e, out.into_any(), signal)),
+        // every run ended before the stop reached it: the signal still counts
+        (None, Some(sig)) => Err(interrupted(
+            py,
+            &Error::Interrupted {
+                time: f64::NAN,
+                step: 0,
+            },
+            out.into_any(),
+            Some(sig),
+        )),
+        (None, None) => Ok(out),
+    }
 }
 
 /// The fully resolved scenario dict of a (partial) one; errors name the offending key.
@@ -223,7 +307,10 @@ pub fn simulate_single<'py>(
         None => Value::table(),
     };
     let s = SingleScenario::from_value(&v).py_err()?;
-    let o = py.detach(|| sim::simulate_single(&s)).py_err()?;
+    let mut monitor = SignalMonitor::new();
+    let o = py
+        .detach(|| sim::simulate_single_monitored(&s, &mut monitor))
+        .py_err()?;
     let out = PyDict::new(py);
     let (steps, error) = (o.steps, o.error);
     out.set_item("signals", signals(py, o.record)?)?;
@@ -240,22 +327,15 @@ pub fn simulate_single<'py>(
     if let Some(e) = &error {
         out.set_item("error", error_dict(py, e)?)?;
     }
-    finish(py, out, &error)
+    finish(py, out, &error, monitor.take_signal())
 }
 
-fn grasps_from(grasps: PyReadonlyArray2<'_, f64>) -> PyResult<Vec<nhwmm_core::math::Vec2>> {
-    let a = grasps.as_array();
-    if a.ncols() != 2 {
-        return Err(to_pyerr(Error::SizeMismatch {
-            quantity: "grasps".into(),
-            expected: "shape (N, 2)".into(),
-            got: format!("shape ({}, {})", a.nrows(), a.ncols()),
-        }));
-    }
-    Ok(a.rows()
-        .into_iter()
-        .map(|r| nhwmm_core::math::Vec2::new(r[0], r[1]))
-        .collect())
+/// The most agents the dense grasp-description helper accepts (G is 2N x 2N, its inverse
+/// O(N^3)); `internal_forces` is the O(N) form for member tensions.
+pub const MAX_DENSE_AGENTS: usize = 1000;
+
+fn finite_angle(name: &str, v: f64) -> PyResult<()> {
+    nhwmm_core::error::check_finite(name, [v].iter()).py_err()
 }
 
 fn dense<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> Bound<'py, PyAny> {
@@ -265,23 +345,41 @@ fn dense<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> Bound<'py, PyAny> 
 }
 
 /// The virtual-linkage grasp description of grasp points `grasps` (N, 2) at payload heading `psi`:
-/// G (eq. 4), G^-1 (eq. 7), W (eq. 3), E (member directions) and the members (M, 2).
+/// G (eq. 4), G^-1 (eq. 7), W (eq. 3), E (member directions) and the members (M, 2). At most
+/// `MAX_DENSE_AGENTS` points; computed without the GIL.
 #[pyfunction]
 #[pyo3(signature = (grasps, psi = 0.0))]
 pub fn grasp_description<'py>(
     py: Python<'py>,
-    grasps: PyReadonlyArray2<'py, f64>,
+    grasps: &Bound<'py, PyAny>,
     psi: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let l = VirtualLinkage::new(&grasps_from(grasps)?).py_err()?;
+    let g = points("grasps", grasps)?;
+    finite_angle("psi", psi)?;
+    if g.len() > MAX_DENSE_AGENTS {
+        return Err(to_pyerr(Error::SizeMismatch {
+            quantity: "grasps".into(),
+            expected: format!(
+                "at most {MAX_DENSE_AGENTS} points (the dense G is 2N x 2N and its inverse O(N^3); \
+                 `internal_forces` gives the member tensions in O(N))"
+            ),
+            got: format!("{} points", g.len()),
+        }));
+    }
+    let (l, gm, gi, w, e) = py
+        .detach(|| -> Result<_, Error> {
+            let l = VirtualLinkage::new(&g)?;
+            let gm = l.grasp_description_matrix(psi)?;
+            let gi = l.grasp_description_inverse(psi)?;
+            let (w, e) = (l.grasp_matrix(psi), l.internal_force_basis(psi));
+            Ok((l, gm, gi, w, e))
+        })
+        .py_err()?;
     let d = PyDict::new(py);
-    d.set_item("G", dense(py, &l.grasp_description_matrix(psi).py_err()?))?;
-    d.set_item(
-        "G_inv",
-        dense(py, &l.grasp_description_inverse(psi).py_err()?),
-    )?;
-    d.set_item("W", dense(py, &l.grasp_matrix(psi)))?;
-    d.set_item("E", dense(py, &l.internal_force_basis(psi)))?;
+    d.set_item("G", dense(py, &gm))?;
+    d.set_item("G_inv", dense(py, &gi))?;
+    d.set_item("W", dense(py, &w))?;
+    d.set_item("E", dense(py, &e))?;
     let members = l.members();
     let m = Array2::from_shape_fn((members.len(), 2), |(r, c)| {
         if c == 0 {
@@ -294,23 +392,19 @@ pub fn grasp_description<'py>(
     Ok(d)
 }
 
-/// Internal forces (member tensions, eq. 4) of grasp forces `forces` (N, 2).
+/// Internal forces (member tensions, eq. 4) of grasp forces `forces` (N, 2); O(N).
 #[pyfunction]
 #[pyo3(signature = (grasps, psi, forces))]
 pub fn internal_forces<'py>(
     py: Python<'py>,
-    grasps: PyReadonlyArray2<'py, f64>,
+    grasps: &Bound<'py, PyAny>,
     psi: f64,
-    forces: PyReadonlyArray2<'py, f64>,
+    forces: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let l = VirtualLinkage::new(&grasps_from(grasps)?).py_err()?;
-    let f = grasps_from(forces).map_err(|_| {
-        to_pyerr(Error::SizeMismatch {
-            quantity: "forces".into(),
-            expected: "shape (N, 2)".into(),
-            got: "other".into(),
-        })
-    })?;
+    let g = points("grasps", grasps)?;
+    finite_angle("psi", psi)?;
+    let f = points("forces", forces)?;
+    let l = VirtualLinkage::new(&g).py_err()?;
     if f.len() != l.len() {
         return Err(to_pyerr(Error::SizeMismatch {
             quantity: "forces".into(),
@@ -320,5 +414,6 @@ pub fn internal_forces<'py>(
     }
     let mut out = vec![0.0; l.n_internal()];
     l.internal_forces(psi, &f, &mut out);
+    crate::conv::check_result("grasps, psi, forces", out.iter())?;
     buffer_out(py, out, &[l.n_internal()])
 }

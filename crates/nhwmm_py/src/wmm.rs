@@ -17,7 +17,8 @@ pub struct PyWmmParams {
     pub inner: WmmParams,
 }
 
-/// Applies `kwargs` to `p`, rejecting unknown names and non-float values, then validates.
+/// Applies `kwargs` to `p`, rejecting unknown names and values that are not real numbers
+/// (booleans included, as scenario dicts do), then validates.
 pub fn params_from_kwargs(
     mut p: WmmParams,
     kwargs: Option<&Bound<'_, PyDict>>,
@@ -25,12 +26,16 @@ pub fn params_from_kwargs(
     if let Some(kw) = kwargs {
         for (k, v) in kw.iter() {
             let key: String = k.extract()?;
-            let value: f64 = v.extract().map_err(|_| {
-                to_pyerr(Error::Config {
-                    key: key.clone(),
-                    message: "expected a number".into(),
-                })
-            })?;
+            // the scenario reader's rules: real numbers only (no booleans, complex, huge ints)
+            let value = match crate::value::from_py(&v, &key)? {
+                nhwmm_core::config::Value::Number(x) => x,
+                _ => {
+                    return Err(to_pyerr(Error::Config {
+                        key,
+                        message: format!("expected a number, got {}", v.get_type().name()?),
+                    }))
+                }
+            };
             p.set(&key, value).py_err()?;
         }
     }
@@ -131,7 +136,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, &model::mass_matrix(&self.p, &q7(q)?)))
+        Ok(matrix_out(py, "q", &model::mass_matrix(&self.p, &q7(q)?))?)
     }
 
     /// V(q, qdot) of eq. (11), (7,): Coriolis and centrifugal forces.
@@ -142,7 +147,7 @@ impl PyWmm {
         qdot: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let qd = matrix::<7, 1>("qdot", qdot)?;
-        Ok(vector_out(py, &model::bias_forces(&self.p, &q7(q)?, &qd)))
+        Ok(vector_out(py, "q, qdot", &model::bias_forces(&self.p, &q7(q)?, &qd))?)
     }
 
     /// A(q) of eq. (10), (3, 7).
@@ -151,7 +156,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, &model::pfaffian(&self.p, &q7(q)?)))
+        Ok(matrix_out(py, "q", &model::pfaffian(&self.p, &q7(q)?))?)
     }
 
     /// S(q), (7, 4): `qdot = S nu`, `A S = 0`.
@@ -160,7 +165,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, &model::null_space_basis(&self.p, &q7(q)?)))
+        Ok(matrix_out(py, "q", &model::null_space_basis(&self.p, &q7(q)?))?)
     }
 
     /// Sdot(q, nu), (7, 4).
@@ -174,8 +179,9 @@ impl PyWmm {
         let phidot = (model::null_space_basis(&self.p, &q) * nu)[2];
         Ok(matrix_out(
             py,
+            "q, nu",
             &model::null_space_basis_dot(&self.p, &q, phidot),
-        ))
+        )?)
     }
 
     /// M~ = S^T M S, (4, 4).
@@ -186,8 +192,9 @@ impl PyWmm {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         Ok(matrix_out(
             py,
+            "q",
             &model::reduced_mass_matrix(&self.p, &q7(q)?),
-        ))
+        )?)
     }
 
     /// h~ = S^T (M Sdot nu + V), (4,).
@@ -199,8 +206,9 @@ impl PyWmm {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(vector_out(
             py,
+            "q, nu",
             &model::reduced_bias(&self.p, &q7(q)?, &nu4(nu)?),
-        ))
+        )?)
     }
 
     /// End-effector position, (2,).
@@ -211,8 +219,9 @@ impl PyWmm {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(vector_out(
             py,
+            "q",
             &model::end_effector(&self.p, &q7(q)?, &Nu::zeros()).position,
-        ))
+        )?)
     }
 
     /// J, (2, 4): d(ee)/dt = J nu.
@@ -221,7 +230,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, &model::ee_jacobian(&self.p, &q7(q)?)))
+        Ok(matrix_out(py, "q", &model::ee_jacobian(&self.p, &q7(q)?))?)
     }
 
     /// Jdot nu, (2,).
@@ -233,8 +242,9 @@ impl PyWmm {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(vector_out(
             py,
+            "q, nu",
             &model::end_effector(&self.p, &q7(q)?, &nu4(nu)?).bias,
-        ))
+        )?)
     }
 
     /// Position of the look-ahead point P_a, (2,).
@@ -245,8 +255,9 @@ impl PyWmm {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(vector_out(
             py,
+            "q",
             &model::lookahead_point(&self.p, &q7(q)?, &Nu::zeros()).position,
-        ))
+        )?)
     }
 
     /// Phi of eq. (17), (2, 2): wheel rates to P_a velocity.
@@ -255,12 +266,14 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, &model::lookahead_jacobian(&self.p, &q7(q)?)))
+        Ok(matrix_out(py, "q", &model::lookahead_jacobian(&self.p, &q7(q)?))?)
     }
 
     /// Kinetic energy 1/2 nu^T M~ nu, J.
     fn kinetic_energy(&self, q: &Bound<'_, PyAny>, nu: &Bound<'_, PyAny>) -> PyResult<f64> {
-        Ok(model::kinetic_energy(&self.p, &q7(q)?, &nu4(nu)?))
+        let e = model::kinetic_energy(&self.p, &q7(q)?, &nu4(nu)?);
+        crate::conv::check_result("q, nu", [e].iter())?;
+        Ok(e)
     }
 
     /// nudot for motor torques `tau` (4,) and a planar force `f_ee` (2,) applied at the end-effector.
@@ -284,7 +297,7 @@ impl PyWmm {
                     what: "reduced mass matrix M~".into(),
                 })
             })?;
-        Ok(vector_out(py, &nud))
+        Ok(vector_out(py, "q, nu, tau, f_ee", &nud)?)
     }
 
     /// Arm joint angles (theta_1, theta_2) that put the end-effector at `target` for a base at

@@ -12,8 +12,12 @@ use crate::math::{
     inverse2, sym2_eigen, sym2_eigenvalues, Chol4, Jac2x4, Mat2, Mat4, Mat4x2, Vec2,
 };
 
+/// The condition number reported for a singular (or worse than this) matrix, so every
+/// recorded condition number is finite.
+pub const MAX_CONDITION: f64 = 1e16;
+
 /// A damped inverse of a symmetric positive semi-definite 2 x 2 matrix `C`, with the condition
-/// number `c_max / c_min` of `C`.
+/// number `c_max / c_min` of `C`, capped at [`MAX_CONDITION`].
 ///
 /// With eigenvalues `c_i` and `eps = threshold`: exact inverse while `c_min >= eps c_max`;
 /// below that each eigenvalue is inverted as `c / (c^2 + mu^2)` with the variable damping
@@ -22,13 +26,13 @@ use crate::math::{
 pub fn damped_inverse(c: &Mat2, threshold: f64) -> (Mat2, f64) {
     let (c_max, c_min) = sym2_eigenvalues(c);
     if !(c_max > 0.0) {
-        return (Mat2::zeros(), f64::INFINITY);
+        return (Mat2::zeros(), MAX_CONDITION);
     }
     let c_min = c_min.max(0.0);
-    let condition = if c_min > 0.0 {
+    let condition = if c_min * MAX_CONDITION > c_max {
         c_max / c_min
     } else {
-        f64::INFINITY
+        MAX_CONDITION
     };
     let floor = threshold * c_max;
     if c_min >= floor {
@@ -55,7 +59,7 @@ pub struct OperationalSpace {
     pub lambda: Mat2,
     /// Jbar = M~^-1 J^T Lambda (4 x 2).
     pub jbar: Mat4x2,
-    /// Condition number of `J M~^-1 J^T` (1 is perfect, infinity is singular).
+    /// Condition number of `J M~^-1 J^T` (1 is perfect; singular: [`MAX_CONDITION`]).
     pub condition: f64,
 }
 

@@ -191,6 +191,15 @@ pub fn arm_inverse_kinematics(
     elbow: f64,
     agent: usize,
 ) -> Result<(f64, f64)> {
+    if elbow != 1.0 && elbow != -1.0 {
+        return Err(Error::InvalidParameter {
+            name: "elbow".into(),
+            value: elbow,
+            requirement: "+1 or -1",
+        });
+    }
+    crate::error::check_finite("base", [base.0, base.1, base.2].iter())?;
+    crate::error::check_finite("target", target.iter())?;
     let (x, y, phi) = base;
     let h = unit(phi);
     let shoulder = Vec2::new(x, y) + h * p.mount_offset;

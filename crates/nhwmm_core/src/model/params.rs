@@ -108,6 +108,9 @@ macro_rules! names {
 /// The names of the fields, in declaration order (the Python keyword names).
 pub const PARAM_NAMES: [&str; 18] = fields!(names);
 
+/// The largest magnitude a parameter may have (beyond it the mass matrix's products overflow).
+pub const MAX_PARAM_MAGNITUDE: f64 = 1e12;
+
 impl WmmParams {
     /// Reads a field by its name.
     pub fn get(&self, name: &str) -> Option<f64> {
@@ -147,6 +150,7 @@ impl WmmParams {
     }
 
     /// Checks every field is physical. The error names the first offending field.
+    /// Errors name the field: non-finite, above [`MAX_PARAM_MAGNITUDE`], or outside its sign.
     pub fn validate(&self) -> Result<()> {
         let positive = [
             "base_mass",
@@ -169,6 +173,13 @@ impl WmmParams {
                     name: name.into(),
                     value: v,
                     requirement: "finite",
+                });
+            }
+            if v.abs() > MAX_PARAM_MAGNITUDE {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "at most 1e12 in magnitude (the model's products must stay finite)",
                 });
             }
             if positive.contains(&name) && v <= 0.0 {

@@ -43,6 +43,13 @@ impl PayloadInertia {
                     requirement: "positive and finite",
                 });
             }
+            if v > crate::model::params::MAX_PARAM_MAGNITUDE {
+                return Err(Error::InvalidParameter {
+                    name: format!("{what}.{name}"),
+                    value: v,
+                    requirement: "at most 1e12 (the dynamics' products must stay finite)",
+                });
+            }
         }
         Ok(())
     }

@@ -87,15 +87,11 @@ impl VirtualLinkage {
             push(k - 1, k)?;
         }
         // every pair must be apart, not just truss neighbours
-        for i in 0..n {
-            for j in i + 1..n {
-                if (grasps[j] - grasps[i]).norm() < MIN_GRASP_SEPARATION {
-                    return Err(Error::DegenerateGrasp {
-                        agents: vec![i, j],
-                        reason: "grasp points coincide".into(),
-                    });
-                }
-            }
+        if let Some((i, j)) = coincident_pair(grasps, MIN_GRASP_SEPARATION) {
+            return Err(Error::DegenerateGrasp {
+                agents: vec![i, j],
+                reason: "grasp points coincide".into(),
+            });
         }
         for k in 2..n {
             let (u, v) = (
@@ -289,5 +285,73 @@ impl VirtualLinkage {
         gi.columns_mut(0, 3).copy_from(&(w.transpose() * wwt_inv));
         gi.columns_mut(3, 2 * n - 3).copy_from(&e);
         Ok(gi)
+    }
+}
+
+/// The first pair `(i, j)`, `i < j`, of points closer than `sep` (smallest `j`, then smallest
+/// `i`), in O(N) expected time: points are hashed into square cells of side `sep`, so a close
+/// pair lies in the same or a neighbouring cell.
+fn coincident_pair(points: &[Vec2], sep: f64) -> Option<(usize, usize)> {
+    use std::collections::HashMap;
+    let cell = |p: &Vec2| ((p.x / sep).floor() as i64, (p.y / sep).floor() as i64);
+    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::with_capacity(points.len());
+    for (j, p) in points.iter().enumerate() {
+        let (cx, cy) = cell(p);
+        let mut found: Option<usize> = None;
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                let key = (cx.saturating_add(dx), cy.saturating_add(dy));
+                for &i in grid.get(&key).map_or(&[][..], |v| v.as_slice()) {
+                    if (points[i] - p).norm() < sep {
+                        found = Some(found.map_or(i, |f| f.min(i)));
+                    }
+                }
+            }
+        }
+        if let Some(i) = found {
+            return Some((i, j));
+        }
+        grid.entry((cx, cy)).or_default().push(j);
+    }
+    None
+}
+
+#[cfg(test)]
+mod coincident_tests {
+    use super::*;
+
+    /// The quadratic check it replaces, for comparison.
+    fn brute(points: &[Vec2], sep: f64) -> Option<(usize, usize)> {
+        (0..points.len())
+            .flat_map(|j| (0..j).map(move |i| (i, j)))
+            .find(|&(i, j)| (points[j] - points[i]).norm() < sep)
+    }
+
+    #[test]
+    fn grid_check_finds_the_pairs_the_quadratic_check_finds() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..200 {
+            // points on a coarse lattice of step ~sep so that near pairs and cell edges occur
+            let pts: Vec<Vec2> = (0..40)
+                .map(|_| Vec2::new((rnd() * 12.0).floor() * 0.6e-6, (rnd() * 12.0).floor() * 0.6e-6))
+                .collect();
+            assert_eq!(coincident_pair(&pts, 1e-6), brute(&pts, 1e-6), "trial {trial}");
+        }
+        let far: Vec<Vec2> = (0..1000).map(|i| Vec2::new(0.0, i as f64 * 1e-3)).collect();
+        assert_eq!(coincident_pair(&far, 1e-6), None);
+    }
+
+    #[test]
+    fn grasp_separation_of_60000_agents_is_checked_in_linear_time() {
+        // a vertical line: the case a sort-by-x sweep would make quadratic
+        let pts: Vec<Vec2> = (0..60_000).map(|i| Vec2::new(0.0, i as f64 * 1e-3)).collect();
+        assert_eq!(coincident_pair(&pts, 1e-6), None);
+        let mut dup = pts.clone();
+        dup[59_999] = dup[17];
+        assert_eq!(coincident_pair(&dup, 1e-6), Some((17, 59_999)));
     }
 }

@@ -6,6 +6,7 @@
 //! solved by the plant) through the sensor's low-pass filter. After setup, a step allocates
 //! nothing.
 
+use super::monitor::{Monitor, Progress, StopFlag, Unmonitored};
 use super::{check_state, Outcome};
 use crate::control::CooperativeOutput;
 use crate::error::{Error, Result};
@@ -15,6 +16,7 @@ use crate::plant::{Rk4, Workspace, AGENT_STATE, PAYLOAD_STATE};
 use crate::record::{Record, SignalId};
 use crate::scenario::{Scenario, Setup};
 use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
 
 /// Signal ids of a collective run.
 struct Signals {
@@ -150,6 +152,16 @@ impl Simulation {
                 .map_err(|e| diverged(t, step, e, None))?;
         }
         self.sensed.copy_from_slice(&self.ws.grasp_forces);
+        // a state whose loop no longer closes is not physical: stop before recording it
+        let limit = self.setup.closure_limit;
+        if let Some(i) = self.ws.agents.iter().position(|ev| !(ev.closure.norm() <= limit)) {
+            return Err(Error::Diverged {
+                time: t,
+                step,
+                quantity: "closure_residual".into(),
+                agent: Some(i),
+            });
+        }
         if let Some((rec, sig)) = record {
             self.record_sample(rec, sig);
         }
@@ -243,16 +255,40 @@ impl Simulation {
         rec.push1(sig.kinetic_energy, energy);
     }
 
-    /// Runs all steps of the setup, recording every `record_every`-th step and the final state.
-    pub fn run(mut self) -> Outcome {
-        let steps = self.setup.steps;
-        let every = self.setup.record_every;
-        let mut rec = Record::new(steps / every + 2);
+    /// The record a run of this setup fills, declared but not yet reserved.
+    fn declare_record(&self) -> (Record, Signals) {
+        let samples = self.setup.steps / self.setup.record_every + 2;
+        let mut rec = Record::new(samples);
         let sig = Signals::declare(
             &mut rec,
             self.setup.collective.len(),
             self.setup.plan.linkage.n_internal(),
         );
+        (rec, sig)
+    }
+
+    /// Bytes of the record a run of this setup reserves.
+    pub fn record_bytes(&self) -> u64 {
+        self.declare_record().0.bytes()
+    }
+
+    /// Runs all steps of the setup, recording every `record_every`-th step and the final state.
+    pub fn run(self) -> Result<Outcome> {
+        self.run_monitored(&mut Unmonitored)
+    }
+
+    /// [`run`](Self::run), polling `monitor` after every step; a `Break` ends the run with
+    /// [`Error::Interrupted`] and the record so far. The record is reserved first, within the
+    /// setup's record limit (an error, before any step, if it does not fit).
+    pub fn run_monitored(mut self, monitor: &mut impl Monitor) -> Result<Outcome> {
+        let steps = self.setup.steps;
+        let every = self.setup.record_every;
+        let (mut rec, sig) = self.declare_record();
+        let limit = match self.setup.record_limit {
+            Some(l) => l,
+            None => crate::memory::default_record_limit()?,
+        };
+        rec.reserve(limit, RECORD_REMEDY)?;
         let mut error = None;
         while self.step <= steps {
             let last = self.step == steps;
@@ -264,14 +300,30 @@ impl Simulation {
             if last {
                 break;
             }
+            let progress = Progress {
+                step: self.step,
+                steps,
+                time: self.t,
+            };
+            if self.step < steps && monitor.poll(progress).is_break() {
+                error = Some(Error::Interrupted {
+                    time: self.t,
+                    step: self.step,
+                });
+                break;
+            }
         }
-        Outcome {
+        Ok(Outcome {
             record: rec,
             error,
             steps: self.step,
-        }
+        })
     }
 }
+
+/// What to do about a record that does not fit.
+pub const RECORD_REMEDY: &str =
+    "raise `record_every`, shorten `duration`, or raise `record_limit` (bytes; env NHWMM_RECORD_LIMIT)";
 
 fn diverged(time: f64, step: usize, e: Error, agent: Option<usize>) -> Error {
     match e {
@@ -309,10 +361,58 @@ fn state_diverged(time: f64, step: usize, idx: usize) -> Error {
 
 /// Runs a scenario to its end (or to its divergence).
 pub fn simulate(s: &Scenario) -> Result<Outcome> {
-    Ok(Simulation::new(s.build()?)?.run())
+    simulate_monitored(s, &mut Unmonitored)
+}
+
+/// [`simulate`], polling `monitor` after every step (see [`Simulation::run_monitored`]).
+pub fn simulate_monitored(s: &Scenario, monitor: &mut impl Monitor) -> Result<Outcome> {
+    Simulation::new(s.build()?)?.run_monitored(monitor)
 }
 
 /// Runs scenarios in parallel (rayon); each result is bitwise what [`simulate`] gives alone.
-pub fn simulate_many(scenarios: &[Scenario]) -> Vec<Result<Outcome>> {
-    scenarios.par_iter().map(simulate).collect()
+pub fn simulate_many(scenarios: &[Scenario]) -> Result<Vec<Result<Outcome>>> {
+    simulate_many_until(scenarios, &AtomicBool::new(false))
+}
+
+/// [`simulate_many`], stopping every run (each with [`Error::Interrupted`] and its record so far)
+/// once `stop` is set. The records of all runs together must fit in the record limit (the
+/// smallest of the scenarios' `record_limit`s, or the default): checked before any run starts.
+pub fn simulate_many_until(
+    scenarios: &[Scenario],
+    stop: &AtomicBool,
+) -> Result<Vec<Result<Outcome>>> {
+    let mut total: u64 = 0;
+    let mut limit: Option<u64> = None;
+    for s in scenarios {
+        total = total.saturating_add(record_bytes(s));
+        if let Some(l) = s.record_limit {
+            limit = Some(limit.map_or(l, |m: u64| m.min(l)));
+        }
+    }
+    let limit = match limit {
+        Some(l) => l,
+        None => crate::memory::default_record_limit()?,
+    };
+    crate::memory::check(
+        &format!("the records of {} runs together", scenarios.len()),
+        total,
+        limit,
+        RECORD_REMEDY,
+    )?;
+    Ok(scenarios
+        .par_iter()
+        .map(|s| {
+            let mut m = StopFlag(stop);
+            simulate_monitored(s, &mut m)
+        })
+        .collect())
+}
+
+/// Bytes of the record a run of `s` reserves (without building the plant: the signal layout
+/// depends only on N).
+pub fn record_bytes(s: &Scenario) -> u64 {
+    let n = s.agents.len();
+    let mut rec = Record::new(s.steps() / s.record_every.max(1) + 2);
+    Signals::declare(&mut rec, n, (2 * n).saturating_sub(3));
+    rec.bytes()
 }

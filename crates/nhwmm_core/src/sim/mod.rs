@@ -2,10 +2,14 @@
 //! sense -> payload control -> agent control -> forward dynamics with loop closure -> integrate -> record.
 
 pub mod collective;
+pub mod monitor;
 pub mod single;
 
-pub use collective::{simulate, simulate_many, Simulation};
-pub use single::{simulate_single, SingleScenario};
+pub use collective::{
+    record_bytes, simulate, simulate_many, simulate_many_until, simulate_monitored, Simulation,
+};
+pub use monitor::{Monitor, Progress, StopFlag, Throttle, Unmonitored};
+pub use single::{simulate_single, simulate_single_monitored, SingleScenario};
 
 use crate::error::Error;
 use crate::record::Record;
@@ -14,7 +18,8 @@ use crate::record::Record;
 #[derive(Debug, Clone)]
 pub struct Outcome {
     pub record: Record,
-    /// `Some` if the run stopped before its end (divergence); `record` holds all up to then.
+    /// `Some` if the run stopped before its end (divergence, [`Error::Interrupted`]); `record`
+    /// holds all up to then.
     pub error: Option<Error>,
     /// Steps completed.
     pub steps: usize,

@@ -1,6 +1,7 @@
 //! One agent alone, no payload: the end-effector tracks a path while the base tracks its line.
 //! The first runnable scenario (robot 1 of the paper's case study, without the payload).
 
+use super::monitor::{Monitor, Progress, Unmonitored};
 use super::{check_state, Outcome};
 use crate::config::{TableReader, Value};
 use crate::control::{AgentCommand, AgentController, AgentGains, Sensors};
@@ -13,7 +14,9 @@ use crate::model::{
 use crate::plant::Rk4;
 use crate::record::Record;
 use crate::reference::LineSine;
-use crate::scenario::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
+use crate::scenario::{
+    arr2, read_agent_gains, read_line_sine, read_params, read_record_limit, vec2,
+};
 
 /// A single-agent scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +41,8 @@ pub struct SingleScenario {
     pub dt: f64,
     pub duration: f64,
     pub record_every: usize,
+    /// The largest record the run may reserve, bytes (default: [`crate::memory`]).
+    pub record_limit: Option<u64>,
 }
 
 impl Default for SingleScenario {
@@ -56,6 +61,7 @@ impl Default for SingleScenario {
             dt: 1e-3,
             duration: 20.0,
             record_every: 1,
+            record_limit: None,
         }
     }
 }
@@ -63,7 +69,7 @@ impl Default for SingleScenario {
 impl SingleScenario {
     /// Reads a single-agent scenario (keys: `params`, `model`, `control`, `ee_reference`,
     /// `base_reference`, `initial_ee_offset`, `initial_base_offset`, `initial_heading`, `elbow`,
-    /// `dt`, `duration`, `record_every`) over the defaults; unknown keys are errors.
+    /// `dt`, `duration`, `record_every`, `record_limit`) over the defaults; unknown keys are errors.
     pub fn from_value(v: &Value) -> Result<Self> {
         let mut r = TableReader::new("", v)?;
         let mut s = SingleScenario::default();
@@ -94,10 +100,71 @@ impl SingleScenario {
         s.dt = r.f64_or("dt", s.dt)?;
         s.duration = r.f64_or("duration", s.duration)?;
         s.record_every = r.usize_or("record_every", s.record_every)?;
+        s.record_limit = read_record_limit(&mut r, s.record_limit)?;
         r.finish()?;
-        s.params.validate()?;
-        s.model.validate()?;
+        s.validate()?;
         Ok(s)
+    }
+
+    /// Checks every setting, naming the key that is wrong.
+    pub fn validate(&self) -> Result<()> {
+        self.params
+            .validate()
+            .map_err(|e| crate::scenario::prefix(e, "params"))?;
+        self.model
+            .validate()
+            .map_err(|e| crate::scenario::prefix(e, "model"))?;
+        self.gains.validate()?;
+        self.ee_reference.validate("ee_reference")?;
+        self.base_reference.validate("base_reference")?;
+        crate::error::check_finite("initial_ee_offset", self.initial_ee_offset.iter())?;
+        crate::error::check_finite("initial_base_offset", self.initial_base_offset.iter())?;
+        crate::error::check_finite("initial_heading", [self.initial_heading].iter())?;
+        if self.elbow != 1.0 && self.elbow != -1.0 {
+            return Err(Error::InvalidParameter {
+                name: "elbow".into(),
+                value: self.elbow,
+                requirement: "+1 or -1",
+            });
+        }
+        for (name, v) in [("dt", self.dt), ("duration", self.duration)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "positive and finite",
+                });
+            }
+        }
+        if self.record_every == 0 {
+            return Err(Error::InvalidParameter {
+                name: "record_every".into(),
+                value: 0.0,
+                requirement: "at least 1",
+            });
+        }
+        if self.duration / self.dt > 1e10 {
+            return Err(Error::InvalidParameter {
+                name: "duration".into(),
+                value: self.duration,
+                requirement: "at most 1e10 steps of dt",
+            });
+        }
+        if self.steps() == 0 {
+            return Err(Error::Config {
+                key: "duration".into(),
+                message: format!(
+                    "`duration` = {} s is less than half of `dt` = {} s: the run would take 0 steps",
+                    self.duration, self.dt
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Number of simulation steps.
+    pub fn steps(&self) -> usize {
+        (self.duration / self.dt).round() as usize
     }
 
     /// The initial state `(q, nu)`: base offset from its path, arm by inverse kinematics, at rest.
@@ -123,33 +190,16 @@ impl SingleScenario {
 /// Runs a single-agent scenario. Signals: `t`, `q` (7), `nu` (4), `tau` (4), `ee`, `ee_desired`,
 /// `base`, `base_desired` (2 each), `kinetic_energy`, `ee_condition`, `base_condition`.
 pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
-    s.params.validate()?;
-    s.ee_reference.validate("ee_reference")?;
-    s.base_reference.validate("base_reference")?;
-    if s.record_every == 0 || !(s.duration > 0.0 && s.duration.is_finite()) {
-        return Err(Error::InvalidParameter {
-            name: "duration / record_every".into(),
-            value: s.duration,
-            requirement: "positive duration and record_every >= 1",
-        });
-    }
-    if !(s.dt > 0.0 && s.dt.is_finite()) {
-        return Err(Error::InvalidParameter {
-            name: "dt".into(),
-            value: s.dt,
-            requirement: "positive and finite",
-        });
-    }
-    if s.duration / s.dt > 1e10 || (s.duration / s.dt) / s.record_every as f64 * 30.0 * 8.0 > 16e9 {
-        return Err(Error::InvalidParameter {
-            name: "duration / record_every".into(),
-            value: s.duration,
-            requirement: "at most 1e10 steps, and a record that fits in 16 GB (raise record_every)",
-        });
-    }
+    simulate_single_monitored(s, &mut Unmonitored)
+}
+
+/// [`simulate_single`], polling `monitor` after every step; a `Break` ends the run with
+/// [`Error::Interrupted`] and the record so far.
+pub fn simulate_single_monitored(s: &SingleScenario, monitor: &mut impl Monitor) -> Result<Outcome> {
+    s.validate()?;
     let mut ctrl = AgentController::new(s.model, s.gains, s.dt)?;
     let (q0, nu0) = s.initial_state()?;
-    let steps = (s.duration / s.dt).round() as usize;
+    let steps = s.steps();
     let mut rec = Record::new(steps / s.record_every + 2);
     let sig_t = rec.add("t", &[]);
     let sig_q = rec.add("q", &[7]);
@@ -162,6 +212,11 @@ pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
     let sig_ke = rec.add("kinetic_energy", &[]);
     let sig_ce = rec.add("ee_condition", &[]);
     let sig_cb = rec.add("base_condition", &[]);
+    let limit = match s.record_limit {
+        Some(l) => l,
+        None => crate::memory::default_record_limit()?,
+    };
+    rec.reserve(limit, crate::sim::collective::RECORD_REMEDY)?;
 
     let mut x = [0.0; 11];
     x[..7].copy_from_slice(q0.as_slice());
@@ -248,6 +303,18 @@ pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
                 step: k,
                 quantity,
                 agent: Some(0),
+            });
+            break;
+        }
+        let progress = Progress {
+            step: k,
+            steps,
+            time: k as f64 * s.dt,
+        };
+        if k < steps && monitor.poll(progress).is_break() {
+            error = Some(Error::Interrupted {
+                time: progress.time,
+                step: k,
             });
             break;
         }

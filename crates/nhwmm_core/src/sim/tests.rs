@@ -306,7 +306,7 @@ fn repeated_runs_are_bitwise_equal_and_batches_match() {
     assert_eq!(a, b);
     let mut s2 = Scenario::formation(3).unwrap();
     s2.duration = 1.0;
-    let batch = simulate_many(&[s.clone(), s2.clone(), s.clone()]);
+    let batch = simulate_many(&[s.clone(), s2.clone(), s.clone()]).unwrap();
     assert_eq!(batch[0].as_ref().unwrap().record, a);
     assert_eq!(batch[2].as_ref().unwrap().record, a);
     assert_eq!(

@@ -1,0 +1,285 @@
+//! Hostile settings, interrupts and memory limits: each refusal names the key that is wrong,
+//! stopped runs keep their records, and records are reserved within a limit before running.
+//! Tests are named after what used to break.
+
+use nhwmm_core::config::Value;
+use nhwmm_core::control::operational_space::MAX_CONDITION;
+use nhwmm_core::control::damped_inverse;
+use nhwmm_core::math::{Mat2, Vec2};
+use nhwmm_core::model::{arm_inverse_kinematics, WmmParams};
+use nhwmm_core::scenario::Scenario;
+use nhwmm_core::sim::{
+    self, simulate, simulate_many_until, simulate_monitored, Monitor, Progress, SingleScenario,
+};
+use nhwmm_core::Error;
+use std::ops::ControlFlow;
+use std::sync::atomic::AtomicBool;
+
+fn scenario(v: Value) -> Result<Scenario, Error> {
+    Scenario::from_value(&v)
+}
+
+fn agents(agent0: Value) -> Value {
+    Value::table().with("agents", vec![agent0, Value::table()])
+}
+
+fn message(r: Result<impl std::fmt::Debug, Error>) -> String {
+    r.expect_err("must be refused").to_string()
+}
+
+#[test]
+fn zero_step_run_names_dt_and_duration() {
+    let v = Value::table().with("dt", 1.0).with("duration", 0.4);
+    let m = message(scenario(v.clone()));
+    assert!(m.contains("`duration`") && m.contains("`dt`") && m.contains("0 steps"), "{m}");
+    let m = message(SingleScenario::from_value(&v));
+    assert!(m.contains("`duration`") && m.contains("`dt`") && m.contains("0 steps"), "{m}");
+}
+
+#[test]
+fn elbow_other_than_plus_or_minus_one_is_refused_naming_the_key() {
+    for bad in [0.0, 5.0, f64::NAN, 0.5] {
+        let m = message(scenario(agents(Value::table().with("elbow", bad))));
+        assert!(m.contains("agents[0].elbow"), "{m}");
+        let m = message(SingleScenario::from_value(&Value::table().with("elbow", bad)));
+        assert!(m.contains("`elbow`"), "{m}");
+        let p = WmmParams::default();
+        let r = arm_inverse_kinematics(&p, (0.0, 0.0, 0.0), Vec2::new(0.5, 0.1), bad, 0);
+        assert!(matches!(r, Err(Error::InvalidParameter { .. })), "{r:?}");
+    }
+}
+
+#[test]
+fn nan_initial_heading_is_named_not_reported_as_unreachable() {
+    let m = message(scenario(agents(Value::table().with("initial_heading", f64::NAN))));
+    assert!(m.contains("agents[0].initial_heading"), "{m}");
+    let m = message(SingleScenario::from_value(
+        &Value::table().with("initial_heading", f64::NAN),
+    ));
+    assert!(m.contains("`initial_heading`"), "{m}");
+}
+
+#[test]
+fn nan_base_velocity_names_the_field() {
+    let m = message(scenario(agents(
+        Value::table().with("base_velocity", [f64::NAN, 0.0]),
+    )));
+    assert!(m.contains("agents[0].base_velocity"), "{m}");
+}
+
+#[test]
+fn huge_payload_mass_names_payload_mass() {
+    let v = Value::table().with("payload", Value::table().with("mass", 1e300));
+    let m = message(scenario(v));
+    assert!(m.contains("`payload.mass`"), "{m}");
+    let v = Value::table().with(
+        "payload",
+        Value::table().with("mass", 2.0).with("estimated_mass", -1.0),
+    );
+    let m = message(scenario(v));
+    assert!(m.contains("`payload.estimated_mass`"), "{m}");
+}
+
+#[test]
+fn huge_base_inertia_names_the_parameter_not_the_state() {
+    let a = Value::table().with("params", Value::table().with("base_inertia", 1e300));
+    let m = message(scenario(agents(a)));
+    assert!(m.contains("agents[0].params.base_inertia"), "{m}");
+    let v = Value::table().with("params", Value::table().with("base_inertia", 1e300));
+    let m = message(SingleScenario::from_value(&v));
+    assert!(m.contains("params.base_inertia"), "{m}");
+}
+
+#[test]
+fn divergence_messages_quote_once() {
+    let inner = Error::NonFinite {
+        quantity: "state of agent 0".into(),
+    };
+    let e = Error::Diverged {
+        time: 1.0,
+        step: 1000,
+        quantity: inner.to_string(),
+        agent: Some(0),
+    };
+    let m = e.to_string();
+    assert!(!m.contains("``"), "{m}");
+    assert!(m.contains("`state of agent 0`") && m.contains("t = 1.000000 s"), "{m}");
+}
+
+#[test]
+fn formation_3000_is_checked_on_the_settings_it_runs_with() {
+    // the preset's 20 s at every step would be a 21.6 GB record; these settings record 2 samples
+    let mut s = Scenario::formation(3000).unwrap();
+    s.duration = 0.01;
+    s.record_every = 100_000;
+    let o = simulate(&s).unwrap();
+    assert!(o.error.is_none(), "{:?}", o.error);
+    assert_eq!(o.steps, 10);
+    assert_eq!(o.record.len(), 2);
+    // and the full-length record is refused before running, naming size and remedy
+    let mut s = Scenario::formation(3000).unwrap();
+    s.record_limit = Some(16_000_000_000);
+    let m = message(simulate(&s).map(|o| o.steps));
+    assert!(m.contains("record_every") && m.contains("GB"), "{m}");
+}
+
+#[test]
+fn record_above_its_limit_is_refused_before_running() {
+    let mut s = Scenario::paper_case1();
+    let bytes = sim::record_bytes(&s);
+    s.record_limit = Some(bytes - 1);
+    match simulate(&s) {
+        Err(Error::OutOfMemory { bytes: b, limit, .. }) => {
+            assert_eq!((b, limit), (bytes, bytes - 1))
+        }
+        other => panic!("{:?}", other.map(|o| o.steps)),
+    }
+    s.record_limit = Some(bytes);
+    s.duration = 0.05;
+    assert!(simulate(&s).unwrap().error.is_none());
+}
+
+#[test]
+fn simulate_many_checks_the_records_together() {
+    let mut s = Scenario::paper_case1();
+    s.duration = 1.0;
+    let one = sim::record_bytes(&s);
+    s.record_limit = Some(2 * one + one / 2); // two fit, three do not
+    let stop = AtomicBool::new(false);
+    let m = message(simulate_many_until(&[s.clone(), s.clone(), s.clone()], &stop));
+    assert!(m.contains("3 runs together"), "{m}");
+    let two = simulate_many_until(&[s.clone(), s.clone()], &stop).unwrap();
+    assert!(two.iter().all(|o| o.as_ref().unwrap().error.is_none()));
+}
+
+/// Stops after a given number of steps.
+struct StopAt(usize);
+
+impl Monitor for StopAt {
+    fn poll(&mut self, p: Progress) -> ControlFlow<()> {
+        if p.step >= self.0 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+#[test]
+fn interrupted_run_keeps_the_record_it_computed() {
+    let mut s = Scenario::paper_case1();
+    s.duration = 1.0;
+    s.record_every = 10;
+    let full = simulate(&s).unwrap();
+    let o = simulate_monitored(&s, &mut StopAt(305)).unwrap();
+    match o.error {
+        Some(Error::Interrupted { time, step }) => {
+            assert_eq!(step, 305);
+            assert!((time - 0.305).abs() < 1e-12, "{time}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(o.steps, 305);
+    // samples at steps 0, 10, ..., 300: bitwise the start of the uninterrupted run
+    assert_eq!(o.record.len(), 31);
+    for (a, b) in o.record.signals.iter().zip(&full.record.signals) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(a.data[..], b.data[..a.data.len()], "{}", a.name);
+    }
+}
+
+#[test]
+fn interrupted_single_run_keeps_the_record_it_computed() {
+    let s = SingleScenario {
+        duration: 1.0,
+        ..Default::default()
+    };
+    let full = sim::simulate_single(&s).unwrap();
+    let o = sim::simulate_single_monitored(&s, &mut StopAt(42)).unwrap();
+    assert!(matches!(o.error, Some(Error::Interrupted { step: 42, .. })), "{:?}", o.error);
+    assert_eq!(o.record.len(), 42);
+    for (a, b) in o.record.signals.iter().zip(&full.record.signals) {
+        assert_eq!(a.data[..], b.data[..a.data.len()], "{}", a.name);
+    }
+}
+
+#[test]
+fn stop_flag_stops_every_run_of_simulate_many() {
+    let mut s = Scenario::paper_case1();
+    s.duration = 5.0;
+    let stop = AtomicBool::new(true);
+    let outs = simulate_many_until(&[s.clone(), s.clone(), s], &stop).unwrap();
+    for o in outs {
+        let o = o.unwrap();
+        assert!(matches!(o.error, Some(Error::Interrupted { step: 1, .. })), "{:?}", o.error);
+        assert_eq!(o.record.len(), 1);
+    }
+}
+
+#[test]
+fn closure_residual_beyond_its_limit_ends_the_record_at_the_last_physical_sample() {
+    let mut s = Scenario::paper_case1();
+    s.duration = 2.0;
+    let free = simulate(&s).unwrap();
+    let res = &free.record.get("closure_residual").unwrap().data;
+    let worst = res.iter().cloned().fold(0.0, f64::max);
+    assert!(worst > 0.0 && worst < 1e-12, "{worst}");
+    // a limit below what the run reaches: it stops where the residual first exceeds it
+    s.closure_limit = worst / 2.0;
+    let o = simulate(&s).unwrap();
+    match &o.error {
+        Some(Error::Diverged { quantity, agent, .. }) => {
+            assert_eq!(quantity, "closure_residual");
+            assert!(agent.is_some());
+        }
+        other => panic!("{other:?}"),
+    }
+    let kept = &o.record.get("closure_residual").unwrap().data;
+    assert!(kept.len() < res.len());
+    assert!(kept.iter().all(|r| *r <= worst / 2.0), "a recorded sample beyond the limit");
+    assert_eq!(kept[..], res[..kept.len()]);
+}
+
+#[test]
+fn condition_numbers_are_capped_and_finite_at_singularities() {
+    let (_, c) = damped_inverse(&Mat2::zeros(), 1e-3);
+    assert_eq!(c, MAX_CONDITION);
+    let (inv, c) = damped_inverse(&Mat2::new(1.0, 0.0, 0.0, 0.0), 1e-3);
+    assert_eq!(c, MAX_CONDITION);
+    assert!(inv.iter().all(|v| v.is_finite()));
+    let (_, c) = damped_inverse(&Mat2::new(1.0, 0.0, 0.0, 1e-4), 1e-3);
+    assert!((c - 1e4).abs() < 1e-6, "{c}");
+}
+
+/// SOAK (about 20 s of wall time in release): one simulated hour of case I, recorded every
+/// 1000 steps. The loop stays closed to 1e-12 m and the tracking errors do not drift.
+#[test]
+fn soak_one_hour_of_case1_stays_closed_and_does_not_drift() {
+    let mut s = Scenario::paper_case1();
+    s.duration = 3600.0;
+    s.record_every = 1000;
+    let o = simulate(&s).unwrap();
+    assert!(o.error.is_none(), "{:?}", o.error);
+    let r = &o.record;
+    let res = &r.get("closure_residual").unwrap().data;
+    let worst = res.iter().cloned().fold(0.0, f64::max);
+    assert!(worst < 1e-12, "closure residual {worst:e} m");
+    let (t, pose, desired) = (
+        &r.get("t").unwrap().data,
+        &r.get("payload_pose").unwrap().data,
+        &r.get("payload_pose_desired").unwrap().data,
+    );
+    let err = |k: usize| {
+        ((desired[3 * k] - pose[3 * k]).powi(2) + (desired[3 * k + 1] - pose[3 * k + 1]).powi(2))
+            .sqrt()
+    };
+    let max_in = |a: f64, b: f64| {
+        (0..t.len())
+            .filter(|&k| t[k] >= a && t[k] < b)
+            .map(err)
+            .fold(0.0, f64::max)
+    };
+    let (early, late) = (max_in(100.0, 700.0), max_in(3000.0, 3600.0));
+    eprintln!("soak: closure residual {worst:.3e} m, payload error max {early:.3e} m (100-700 s), {late:.3e} m (3000-3600 s)");
+    assert!(late <= 1.1 * early + 1e-9, "payload error drifts: {early:e} -> {late:e} m");
+}

@@ -1,0 +1,109 @@
+//! Ctrl-C during runs: the core's [`Monitor`] hook, implemented with Python's signal handlers.
+//!
+//! A run holds no GIL. Every [`SIGNAL_INTERVAL`] of wall time (measured by the core's
+//! [`Throttle`], which reads the clock only every few steps) the monitor takes the GIL just for
+//! `PyErr_CheckSignals`; if a handler raised (KeyboardInterrupt for SIGINT), the run stops with
+//! `Error::Interrupted` and its record so far, and the raised exception is kept to decide what
+//! to raise. Python runs signal handlers only on its main thread, so `simulate_many` runs its
+//! scenarios on another thread and checks signals on the calling one, stopping every run through
+//! one shared [`StopFlag`].
+
+use nhwmm_core::scenario::Scenario;
+use nhwmm_core::sim::{self, Monitor, Outcome, Progress, Throttle};
+use nhwmm_core::Error;
+use pyo3::prelude::*;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// How often a run lets Python's signal handlers run.
+pub const SIGNAL_INTERVAL: Duration = Duration::from_millis(50);
+
+/// Runs Python's signal handlers every [`SIGNAL_INTERVAL`]; stops the run if one raised.
+pub struct SignalMonitor {
+    throttle: Throttle,
+    signal: Option<PyErr>,
+}
+
+impl SignalMonitor {
+    pub fn new() -> Self {
+        SignalMonitor {
+            throttle: Throttle::new(SIGNAL_INTERVAL),
+            signal: None,
+        }
+    }
+
+    /// The exception a signal handler raised, if one stopped the run.
+    pub fn take_signal(&mut self) -> Option<PyErr> {
+        self.signal.take()
+    }
+}
+
+impl Monitor for SignalMonitor {
+    #[inline]
+    fn poll(&mut self, _: Progress) -> ControlFlow<()> {
+        if !self.throttle.due() {
+            return ControlFlow::Continue(());
+        }
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.signal = Some(e);
+                ControlFlow::Break(())
+            }
+        }
+    }
+}
+
+type Outcomes = Result<Vec<Result<Outcome, Error>>, Error>;
+
+/// `simulate_many` without the GIL, on `pool` (or rayon's global pool), checking signals on the
+/// calling thread every [`SIGNAL_INTERVAL`]; a raised signal stops every run. Returns the
+/// outcomes and the exception a signal handler raised, if any.
+pub fn simulate_many_interruptible(
+    py: Python<'_>,
+    scenarios: &[Scenario],
+    pool: Option<&rayon::ThreadPool>,
+) -> PyResult<(Outcomes, Option<PyErr>)> {
+    let stop = AtomicBool::new(false);
+    py.detach(|| {
+        std::thread::scope(|scope| {
+            let (tx, rx) = mpsc::channel::<Outcomes>();
+            let stop = &stop;
+            scope.spawn(move || {
+                let run = || sim::simulate_many_until(scenarios, stop);
+                let out = match pool {
+                    Some(p) => p.install(run),
+                    None => run(),
+                };
+                // the receiver waits for this message: it cannot be gone
+                let _ = tx.send(out);
+            });
+            let mut signal = None;
+            loop {
+                let wait = if signal.is_some() {
+                    Duration::from_secs(3600)
+                } else {
+                    SIGNAL_INTERVAL
+                };
+                match rx.recv_timeout(wait) {
+                    Ok(out) => return Ok((out, signal)),
+                    Err(mpsc::RecvTimeoutError::Timeout) => {
+                        if signal.is_none() {
+                            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                                signal = Some(e);
+                                stop.store(true, Ordering::Relaxed);
+                            }
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Disconnected) => {
+                        return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                            "simulate_many: the worker thread ended without a result",
+                        ))
+                    }
+                }
+            }
+        })
+    })
+}
