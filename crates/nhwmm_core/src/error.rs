@@ -46,7 +46,7 @@ pub enum Error {
     /// (s) after `step` steps; the outcome's record holds every sample up to then.
     Interrupted { time: f64, step: usize },
     /// A buffer would not fit in memory: `bytes` needed, `limit` allowed (see [`crate::memory`]);
-    /// refused before allocating, or the allocator said no.
+    /// refused before allocating, or (`limit` 0) the allocator said no.
     OutOfMemory {
         what: String,
         bytes: u64,
@@ -93,17 +93,34 @@ impl fmt::Display for Error {
             Error::Interrupted { time, step } => {
                 write!(f, "run interrupted at t = {time:.6} s (step {step})")
             }
+            Error::OutOfMemory { what, bytes, limit: 0, remedy } => write!(
+                f,
+                "{what}: {} needed, which the allocator could not give; {remedy}",
+                human_bytes(*bytes)
+            ),
             Error::OutOfMemory { what, bytes, limit, remedy } => write!(
                 f,
-                "{what} needs {:.3} GB, more than the {:.3} GB allowed; {remedy}",
-                *bytes as f64 / 1e9,
-                *limit as f64 / 1e9
+                "{what}: {} needed, more than the {} allowed; {remedy}",
+                human_bytes(*bytes),
+                human_bytes(*limit)
             ),
         }
     }
 }
 
 impl std::error::Error for Error {}
+
+/// `bytes` for people: "512 bytes", "15.3 MB", "21.60 GB".
+fn human_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b < 1e6 {
+        format!("{bytes} bytes")
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.2} GB", b / 1e9)
+    }
+}
 
 /// Result alias of nhwmm.
 pub type Result<T> = std::result::Result<T, Error>;

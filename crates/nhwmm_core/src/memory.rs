@@ -70,7 +70,7 @@ pub fn try_reserve(v: &mut Vec<f64>, n: usize, what: &str, remedy: &str) -> Resu
         what: what.into(),
         bytes: (n as u64).saturating_mul(8),
         limit: 0,
-        remedy: format!("the allocator refused it; {remedy}"),
+        remedy: remedy.into(),
     })
 }
 
@@ -97,7 +97,7 @@ mod tests {
     fn refusals_name_size_and_remedy() {
         let e = check("the record", 3_000_000_000, 1_000_000_000, "raise record_every").unwrap_err();
         let m = e.to_string();
-        assert!(m.contains("3.000 GB") && m.contains("1.000 GB") && m.contains("record_every"), "{m}");
+        assert!(m.contains("3.00 GB") && m.contains("1.00 GB") && m.contains("record_every"), "{m}");
         let mut v: Vec<f64> = Vec::new();
         assert!(matches!(
             try_reserve(&mut v, usize::MAX / 16, "x", "y"),

@@ -251,7 +251,7 @@ fn condition_numbers_are_capped_and_finite_at_singularities() {
     assert!((c - 1e4).abs() < 1e-6, "{c}");
 }
 
-/// SOAK (about 20 s of wall time in release): one simulated hour of case I, recorded every
+/// SOAK (about 6 s of wall time in release): one simulated hour of case I, recorded every
 /// 1000 steps. The loop stays closed to 1e-12 m and the tracking errors do not drift.
 #[test]
 fn soak_one_hour_of_case1_stays_closed_and_does_not_drift() {

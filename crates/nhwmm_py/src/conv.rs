@@ -127,7 +127,7 @@ pub fn check_result<'a>(inputs: &str, values: impl IntoIterator<Item = &'a f64>)
         Ok(())
     } else {
         Err(to_pyerr(Error::NonFinite {
-            quantity: format!("result for inputs ({inputs}): they are too large for it"),
+            quantity: format!("result for inputs {inputs} (too large)"),
         }))
     }
 }

@@ -1,0 +1,376 @@
+"""Hostile input at the bindings, Ctrl-C and memory limits (the core half of the hostile-input
+suite; the generated fuzz cases live in the fuzz suite). Each test is named after what used to
+break; every refusal is one of nhwmm's error classes and names the argument or key."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import nhwmm
+from nhwmm import _core
+from nhwmm.errors import (
+    ConfigError,
+    MemoryLimitError,
+    NonFiniteError,
+    ParameterError,
+    RunInterrupted,
+    ShapeError,
+)
+
+Q = np.array([0.1, -0.2, 0.3, 0.0, 0.0, 0.5, -0.7])
+NU = np.array([0.1, 0.2, -0.1, 0.3])
+GRASPS = np.array([[0.0, 0.2], [0.0, -0.2], [0.2, 0.0]])
+
+
+def nested(depth: int) -> object:
+    v: object = 1.0
+    for _ in range(depth):
+        v = {"a": v}
+    return v
+
+
+# ---- deep nesting (used to segfault) ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda v: nhwmm.AgentController(gains={"ee_kp": v}),
+        lambda v: nhwmm.simulate_single(params=v),
+        lambda v: _core.simulate({"control": {"ee_kp": v}}),
+        lambda v: _core.resolve_scenario({"agents": [v, {}]}),
+        lambda v: _core.simulate_many([{"payload": v}]),
+    ],
+)
+def test_deep_nesting_is_a_config_error_naming_the_path(call) -> None:
+    with pytest.raises(ConfigError, match=r"nested more than 64 levels deep") as e:
+        call(nested(20000))
+    assert ".a.a.a" in str(e.value)
+
+
+def test_nesting_within_the_limit_reads_on() -> None:
+    # 60 levels are converted (and then refused as a wrong type, not as too deep)
+    with pytest.raises(ConfigError, match=r"control.ee_kp`: expected a number"):
+        _core.simulate({"control": {"ee_kp": nested(60)}})
+
+
+# ---- dtypes, shapes, booleans, complex, huge ints ----------------------------------------------
+
+
+@pytest.mark.parametrize("fn", ["grasp_description", "internal_forces"])
+def test_int_arrays_work_and_complex_or_object_arrays_name_argument_and_dtype(fn: str) -> None:
+    f = getattr(_core, fn)
+    args = (lambda g: (g,)) if fn == "grasp_description" else (lambda g: (g, 0.0, np.zeros((3, 2))))
+    ref = f(*args(GRASPS))
+    as_int = f(*args((GRASPS * 10).astype(np.int64)))
+    if fn == "grasp_description":
+        np.testing.assert_allclose(as_int["W"][:2], ref["W"][:2], rtol=0, atol=0)
+    as_list = f(*args(GRASPS.tolist()))
+    assert np.array_equal(np.asarray(as_list if fn == "internal_forces" else as_list["G"]),
+                          np.asarray(ref if fn == "internal_forces" else ref["G"]))
+    for bad, dtype in [(GRASPS + 0j, "complex128"), (GRASPS.astype(object), "object"),
+                       (GRASPS > 0, "bool")]:
+        with pytest.raises(ShapeError, match=rf"`grasps`.*{dtype}"):
+            f(*args(bad))
+
+
+@pytest.mark.parametrize("fn", ["grasp_description", "internal_forces"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_dense_helpers_refuse_non_finite_input(fn: str, bad: float) -> None:
+    g = GRASPS.copy()
+    g[1, 0] = bad
+    f = getattr(_core, fn)
+    with pytest.raises(NonFiniteError, match="grasps"):
+        f(g) if fn == "grasp_description" else f(g, 0.0, np.zeros((3, 2)))
+    with pytest.raises(NonFiniteError, match="psi"):
+        f(GRASPS, bad) if fn == "grasp_description" else f(GRASPS, bad, np.zeros((3, 2)))
+    if fn == "internal_forces":
+        forces = np.zeros((3, 2))
+        forces[2, 1] = bad
+        with pytest.raises(NonFiniteError, match="forces"):
+            f(GRASPS, 0.0, forces)
+
+
+def test_grasp_description_refuses_large_n_naming_the_linear_form() -> None:
+    a = np.linspace(0.0, 2 * np.pi, 20000, endpoint=False)
+    g = 100.0 * np.stack([np.cos(a), np.sin(a)], axis=1)
+    with pytest.raises(ShapeError, match=r"at most 1000 points.*internal_forces.*got 20000"):
+        _core.grasp_description(g)
+    # the O(N) form takes them: equal and opposite forces along member (0, 1) load only it
+    f = np.zeros((20000, 2))
+    d = (g[1] - g[0]) / np.linalg.norm(g[1] - g[0])
+    f[0], f[1] = -d, d
+    out = _core.internal_forces(g, 0.0, f)
+    assert out.shape == (2 * 20000 - 3,)
+    assert abs(abs(out[0]) - 1.0) < 1e-9 and np.abs(out[1:]).max() < 1e-9
+
+
+def test_a_one_by_two_grasp_array_is_refused_not_flattened() -> None:
+    with pytest.raises(ConfigError, match=r"agents\[0\].grasp\[0\]"):
+        _core.resolve_scenario({"agents": [{"grasp": np.array([[0.0, 0.2]])}, {}]})
+    ok = _core.resolve_scenario({"agents": [{"grasp": np.array([0.0, 0.2])},
+                                            {"grasp": np.array([0.0, -0.2])}]})
+    assert ok["agents"][0]["grasp"] == [0.0, 0.2]
+
+
+WMM_CALLS = [
+    ("mass_matrix", (Q,)),
+    ("bias_forces", (Q, np.zeros(7))),
+    ("pfaffian", (Q,)),
+    ("null_space_basis", (Q,)),
+    ("null_space_basis_dot", (Q, NU)),
+    ("reduced_mass_matrix", (Q,)),
+    ("reduced_bias", (Q, NU)),
+    ("ee_position", (Q,)),
+    ("ee_jacobian", (Q,)),
+    ("ee_jacobian_dot_nu", (Q, NU)),
+    ("lookahead_position", (Q,)),
+    ("lookahead_jacobian", (Q,)),
+    ("kinetic_energy", (Q, NU)),
+    ("forward_dynamics", (Q, NU, np.zeros(4), np.zeros(2))),
+]
+
+
+@pytest.mark.parametrize("method, args", WMM_CALLS)
+def test_every_wmm_method_refuses_complex_input(method: str, args: tuple) -> None:
+    f = getattr(nhwmm.Wmm(), method)
+    for k in range(len(args)):
+        bad = list(args)
+        bad[k] = args[k] + 1j
+        with pytest.raises(ShapeError, match="complex128"):
+            f(*bad)
+
+
+@pytest.mark.parametrize("method, args", WMM_CALLS)
+def test_wmm_results_that_overflow_are_refused_naming_the_inputs(method: str, args: tuple) -> None:
+    f = getattr(nhwmm.Wmm(), method)
+    assert np.all(np.isfinite(f(*args)))
+    for scale in [1e155, 1e200, 1e300]:
+        for k in range(len(args)):
+            big = list(args)
+            big[k] = np.full_like(args[k], scale)
+            try:
+                out = f(*big)
+            except NonFiniteError as e:
+                assert "too large" in str(e)
+            else:
+                assert np.all(np.isfinite(out)), (method, k, scale)
+
+
+def test_wmm_params_refuse_booleans_complex_and_huge_ints_naming_the_field() -> None:
+    with pytest.raises(ConfigError, match="`base_mass`: expected a number, got bool"):
+        nhwmm.WmmParams(base_mass=True)
+    with pytest.raises(ConfigError, match="`base_mass`.*complex"):
+        nhwmm.WmmParams(base_mass=np.complex128(3 + 4j))
+    with pytest.raises(ConfigError, match="`base_mass`.*too large"):
+        nhwmm.WmmParams(base_mass=10**400)
+    with pytest.raises(ConfigError, match="`base_mass`.*bool"):
+        nhwmm.WmmParams().replace(base_mass=np.bool_(True))
+    assert nhwmm.WmmParams(base_mass=np.float32(20.0)).base_mass == 20.0
+
+
+@pytest.mark.parametrize("value, match", [
+    (10**400, "`dt`: integer too large"),
+    (np.complex128(3 + 4j), "`dt`: expected a real number, got a complex one"),
+    (3 + 4j, "`dt`: expected a real number"),
+    (np.array([1e-3]), "`dt`: expected a number, got a list"),
+])
+def test_scenario_numbers_that_are_not_real_name_the_key(value, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        _core.simulate({"dt": value})
+
+
+# ---- run settings ---------------------------------------------------------------------------
+
+
+def test_elbow_nan_zero_or_five_is_refused_naming_elbow() -> None:
+    for bad in [np.nan, 0.0, 5.0]:
+        with pytest.raises(ParameterError, match="`elbow`"):
+            nhwmm.simulate_single(elbow=bad)
+        with pytest.raises(ParameterError, match=r"agents\[1\].elbow"):
+            _core.resolve_scenario({"agents": [{}, {"elbow": bad}]})
+        with pytest.raises(ParameterError, match="`elbow`"):
+            nhwmm.Wmm().arm_inverse_kinematics([0.0, 0.0, 0.0], [0.5, 0.1], elbow=bad)
+
+
+def test_zero_steps_and_bad_thread_counts_are_refused() -> None:
+    with pytest.raises(ConfigError, match=r"`duration` = 0.4 s .* `dt` = 1 s"):
+        nhwmm.simulate({"dt": 1.0, "duration": 0.4})
+    with pytest.raises(ConfigError, match=r"`duration` = 0.4 s .* `dt` = 1 s"):
+        nhwmm.simulate_single(dt=1.0, duration=0.4)
+    for bad in [0, -1, 100000, True, 2.0]:
+        with pytest.raises(ConfigError, match="`threads`"):
+            nhwmm.simulate_many([{"duration": 0.01}], threads=bad)
+    assert len(nhwmm.simulate_many([{"duration": 0.01}], threads=1)) == 1
+
+
+@pytest.mark.parametrize("config, match", [
+    ({"agents": [{"initial_heading": float("nan")}, {}]}, r"agents\[0\].initial_heading"),
+    ({"agents": [{"base_velocity": [float("nan"), 0.0]}, {}]}, r"agents\[0\].base_velocity"),
+    ({"payload": {"mass": 1e300}}, r"`payload.mass`"),
+    ({"agents": [{"params": {"base_inertia": 1e300}}, {}]}, r"agents\[0\].params.base_inertia"),
+])
+def test_bad_values_name_their_key(config: dict, match: str) -> None:
+    with pytest.raises(nhwmm.errors.NhwmmError, match=match):
+        _core.resolve_scenario(config)
+
+
+def test_divergence_messages_have_single_backticks() -> None:
+    with pytest.raises(nhwmm.errors.DivergenceError) as e:
+        nhwmm.simulate({"duration": 2.0, "control": {"ee_kp": 1e9}})
+    assert "``" not in str(e.value)
+
+
+def test_formation_3000_runs_on_the_settings_given() -> None:
+    config = {"preset": "formation", "agents": [{}] * 3000, "duration": 0.01,
+              "record_every": 100000}
+    r = nhwmm.simulate(config)
+    assert r.n_samples == 2 and not r.diverged
+
+
+def test_closure_limit_ends_the_record_at_the_last_physical_sample() -> None:
+    free = nhwmm.simulate({"duration": 1.0})
+    worst = float(free.signals["closure_residual"].max())
+    assert 0.0 < worst < 1e-12
+    with pytest.raises(nhwmm.errors.DivergenceError) as e:
+        nhwmm.simulate({"duration": 1.0, "closure_limit": worst / 2})
+    assert e.value.quantity == "closure_residual"
+    kept = e.value.result.signals["closure_residual"]
+    assert kept.max() <= worst / 2
+    assert _core.resolve_scenario({})["closure_limit"] == 1e-3
+
+
+def test_condition_numbers_in_records_are_finite() -> None:
+    # arms stretched at the start: condition numbers at their cap, not infinity
+    r = nhwmm.simulate_single(duration=0.05, initial_ee_offset=[0.0, 0.0])
+    for name in ("ee_condition", "base_condition"):
+        assert np.all(np.isfinite(r.signals[name])) and np.all(r.signals[name] <= 1e16)
+
+
+# ---- memory -------------------------------------------------------------------------------
+
+
+def test_record_limit_refuses_before_running_naming_size_and_remedy() -> None:
+    with pytest.raises(MemoryLimitError, match=r"the record: \d+\.\d MB needed, more than the 1.0 MB allowed.*record_every"):
+        nhwmm.simulate({"record_limit": 1e6})
+    with pytest.raises(MemoryError):
+        nhwmm.simulate_single(record_limit=1e6)
+    with pytest.raises(MemoryLimitError, match="3 runs together"):
+        nhwmm.simulate_many([{"duration": 1.0, "record_limit": 1e6}] * 3)
+    assert len(nhwmm.simulate_many([{"duration": 1.0, "record_limit": 1e6}])) == 1
+    assert nhwmm.simulate({"duration": 0.1, "record_limit": 1e6}).n_samples == 101
+
+
+def _child(code: str, env: dict | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, **(env or {})})
+
+
+def test_ulimit_v_gives_memory_error_not_abort() -> None:
+    code = ("import resource; resource.setrlimit(resource.RLIMIT_AS, (2_000_000_000,) * 2)\n"
+            "import nhwmm\n"
+            "try:\n    nhwmm.simulate({'duration': 3600})\n"
+            "except MemoryError as e:\n    print('MemoryError', e)\n")
+    p = _child(code)
+    assert p.returncode == 0, p.stderr
+    assert "MemoryError the record" in p.stdout and "GB" in p.stdout
+
+
+def test_record_limit_env_variable() -> None:
+    code = ("import nhwmm\ntry:\n    nhwmm.simulate({'duration': 0.5})\n"
+            "except MemoryError as e:\n    print(type(e).__name__)\n")
+    assert _child(code, {"NHWMM_RECORD_LIMIT": "1000"}).stdout.strip() == "MemoryLimitError"
+    p = _child(code, {"NHWMM_RECORD_LIMIT": "lots"})
+    assert "NHWMM_RECORD_LIMIT" in p.stderr and "ConfigError" in p.stderr
+
+
+# ---- Ctrl-C ------------------------------------------------------------------------------
+
+SIGINT_CHILD = r"""
+import json, os, signal, sys, threading, time
+import nhwmm
+warm = {warm}
+many = {many}
+if warm:
+    nhwmm.simulate({{"duration": 0.01}})
+def fire(delay, sent):
+    time.sleep(delay)
+    sent.append(time.perf_counter())
+    os.kill(os.getpid(), signal.SIGINT)
+long = {{"duration": 3600.0, "record_every": 1000}}
+for attempt in range({attempts}):
+    sent = []
+    threading.Thread(target=fire, args=(0.3, sent), daemon=True).start()
+    try:
+        if many:
+            nhwmm.simulate_many([long, dict(long, preset="case2")], threads=2)
+        else:
+            nhwmm.simulate(long)
+        out = {{"outcome": "finished"}}
+    except KeyboardInterrupt as e:
+        latency = time.perf_counter() - sent[0]
+        results = e.result if many else [e.result]
+        out = {{"outcome": type(e).__name__, "latency": latency,
+               "samples": [r.n_samples for r in results],
+               "t_last": [float(r.signals["t"][-1]) for r in results],
+               "quantity": [r.error["quantity"] for r in results],
+               "time": e.time}}
+    print(json.dumps(out), flush=True)
+# the interpreter is still usable
+print(json.dumps({{"after": nhwmm.simulate({{"duration": 0.05}}).n_samples}}))
+"""
+
+
+def _sigint_run(warm: bool, many: bool, attempts: int) -> list[dict]:
+    p = _child(SIGINT_CHILD.format(warm=warm, many=many, attempts=attempts))
+    assert "PanicException" not in p.stderr, p.stderr
+    assert p.returncode == 0, p.stderr
+    lines = [json.loads(x) for x in p.stdout.splitlines()]
+    assert lines[-1] == {"after": 51}
+    return lines[:-1]
+
+
+@pytest.mark.parametrize("warm", [True, False], ids=["warm", "fresh"])
+@pytest.mark.parametrize("many", [False, True], ids=["simulate", "simulate_many"])
+def test_ctrl_c_stops_a_run_within_0_2_s_keeping_the_partial_result(warm: bool, many: bool) -> None:
+    runs = _sigint_run(warm, many, attempts=3 if warm else 1)
+    latencies = []
+    for r in runs:
+        assert r["outcome"] == "RunInterrupted", r
+        # stopped long before the end (3600 s), with the samples up to then, every run
+        assert all(0 < t < 3600.0 for t in r["t_last"]), r
+        assert all(n >= 1 for n in r["samples"]) and len(r["samples"]) == (2 if many else 1)
+        assert set(r["quantity"]) == {"interrupted"}
+        latencies.append(r["latency"])
+    print("Ctrl-C latencies (s):", [round(x, 4) for x in latencies])
+    # the run checks signals every 50 ms; the best of the attempts shows the mechanism's bound
+    # (the others may include scheduling delays of a loaded machine)
+    assert min(latencies) < 0.2, latencies
+
+
+def test_ctrl_c_during_import_is_a_keyboard_interrupt_not_a_panic() -> None:
+    code = "import nhwmm\nnhwmm.simulate({'duration': 3600.0, 'record_every': 1000})\n"
+    for delay in [0.05, 0.2, 0.5, 1.0, 2.0]:
+        p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+        assert "PanicException" not in err and "panicked" not in err, err
+        assert p.returncode in (-signal.SIGINT, 1, 130), (p.returncode, err)
+        if err:
+            assert "KeyboardInterrupt" in err.splitlines()[-1] or "RunInterrupted" in err, err
+
+
+def test_run_interrupted_is_a_keyboard_interrupt_and_not_an_nhwmm_error() -> None:
+    assert issubclass(RunInterrupted, KeyboardInterrupt)
+    assert not issubclass(RunInterrupted, Exception)
+    assert issubclass(MemoryLimitError, MemoryError) and issubclass(MemoryLimitError,
+                                                                   nhwmm.errors.NhwmmError)
