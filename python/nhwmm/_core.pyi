@@ -90,24 +90,29 @@ def simulate(config: dict[str, Any]) -> _RunOutput:
     record_every, scenario (the resolved dict), agent_params (N dicts of WmmParams fields).
 
     Raises DivergenceError(message, time, step, quantity, agent, result) with ``result`` the same
-    dict holding everything recorded before the divergence."""
+    dict holding everything recorded before the divergence; RunInterrupted(message, time, step,
+    result) on Ctrl-C (signals are checked every 50 ms); MemoryLimitError if the record would
+    not fit in ``record_limit``."""
 
 def simulate_many(configs: list[dict[str, Any]], threads: int | None = None) -> list[_RunOutput]:
-    """Runs scenario dicts in parallel; a diverged run's dict has ``error``: {message, time,
-    step, quantity, agent} instead of raising."""
+    """Runs scenario dicts in parallel (``threads``: 1 to 1024); a diverged run's dict has
+    ``error``: {message, time, step, quantity, agent} instead of raising. Ctrl-C stops every run
+    and raises RunInterrupted with ``result`` the list of (partial) dicts; MemoryLimitError if
+    the records together would not fit."""
 
 def simulate_single(config: dict[str, Any] | None = None) -> _RunOutput:
     """One WMM without payload. Keys: params, model (WmmParams overrides), control (ee_kp,
     ee_kv, ee_kf, base_kp, base_kv, null_space, force_filter_time, singularity_threshold),
     ee_reference, base_reference ({origin, velocity, amplitude, omega, phase}),
-    initial_ee_offset, initial_base_offset, initial_heading, elbow, dt, duration, record_every.
+    initial_ee_offset, initial_base_offset, initial_heading, elbow, dt, duration, record_every,
+    record_limit.
 
     Signals: t, kinetic_energy, ee_condition, base_condition (T,); q (T, 7); nu, tau (T, 4);
     ee, ee_desired, base, base_desired (T, 2)."""
 
 def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> _GraspDescription:
     """The virtual-linkage grasp description of grasp points ``grasps`` (N, 2) (payload frame)
-    at payload heading ``psi``."""
+    at payload heading ``psi``; at most 1000 points (use :func:`internal_forces`, O(N), beyond)."""
 
 def internal_forces(grasps: ArrayLike, psi: float, forces: ArrayLike) -> _F64:
     """Internal forces (M,) (member tensions, eq. 4) of grasp forces ``forces`` (N, 2)."""
