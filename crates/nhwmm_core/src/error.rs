@@ -58,11 +58,19 @@ pub enum Error {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidParameter { name, value, requirement } => {
+            Error::InvalidParameter {
+                name,
+                value,
+                requirement,
+            } => {
                 write!(f, "parameter `{name}` must be {requirement}, got {value}")
             }
             Error::NonFinite { quantity } => write!(f, "`{quantity}` contains NaN or infinity"),
-            Error::SizeMismatch { quantity, expected, got } => {
+            Error::SizeMismatch {
+                quantity,
+                expected,
+                got,
+            } => {
                 write!(f, "`{quantity}`: expected {expected}, got {got}")
             }
             Error::TooFewAgents { got } => {
@@ -71,20 +79,33 @@ impl fmt::Display for Error {
             Error::DegenerateGrasp { agents, reason } => {
                 write!(f, "degenerate grasp (agents {agents:?}): {reason}")
             }
-            Error::Unreachable { agent, distance, min, max } => write!(
+            Error::Unreachable {
+                agent,
+                distance,
+                min,
+                max,
+            } => write!(
                 f,
                 "agent {agent}: grasp point is {distance:.4} m from the arm's shoulder, \
                  outside the reachable annulus [{min:.4}, {max:.4}] m"
             ),
             Error::Singular { what } => write!(f, "singular matrix: {what}"),
-            Error::Diverged { time, step, quantity, agent } => {
+            Error::Diverged {
+                time,
+                step,
+                quantity,
+                agent,
+            } => {
                 write!(f, "simulation diverged at t = {time:.6} s (step {step}): ")?;
                 // a quantity that is itself an error message already quotes what it names
                 match (quantity.contains('`'), agent) {
                     (true, Some(i)) => write!(f, "agent {i}: {quantity}"),
                     (true, None) => write!(f, "{quantity}"),
                     (false, Some(i)) => {
-                        write!(f, "`{quantity}` of agent {i} is NaN, infinite or beyond its limit")
+                        write!(
+                            f,
+                            "`{quantity}` of agent {i} is NaN, infinite or beyond its limit"
+                        )
                     }
                     (false, None) => write!(f, "`{quantity}` is NaN, infinite or beyond its limit"),
                 }
@@ -93,12 +114,22 @@ impl fmt::Display for Error {
             Error::Interrupted { time, step } => {
                 write!(f, "run interrupted at t = {time:.6} s (step {step})")
             }
-            Error::OutOfMemory { what, bytes, limit: 0, remedy } => write!(
+            Error::OutOfMemory {
+                what,
+                bytes,
+                limit: 0,
+                remedy,
+            } => write!(
                 f,
                 "{what}: {} needed, which the allocator could not give; {remedy}",
                 human_bytes(*bytes)
             ),
-            Error::OutOfMemory { what, bytes, limit, remedy } => write!(
+            Error::OutOfMemory {
+                what,
+                bytes,
+                limit,
+                remedy,
+            } => write!(
                 f,
                 "{what}: {} needed, more than the {} allowed; {remedy}",
                 human_bytes(*bytes),

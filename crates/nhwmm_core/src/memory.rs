@@ -41,7 +41,7 @@ pub fn available_bytes() -> Option<u64> {
 pub fn default_record_limit() -> Result<u64> {
     if let Ok(v) = std::env::var(RECORD_LIMIT_ENV) {
         return match v.trim().parse::<f64>() {
-            Ok(x) if x >= 1.0 && x < 1.8e19 => Ok(x as u64),
+            Ok(x) if (1.0..1.8e19).contains(&x) => Ok(x as u64),
             _ => Err(Error::Config {
                 key: RECORD_LIMIT_ENV.into(),
                 message: format!("expected a number of bytes >= 1, got `{v}`"),
@@ -84,7 +84,10 @@ mod tests {
         assert_eq!(field(t, "Max address space", 1), Some(2_048_000_000));
         let t = "Max address space unlimited unlimited bytes\n";
         assert_eq!(field(t, "Max address space", 1), None);
-        assert_eq!(field("MemAvailable:   1000 kB\n", "MemAvailable:", 1024), Some(1_024_000));
+        assert_eq!(
+            field("MemAvailable:   1000 kB\n", "MemAvailable:", 1024),
+            Some(1_024_000)
+        );
     }
 
     #[test]
@@ -95,9 +98,18 @@ mod tests {
 
     #[test]
     fn refusals_name_size_and_remedy() {
-        let e = check("the record", 3_000_000_000, 1_000_000_000, "raise record_every").unwrap_err();
+        let e = check(
+            "the record",
+            3_000_000_000,
+            1_000_000_000,
+            "raise record_every",
+        )
+        .unwrap_err();
         let m = e.to_string();
-        assert!(m.contains("3.00 GB") && m.contains("1.00 GB") && m.contains("record_every"), "{m}");
+        assert!(
+            m.contains("3.00 GB") && m.contains("1.00 GB") && m.contains("record_every"),
+            "{m}"
+        );
         let mut v: Vec<f64> = Vec::new();
         assert!(matches!(
             try_reserve(&mut v, usize::MAX / 16, "x", "y"),

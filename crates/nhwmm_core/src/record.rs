@@ -57,9 +57,7 @@ impl Record {
     /// Bytes the declared signals take at full capacity.
     pub fn bytes(&self) -> u64 {
         let width: u64 = self.signals.iter().map(|s| s.width() as u64).sum();
-        width
-            .saturating_mul(self.capacity as u64)
-            .saturating_mul(8)
+        width.saturating_mul(self.capacity as u64).saturating_mul(8)
     }
 
     /// Reserves every signal's storage, refusing (before allocating) a record above `limit`

@@ -215,7 +215,11 @@ impl Scenario {
         self.payload_estimate
             .validate("payload")
             .map_err(|e| match e {
-                Error::InvalidParameter { name, value, requirement } => Error::InvalidParameter {
+                Error::InvalidParameter {
+                    name,
+                    value,
+                    requirement,
+                } => Error::InvalidParameter {
                     name: name.replace("payload.", "payload.estimated_"),
                     value,
                     requirement,
@@ -335,7 +339,7 @@ impl Scenario {
 pub(crate) fn read_record_limit(r: &mut TableReader<'_>, base: Option<u64>) -> Result<Option<u64>> {
     match r.opt_f64("record_limit")? {
         None => Ok(base),
-        Some(v) if v >= 1.0 && v < 1.8e19 => Ok(Some(v as u64)),
+        Some(v) if (1.0..1.8e19).contains(&v) => Ok(Some(v as u64)),
         Some(v) => Err(Error::InvalidParameter {
             name: "record_limit".into(),
             value: v,

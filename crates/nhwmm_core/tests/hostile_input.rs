@@ -3,8 +3,8 @@
 //! Tests are named after what used to break.
 
 use nhwmm_core::config::Value;
-use nhwmm_core::control::operational_space::MAX_CONDITION;
 use nhwmm_core::control::damped_inverse;
+use nhwmm_core::control::operational_space::MAX_CONDITION;
 use nhwmm_core::math::{Mat2, Vec2};
 use nhwmm_core::model::{arm_inverse_kinematics, WmmParams};
 use nhwmm_core::scenario::Scenario;
@@ -31,9 +31,15 @@ fn message(r: Result<impl std::fmt::Debug, Error>) -> String {
 fn zero_step_run_names_dt_and_duration() {
     let v = Value::table().with("dt", 1.0).with("duration", 0.4);
     let m = message(scenario(v.clone()));
-    assert!(m.contains("`duration`") && m.contains("`dt`") && m.contains("0 steps"), "{m}");
+    assert!(
+        m.contains("`duration`") && m.contains("`dt`") && m.contains("0 steps"),
+        "{m}"
+    );
     let m = message(SingleScenario::from_value(&v));
-    assert!(m.contains("`duration`") && m.contains("`dt`") && m.contains("0 steps"), "{m}");
+    assert!(
+        m.contains("`duration`") && m.contains("`dt`") && m.contains("0 steps"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -41,7 +47,9 @@ fn elbow_other_than_plus_or_minus_one_is_refused_naming_the_key() {
     for bad in [0.0, 5.0, f64::NAN, 0.5] {
         let m = message(scenario(agents(Value::table().with("elbow", bad))));
         assert!(m.contains("agents[0].elbow"), "{m}");
-        let m = message(SingleScenario::from_value(&Value::table().with("elbow", bad)));
+        let m = message(SingleScenario::from_value(
+            &Value::table().with("elbow", bad),
+        ));
         assert!(m.contains("`elbow`"), "{m}");
         let p = WmmParams::default();
         let r = arm_inverse_kinematics(&p, (0.0, 0.0, 0.0), Vec2::new(0.5, 0.1), bad, 0);
@@ -51,7 +59,9 @@ fn elbow_other_than_plus_or_minus_one_is_refused_naming_the_key() {
 
 #[test]
 fn nan_initial_heading_is_named_not_reported_as_unreachable() {
-    let m = message(scenario(agents(Value::table().with("initial_heading", f64::NAN))));
+    let m = message(scenario(agents(
+        Value::table().with("initial_heading", f64::NAN),
+    )));
     assert!(m.contains("agents[0].initial_heading"), "{m}");
     let m = message(SingleScenario::from_value(
         &Value::table().with("initial_heading", f64::NAN),
@@ -74,7 +84,9 @@ fn huge_payload_mass_names_payload_mass() {
     assert!(m.contains("`payload.mass`"), "{m}");
     let v = Value::table().with(
         "payload",
-        Value::table().with("mass", 2.0).with("estimated_mass", -1.0),
+        Value::table()
+            .with("mass", 2.0)
+            .with("estimated_mass", -1.0),
     );
     let m = message(scenario(v));
     assert!(m.contains("`payload.estimated_mass`"), "{m}");
@@ -103,7 +115,10 @@ fn divergence_messages_quote_once() {
     };
     let m = e.to_string();
     assert!(!m.contains("``"), "{m}");
-    assert!(m.contains("`state of agent 0`") && m.contains("t = 1.000000 s"), "{m}");
+    assert!(
+        m.contains("`state of agent 0`") && m.contains("t = 1.000000 s"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -129,7 +144,9 @@ fn record_above_its_limit_is_refused_before_running() {
     let bytes = sim::record_bytes(&s);
     s.record_limit = Some(bytes - 1);
     match simulate(&s) {
-        Err(Error::OutOfMemory { bytes: b, limit, .. }) => {
+        Err(Error::OutOfMemory {
+            bytes: b, limit, ..
+        }) => {
             assert_eq!((b, limit), (bytes, bytes - 1))
         }
         other => panic!("{:?}", other.map(|o| o.steps)),
@@ -146,7 +163,10 @@ fn simulate_many_checks_the_records_together() {
     let one = sim::record_bytes(&s);
     s.record_limit = Some(2 * one + one / 2); // two fit, three do not
     let stop = AtomicBool::new(false);
-    let m = message(simulate_many_until(&[s.clone(), s.clone(), s.clone()], &stop));
+    let m = message(simulate_many_until(
+        &[s.clone(), s.clone(), s.clone()],
+        &stop,
+    ));
     assert!(m.contains("3 runs together"), "{m}");
     let two = simulate_many_until(&[s.clone(), s.clone()], &stop).unwrap();
     assert!(two.iter().all(|o| o.as_ref().unwrap().error.is_none()));
@@ -196,7 +216,11 @@ fn interrupted_single_run_keeps_the_record_it_computed() {
     };
     let full = sim::simulate_single(&s).unwrap();
     let o = sim::simulate_single_monitored(&s, &mut StopAt(42)).unwrap();
-    assert!(matches!(o.error, Some(Error::Interrupted { step: 42, .. })), "{:?}", o.error);
+    assert!(
+        matches!(o.error, Some(Error::Interrupted { step: 42, .. })),
+        "{:?}",
+        o.error
+    );
     assert_eq!(o.record.len(), 42);
     for (a, b) in o.record.signals.iter().zip(&full.record.signals) {
         assert_eq!(a.data[..], b.data[..a.data.len()], "{}", a.name);
@@ -211,7 +235,11 @@ fn stop_flag_stops_every_run_of_simulate_many() {
     let outs = simulate_many_until(&[s.clone(), s.clone(), s], &stop).unwrap();
     for o in outs {
         let o = o.unwrap();
-        assert!(matches!(o.error, Some(Error::Interrupted { step: 1, .. })), "{:?}", o.error);
+        assert!(
+            matches!(o.error, Some(Error::Interrupted { step: 1, .. })),
+            "{:?}",
+            o.error
+        );
         assert_eq!(o.record.len(), 1);
     }
 }
@@ -228,7 +256,9 @@ fn closure_residual_beyond_its_limit_ends_the_record_at_the_last_physical_sample
     s.closure_limit = worst / 2.0;
     let o = simulate(&s).unwrap();
     match &o.error {
-        Some(Error::Diverged { quantity, agent, .. }) => {
+        Some(Error::Diverged {
+            quantity, agent, ..
+        }) => {
             assert_eq!(quantity, "closure_residual");
             assert!(agent.is_some());
         }
@@ -236,7 +266,10 @@ fn closure_residual_beyond_its_limit_ends_the_record_at_the_last_physical_sample
     }
     let kept = &o.record.get("closure_residual").unwrap().data;
     assert!(kept.len() < res.len());
-    assert!(kept.iter().all(|r| *r <= worst / 2.0), "a recorded sample beyond the limit");
+    assert!(
+        kept.iter().all(|r| *r <= worst / 2.0),
+        "a recorded sample beyond the limit"
+    );
     assert_eq!(kept[..], res[..kept.len()]);
 }
 
@@ -281,5 +314,8 @@ fn soak_one_hour_of_case1_stays_closed_and_does_not_drift() {
     };
     let (early, late) = (max_in(100.0, 700.0), max_in(3000.0, 3600.0));
     eprintln!("soak: closure residual {worst:.3e} m, payload error max {early:.3e} m (100-700 s), {late:.3e} m (3000-3600 s)");
-    assert!(late <= 1.1 * early + 1e-9, "payload error drifts: {early:e} -> {late:e} m");
+    assert!(
+        late <= 1.1 * early + 1e-9,
+        "payload error drifts: {early:e} -> {late:e} m"
+    );
 }

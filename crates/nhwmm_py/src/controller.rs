@@ -82,8 +82,18 @@ impl PyAgentController {
         };
         let out = self.inner.control(&sensors, &cmd).py_err()?;
         let d = PyDict::new(py);
-        d.set_item("tau", vector_out(py, "q, nu, ee, base, ee_force, wrist_force", &out.tau)?)?;
-        d.set_item("ee_acceleration", vector_out(py, "q, nu, ee, base, ee_force, wrist_force", &out.ee_acceleration)?)?;
+        d.set_item(
+            "tau",
+            vector_out(py, "q, nu, ee, base, ee_force, wrist_force", &out.tau)?,
+        )?;
+        d.set_item(
+            "ee_acceleration",
+            vector_out(
+                py,
+                "q, nu, ee, base, ee_force, wrist_force",
+                &out.ee_acceleration,
+            )?,
+        )?;
         d.set_item("ee_condition", out.ee_condition)?;
         d.set_item("base_condition", out.base_condition)?;
         Ok(d)

@@ -65,7 +65,12 @@ pub fn real_array<'py>(
     let converted = arr.call_method1("astype", ("float64",))?;
     converted
         .extract::<PyReadonlyArrayDyn<'py, f64>>()
-        .map_err(|_| bad_dtype(name, obj.get_type().name().map_or("?".into(), |n| n.to_string())))
+        .map_err(|_| {
+            bad_dtype(
+                name,
+                obj.get_type().name().map_or("?".into(), |n| n.to_string()),
+            )
+        })
 }
 
 /// Reads a real array of exactly `R` x `C` entries (a vector when `C == 1`, shape `(R,)`).

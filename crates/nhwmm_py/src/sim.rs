@@ -13,8 +13,8 @@ use nhwmm_core::sim::{self, Outcome, SingleScenario};
 use nhwmm_core::Error;
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
-use pyo3::prelude::*;
 use pyo3::exceptions::PyKeyboardInterrupt;
+use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
 fn scenario_from(config: &Bound<'_, PyAny>) -> PyResult<Scenario> {

@@ -78,7 +78,10 @@ fn convert(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<Value> 
         return Ok(Value::List(items));
     }
     if obj.is_instance_of::<PyComplex>() {
-        return Err(config_err(path, "expected a real number, got a complex one".into()));
+        return Err(config_err(
+            path,
+            "expected a real number, got a complex one".into(),
+        ));
     }
     if let Ok(dtype) = obj.getattr("dtype") {
         // numpy arrays and scalars: real numbers only, nested as lists by dimension
@@ -108,11 +111,7 @@ fn nest(a: &numpy::ndarray::ArrayViewD<'_, f64>) -> Value {
     match a.ndim() {
         0 => Value::Number(a.iter().next().copied().unwrap_or(f64::NAN)),
         1 => Value::List(a.iter().map(|v| Value::Number(*v)).collect()),
-        _ => Value::List(
-            a.axis_iter(Axis(0))
-                .map(|sub| nest(&sub))
-                .collect(),
-        ),
+        _ => Value::List(a.axis_iter(Axis(0)).map(|sub| nest(&sub)).collect()),
     }
 }
 

@@ -136,7 +136,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, "q", &model::mass_matrix(&self.p, &q7(q)?))?)
+        matrix_out(py, "q", &model::mass_matrix(&self.p, &q7(q)?))
     }
 
     /// V(q, qdot) of eq. (11), (7,): Coriolis and centrifugal forces.
@@ -147,7 +147,7 @@ impl PyWmm {
         qdot: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let qd = matrix::<7, 1>("qdot", qdot)?;
-        Ok(vector_out(py, "q, qdot", &model::bias_forces(&self.p, &q7(q)?, &qd))?)
+        vector_out(py, "q, qdot", &model::bias_forces(&self.p, &q7(q)?, &qd))
     }
 
     /// A(q) of eq. (10), (3, 7).
@@ -156,7 +156,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, "q", &model::pfaffian(&self.p, &q7(q)?))?)
+        matrix_out(py, "q", &model::pfaffian(&self.p, &q7(q)?))
     }
 
     /// S(q), (7, 4): `qdot = S nu`, `A S = 0`.
@@ -165,7 +165,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, "q", &model::null_space_basis(&self.p, &q7(q)?))?)
+        matrix_out(py, "q", &model::null_space_basis(&self.p, &q7(q)?))
     }
 
     /// Sdot(q, nu), (7, 4).
@@ -177,11 +177,11 @@ impl PyWmm {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (q, nu) = (q7(q)?, nu4(nu)?);
         let phidot = (model::null_space_basis(&self.p, &q) * nu)[2];
-        Ok(matrix_out(
+        matrix_out(
             py,
             "q, nu",
             &model::null_space_basis_dot(&self.p, &q, phidot),
-        )?)
+        )
     }
 
     /// M~ = S^T M S, (4, 4).
@@ -190,11 +190,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(
-            py,
-            "q",
-            &model::reduced_mass_matrix(&self.p, &q7(q)?),
-        )?)
+        matrix_out(py, "q", &model::reduced_mass_matrix(&self.p, &q7(q)?))
     }
 
     /// h~ = S^T (M Sdot nu + V), (4,).
@@ -204,11 +200,11 @@ impl PyWmm {
         q: &Bound<'py, PyAny>,
         nu: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(vector_out(
+        vector_out(
             py,
             "q, nu",
             &model::reduced_bias(&self.p, &q7(q)?, &nu4(nu)?),
-        )?)
+        )
     }
 
     /// End-effector position, (2,).
@@ -217,11 +213,11 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(vector_out(
+        vector_out(
             py,
             "q",
             &model::end_effector(&self.p, &q7(q)?, &Nu::zeros()).position,
-        )?)
+        )
     }
 
     /// J, (2, 4): d(ee)/dt = J nu.
@@ -230,7 +226,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, "q", &model::ee_jacobian(&self.p, &q7(q)?))?)
+        matrix_out(py, "q", &model::ee_jacobian(&self.p, &q7(q)?))
     }
 
     /// Jdot nu, (2,).
@@ -240,11 +236,11 @@ impl PyWmm {
         q: &Bound<'py, PyAny>,
         nu: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(vector_out(
+        vector_out(
             py,
             "q, nu",
             &model::end_effector(&self.p, &q7(q)?, &nu4(nu)?).bias,
-        )?)
+        )
     }
 
     /// Position of the look-ahead point P_a, (2,).
@@ -253,11 +249,11 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(vector_out(
+        vector_out(
             py,
             "q",
             &model::lookahead_point(&self.p, &q7(q)?, &Nu::zeros()).position,
-        )?)
+        )
     }
 
     /// Phi of eq. (17), (2, 2): wheel rates to P_a velocity.
@@ -266,7 +262,7 @@ impl PyWmm {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(matrix_out(py, "q", &model::lookahead_jacobian(&self.p, &q7(q)?))?)
+        matrix_out(py, "q", &model::lookahead_jacobian(&self.p, &q7(q)?))
     }
 
     /// Kinetic energy 1/2 nu^T M~ nu, J.
@@ -297,7 +293,7 @@ impl PyWmm {
                     what: "reduced mass matrix M~".into(),
                 })
             })?;
-        Ok(vector_out(py, "q, nu, tau, f_ee", &nud)?)
+        vector_out(py, "q, nu, tau, f_ee", &nud)
     }
 
     /// Arm joint angles (theta_1, theta_2) that put the end-effector at `target` for a base at

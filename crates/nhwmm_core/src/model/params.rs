@@ -179,7 +179,8 @@ impl WmmParams {
                 return Err(Error::InvalidParameter {
                     name: name.into(),
                     value: v,
-                    requirement: "at most 1e12 in magnitude (the model's products must stay finite)",
+                    requirement:
+                        "at most 1e12 in magnitude (the model's products must stay finite)",
                 });
             }
             if positive.contains(&name) && v <= 0.0 {

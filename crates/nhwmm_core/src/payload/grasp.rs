@@ -331,15 +331,26 @@ mod coincident_tests {
     fn grid_check_finds_the_pairs_the_quadratic_check_finds() {
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         for trial in 0..200 {
             // points on a coarse lattice of step ~sep so that near pairs and cell edges occur
             let pts: Vec<Vec2> = (0..40)
-                .map(|_| Vec2::new((rnd() * 12.0).floor() * 0.6e-6, (rnd() * 12.0).floor() * 0.6e-6))
+                .map(|_| {
+                    Vec2::new(
+                        (rnd() * 12.0).floor() * 0.6e-6,
+                        (rnd() * 12.0).floor() * 0.6e-6,
+                    )
+                })
                 .collect();
-            assert_eq!(coincident_pair(&pts, 1e-6), brute(&pts, 1e-6), "trial {trial}");
+            assert_eq!(
+                coincident_pair(&pts, 1e-6),
+                brute(&pts, 1e-6),
+                "trial {trial}"
+            );
         }
         let far: Vec<Vec2> = (0..1000).map(|i| Vec2::new(0.0, i as f64 * 1e-3)).collect();
         assert_eq!(coincident_pair(&far, 1e-6), None);
@@ -348,7 +359,9 @@ mod coincident_tests {
     #[test]
     fn grasp_separation_of_60000_agents_is_checked_in_linear_time() {
         // a vertical line: the case a sort-by-x sweep would make quadratic
-        let pts: Vec<Vec2> = (0..60_000).map(|i| Vec2::new(0.0, i as f64 * 1e-3)).collect();
+        let pts: Vec<Vec2> = (0..60_000)
+            .map(|i| Vec2::new(0.0, i as f64 * 1e-3))
+            .collect();
         assert_eq!(coincident_pair(&pts, 1e-6), None);
         let mut dup = pts.clone();
         dup[59_999] = dup[17];

@@ -154,7 +154,12 @@ impl Simulation {
         self.sensed.copy_from_slice(&self.ws.grasp_forces);
         // a state whose loop no longer closes is not physical: stop before recording it
         let limit = self.setup.closure_limit;
-        if let Some(i) = self.ws.agents.iter().position(|ev| !(ev.closure.norm() <= limit)) {
+        if let Some(i) = self
+            .ws
+            .agents
+            .iter()
+            .position(|ev| !(ev.closure.norm() <= limit))
+        {
             return Err(Error::Diverged {
                 time: t,
                 step,

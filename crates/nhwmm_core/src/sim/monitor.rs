@@ -155,7 +155,11 @@ mod tests {
     fn stop_flag_breaks_once_set() {
         let flag = AtomicBool::new(false);
         let mut m = StopFlag(&flag);
-        let p = Progress { step: 0, steps: 1, time: 0.0 };
+        let p = Progress {
+            step: 0,
+            steps: 1,
+            time: 0.0,
+        };
         assert_eq!(m.poll(p), ControlFlow::Continue(()));
         flag.store(true, Ordering::Relaxed);
         assert_eq!(m.poll(p), ControlFlow::Break(()));

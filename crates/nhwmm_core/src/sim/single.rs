@@ -195,7 +195,10 @@ pub fn simulate_single(s: &SingleScenario) -> Result<Outcome> {
 
 /// [`simulate_single`], polling `monitor` after every step; a `Break` ends the run with
 /// [`Error::Interrupted`] and the record so far.
-pub fn simulate_single_monitored(s: &SingleScenario, monitor: &mut impl Monitor) -> Result<Outcome> {
+pub fn simulate_single_monitored(
+    s: &SingleScenario,
+    monitor: &mut impl Monitor,
+) -> Result<Outcome> {
     s.validate()?;
     let mut ctrl = AgentController::new(s.model, s.gains, s.dt)?;
     let (q0, nu0) = s.initial_state()?;
