@@ -373,4 +373,4 @@ def test_run_interrupted_is_a_keyboard_interrupt_and_not_an_nhwmm_error() -> Non
     assert issubclass(RunInterrupted, KeyboardInterrupt)
     assert not issubclass(RunInterrupted, Exception)
     assert issubclass(MemoryLimitError, MemoryError) and issubclass(MemoryLimitError,
-                                                                   nhwmm.errors.NhwmmError)
+                                                                   nhwmm.errors.ParameterError)

@@ -58,10 +58,11 @@ class DivergenceError(NhwmmError, RuntimeError):
         self.result = result
 
 
-class MemoryLimitError(NhwmmError, MemoryError):
+class MemoryLimitError(ParameterError, MemoryError):
     """A record or buffer would not fit in memory; refused before allocating. The message names
     the size, the limit and the remedy (raise ``record_every``, shorten ``duration``, or raise
-    the ``record_limit`` run setting / the ``NHWMM_RECORD_LIMIT`` environment variable)."""
+    the ``record_limit`` run setting / the ``NHWMM_RECORD_LIMIT`` environment variable). Both a
+    :class:`ParameterError` (the settings ask too much) and a :class:`MemoryError`."""
 
 
 class RunInterrupted(KeyboardInterrupt):
