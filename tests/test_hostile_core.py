@@ -234,6 +234,8 @@ def test_formation_3000_runs_on_the_settings_given() -> None:
               "record_every": 100000}
     r = nhwmm.simulate(config)
     assert r.n_samples == 2 and not r.diverged
+    r = nhwmm.simulate(nhwmm.formation(3000).replace(duration=0.01, record_every=100000))
+    assert r.n_samples == 2 and not r.diverged and r.signals["q"].shape == (2, 3000, 7)
 
 
 def test_closure_limit_ends_the_record_at_the_last_physical_sample() -> None:
@@ -282,6 +284,17 @@ def test_ulimit_v_gives_memory_error_not_abort() -> None:
     p = _child(code)
     assert p.returncode == 0, p.stderr
     assert "MemoryError the record" in p.stdout and "GB" in p.stdout
+
+
+def test_simulate_many_under_ulimit_v_refuses_the_records_together() -> None:
+    # three 1.0 GB records under a 3 GB address-space limit: refused before any run starts
+    code = ("import resource; resource.setrlimit(resource.RLIMIT_AS, (3_000_000_000,) * 2)\n"
+            "import nhwmm\n"
+            "try:\n    nhwmm.simulate_many([{'duration': 1400}] * 3)\n"
+            "except MemoryError as e:\n    print(type(e).__name__, e)\n")
+    p = _child(code)
+    assert p.returncode == 0, p.stderr
+    assert "MemoryLimitError the records of 3 runs together" in p.stdout, p.stdout
 
 
 def test_record_limit_env_variable() -> None:
