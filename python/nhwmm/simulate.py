@@ -117,7 +117,7 @@ def simulate_single(**config: Any) -> Result:
         ``null_space``, ``force_filter_time``, ``singularity_threshold``), ``ee_reference``,
         ``base_reference`` (``origin``, ``velocity``, ``amplitude``, ``omega``, ``phase``),
         ``initial_ee_offset``, ``initial_base_offset``, ``initial_heading``, ``elbow``, ``dt``,
-        ``duration``, ``record_every``.
+        ``duration``, ``record_every``, ``record_limit``.
 
     Returns
     -------
@@ -126,7 +126,7 @@ def simulate_single(**config: Any) -> Result:
 
     Raises
     ------
-    DivergenceError
+    DivergenceError, RunInterrupted, MemoryLimitError
         As for :func:`simulate`.
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
