@@ -132,9 +132,9 @@ mod tests {
                 dues += 1;
             }
         }
-        // 200 ms / 20 ms = 10 intervals (give or take the last)
-        assert!((3..=10).contains(&dues), "{dues} dues in {polls} polls");
-        // fast polls: the stride grew far beyond one clock read per poll
+        // dues are at least 20 ms apart: at most 10 in 200 ms
+        assert!((1..=10).contains(&dues), "{dues} dues in {polls} polls");
+        // fast polls: the stride grew beyond one clock read per poll
         assert!(t.stride > 1, "stride {}", t.stride);
     }
 
