@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import ConfigError, DivergenceError
+from .errors import ConfigError, DivergenceError, RunInterrupted
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
 
@@ -49,6 +49,10 @@ def simulate(scenario: ScenarioLike) -> Result:
     DivergenceError
         The run produced a non-finite or huge value. Its ``result`` attribute is a
         :class:`Result` with everything recorded up to the last good step, its ``error`` set.
+    RunInterrupted
+        Ctrl-C (a KeyboardInterrupt subclass); its ``result`` holds what was recorded so far.
+    MemoryLimitError
+        The record would not fit in memory (see the ``record_limit`` run setting).
     ConfigError, ScenarioError, ParameterError
         The scenario is invalid.
     """
@@ -89,6 +93,10 @@ def simulate_many(
         Both ``threads`` and ``executor`` were given.
     ConfigError
         ``threads`` is not an integer of 1 to :data:`MAX_THREADS`; or as for :func:`simulate`.
+    RunInterrupted
+        Ctrl-C stopped every run; its ``result`` is the list of (partial) results.
+    MemoryLimitError
+        The records of all runs together would not fit in memory.
     """
     if threads is not None and executor is not None:
         raise ValueError("give `threads` or `executor`, not both")
@@ -97,7 +105,13 @@ def simulate_many(
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
         return list(executor.map(_simulate_captured, configs))
-    return [Result.from_core(out) for out in _core.simulate_many(configs, threads)]
+    try:
+        outs = _core.simulate_many(configs, threads)
+    except RunInterrupted as e:
+        if isinstance(e.result, list):
+            e.result = [Result.from_core(out) for out in e.result]
+        raise
+    return [Result.from_core(out) for out in outs]
 
 
 def simulate_single(**config: Any) -> Result:
@@ -113,7 +127,7 @@ def simulate_single(**config: Any) -> Result:
         ``null_space``, ``force_filter_time``, ``singularity_threshold``), ``ee_reference``,
         ``base_reference`` (``origin``, ``velocity``, ``amplitude``, ``omega``, ``phase``),
         ``initial_ee_offset``, ``initial_base_offset``, ``initial_heading``, ``elbow``, ``dt``,
-        ``duration``, ``record_every``.
+        ``duration``, ``record_every``, ``record_limit``.
 
     Returns
     -------
@@ -122,7 +136,7 @@ def simulate_single(**config: Any) -> Result:
 
     Raises
     ------
-    DivergenceError
+    DivergenceError, RunInterrupted, MemoryLimitError
         As for :func:`simulate`.
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
@@ -218,6 +232,10 @@ def _timed(run: Any, config: dict[str, Any]) -> Result:
         out = run(config)
     except DivergenceError as e:
         _wrap_divergence(e, time.perf_counter() - start)
+        raise
+    except RunInterrupted as e:
+        if isinstance(e.result, Mapping):
+            e.result = Result.from_core(e.result, wall_time=time.perf_counter() - start)
         raise
     return Result.from_core(out, wall_time=time.perf_counter() - start)
 

@@ -42,16 +42,35 @@ pub enum Error {
     },
     /// A configuration key or value is invalid (unknown key, wrong type).
     Config { key: String, message: String },
+    /// A run was stopped by its [`Monitor`](crate::sim::Monitor) (Ctrl-C, a stop flag) at `time`
+    /// (s) after `step` steps; the outcome's record holds every sample up to then.
+    Interrupted { time: f64, step: usize },
+    /// A buffer would not fit in memory: `bytes` needed, `limit` allowed (see [`crate::memory`]);
+    /// refused before allocating, or (`limit` 0) the allocator said no.
+    OutOfMemory {
+        what: String,
+        bytes: u64,
+        limit: u64,
+        remedy: String,
+    },
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidParameter { name, value, requirement } => {
+            Error::InvalidParameter {
+                name,
+                value,
+                requirement,
+            } => {
                 write!(f, "parameter `{name}` must be {requirement}, got {value}")
             }
             Error::NonFinite { quantity } => write!(f, "`{quantity}` contains NaN or infinity"),
-            Error::SizeMismatch { quantity, expected, got } => {
+            Error::SizeMismatch {
+                quantity,
+                expected,
+                got,
+            } => {
                 write!(f, "`{quantity}`: expected {expected}, got {got}")
             }
             Error::TooFewAgents { got } => {
@@ -60,28 +79,79 @@ impl fmt::Display for Error {
             Error::DegenerateGrasp { agents, reason } => {
                 write!(f, "degenerate grasp (agents {agents:?}): {reason}")
             }
-            Error::Unreachable { agent, distance, min, max } => write!(
+            Error::Unreachable {
+                agent,
+                distance,
+                min,
+                max,
+            } => write!(
                 f,
                 "agent {agent}: grasp point is {distance:.4} m from the arm's shoulder, \
                  outside the reachable annulus [{min:.4}, {max:.4}] m"
             ),
             Error::Singular { what } => write!(f, "singular matrix: {what}"),
-            Error::Diverged { time, step, quantity, agent } => match agent {
-                Some(i) => write!(
-                    f,
-                    "simulation diverged at t = {time:.6} s (step {step}): `{quantity}` of agent {i} is NaN, infinite or huge"
-                ),
-                None => write!(
-                    f,
-                    "simulation diverged at t = {time:.6} s (step {step}): `{quantity}` is NaN, infinite or huge"
-                ),
-            },
+            Error::Diverged {
+                time,
+                step,
+                quantity,
+                agent,
+            } => {
+                write!(f, "simulation diverged at t = {time:.6} s (step {step}): ")?;
+                // a quantity that is itself an error message already quotes what it names
+                match (quantity.contains('`'), agent) {
+                    (true, Some(i)) => write!(f, "agent {i}: {quantity}"),
+                    (true, None) => write!(f, "{quantity}"),
+                    (false, Some(i)) => {
+                        write!(
+                            f,
+                            "`{quantity}` of agent {i} is NaN, infinite or beyond its limit"
+                        )
+                    }
+                    (false, None) => write!(f, "`{quantity}` is NaN, infinite or beyond its limit"),
+                }
+            }
             Error::Config { key, message } => write!(f, "config key `{key}`: {message}"),
+            Error::Interrupted { time, step } => {
+                write!(f, "run interrupted at t = {time:.6} s (step {step})")
+            }
+            Error::OutOfMemory {
+                what,
+                bytes,
+                limit: 0,
+                remedy,
+            } => write!(
+                f,
+                "{what}: {} needed, which the allocator could not give; {remedy}",
+                human_bytes(*bytes)
+            ),
+            Error::OutOfMemory {
+                what,
+                bytes,
+                limit,
+                remedy,
+            } => write!(
+                f,
+                "{what}: {} needed, more than the {} allowed; {remedy}",
+                human_bytes(*bytes),
+                human_bytes(*limit)
+            ),
         }
     }
 }
 
 impl std::error::Error for Error {}
+
+/// `bytes` for people: "512 bytes", "15.3 MB", "21.60 GB".
+fn human_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b < 1e6 {
+        format!("{bytes} bytes")
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.2} GB", b / 1e9)
+    }
+}
 
 /// Result alias of nhwmm.
 pub type Result<T> = std::result::Result<T, Error>;
