@@ -304,9 +304,9 @@ def _nested(changes: dict[str, Any]) -> dict[str, Any]:
 
 
 def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> None:
-    """Writes the figures, the animation, the result and its metrics; prints them."""
-    out.mkdir(parents=True, exist_ok=True)
-    paths: list[Path] = []
+    """Writes the result and its metrics, then the figures and the animation; prints them.
+    The data come first, so a second Ctrl-C while the figures are drawn keeps them."""
+    metrics, paths = _write_data(result, out)
     if result.n_samples >= 2:
         if case is not None:
             paths += save_paper_figures(result, out, case=case)
@@ -316,13 +316,12 @@ def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> 
             paths.append(animate(result, out / "animation.gif"))
     else:
         print("nhwmm: fewer than two samples recorded; no figures", file=sys.stderr)
-    _write_data(result, out, paths)
+    _report(metrics, paths)
 
 
 def _write_single(result: Result, out: Path) -> None:
-    """Writes the single-WMM figure, the result and its metrics; prints them."""
-    out.mkdir(parents=True, exist_ok=True)
-    paths: list[Path] = []
+    """Writes the result and its metrics, then the single-WMM figure; prints them."""
+    metrics, paths = _write_data(result, out)
     if result.n_samples >= 2:
         fig, _ = plot_single(result)
         paths.append(out / "single.png")
@@ -330,18 +329,18 @@ def _write_single(result: Result, out: Path) -> None:
         plt.close(fig)
     else:
         print("nhwmm: fewer than two samples recorded; no figure", file=sys.stderr)
-    _write_data(result, out, paths)
+    _report(metrics, paths)
 
 
-def _write_data(result: Result, out: Path, paths: list[Path]) -> None:
-    """Writes ``result.npz`` and ``metrics.json`` (with the error of a diverged run), then
-    prints the metrics and every file written (``paths`` and these two)."""
+def _write_data(result: Result, out: Path) -> tuple[dict[str, Any], list[Path]]:
+    """Writes ``result.npz`` and ``metrics.json`` (with the error of a diverged or interrupted
+    run) into ``out`` (created); returns the metrics and the two paths."""
+    out.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics()
-    paths.append(result.save_npz(out / "result.npz"))
-    paths.append(out / "metrics.json")
+    paths = [result.save_npz(out / "result.npz"), out / "metrics.json"]
     record = {**metrics, "error": result.error} if result.error is not None else metrics
     paths[-1].write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
-    _report(metrics, paths)
+    return metrics, paths
 
 
 def _report(metrics: dict[str, Any], paths: Sequence[Path]) -> None:
