@@ -16,7 +16,9 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
     reference: {origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
                 omega, phase, heading, heading_rate: float}
     control: {payload_kp, payload_kv: [3] | float, ee_kp, ee_kv, ee_kf, base_kp, base_kv: float,
-              null_space: "prioritized" | "paper", force_filter_time, singularity_threshold: float,
+              null_space: "prioritized" | "paper" | "paper_inertial",
+              force_feedforward: "desired" | "measured",
+              force_filter_time, singularity_threshold: float,
               internal_force: float | list of 2N-3 floats}
     closure: {alpha, beta: float}
     agents: [{grasp, base_start, base_velocity, initial_base_offset: [x, y],
@@ -83,9 +85,10 @@ def simulate(config: dict[str, Any]) -> _RunOutput:
 
     ``signals`` (each ``(T, ...)``): t, payload_pose, payload_pose_desired, payload_twist (T, 3);
     payload_pose_estimate (T, N, 3); q (T, N, 7); nu, tau (T, N, 4); ee, ee_desired, shoulder,
-    elbow, base, base_desired, grasp_force, grasp_force_desired, wrist_force (T, N, 2);
-    internal_force, internal_force_desired (T, M); closure_residual, ee_condition,
-    base_condition (T, N); kinetic_energy (T,).
+    elbow, base, base_desired, grasp_force, grasp_force_desired, wrist_force (filtered),
+    wrist_force_raw (T, N, 2); internal_force, internal_force_desired (T, M); closure_residual,
+    ee_condition, base_condition, grasp_angle, grasp_rate, ee_inertia_along_grasp (T, N);
+    kinetic_energy (T,).
     ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), dt, steps,
     record_every, scenario (the resolved dict), agent_params (N dicts of WmmParams fields).
 

@@ -4,8 +4,8 @@
 
 use crate::config::{TableReader, Value};
 use crate::control::{
-    AgentController, AgentGains, BaseGains, CooperativeAgent, ImpedanceGains, NullSpaceMode,
-    PayloadGains, PayloadReference, SharedPlan,
+    AgentController, AgentGains, BaseGains, CooperativeAgent, ForceFeedforward, ImpedanceGains,
+    NullSpaceMode, PayloadGains, PayloadReference, SharedPlan,
 };
 use crate::error::{Error, Result};
 use crate::math::{rotate, unit, Vec2, Vec3};
@@ -110,11 +110,15 @@ impl Scenario {
         }
     }
 
-    /// Case study II: case I with the payload mass underestimated as 1.5 kg (truth: 2 kg).
+    /// Case study II: case I with the payload mass underestimated as 1.5 kg (truth: 2 kg); as in
+    /// the paper only the mass is wrong, the estimated moment of inertia is the true one.
     pub fn paper_case2() -> Self {
         let mut s = Self::paper_case1();
         s.name = "case2".into();
-        s.payload_estimate = PayloadInertia::bar(1.5, PAPER_PAYLOAD_LENGTH);
+        s.payload_estimate = PayloadInertia {
+            mass: 1.5,
+            ..s.payload
+        };
         s
     }
 
@@ -378,7 +382,8 @@ pub(crate) fn read_params(base: WmmParams, t: Option<TableReader<'_>>) -> Result
 }
 
 /// Reads the agent-controller keys of a `control` table (`ee_kp`, `ee_kv`, `ee_kf`, `base_kp`,
-/// `base_kv`, `force_filter_time`, `singularity_threshold`, `null_space`) over `base`.
+/// `base_kv`, `force_filter_time`, `singularity_threshold`, `null_space`, `force_feedforward`)
+/// over `base`.
 pub(crate) fn read_agent_gains(t: &mut TableReader<'_>, base: AgentGains) -> Result<AgentGains> {
     let mut a = base;
     a.ee = ImpedanceGains {
@@ -396,10 +401,24 @@ pub(crate) fn read_agent_gains(t: &mut TableReader<'_>, base: AgentGains) -> Res
     a.null_space = match mode.as_str() {
         "prioritized" => NullSpaceMode::Prioritized,
         "paper" => NullSpaceMode::Paper,
+        "paper_inertial" => NullSpaceMode::PaperInertial,
         other => {
             return Err(Error::Config {
                 key: t.path("null_space"),
-                message: format!("unknown mode `{other}`; known: prioritized, paper"),
+                message: format!(
+                    "unknown mode `{other}`; known: prioritized, paper, paper_inertial"
+                ),
+            })
+        }
+    };
+    let ff = t.text_or("force_feedforward", feedforward_name(a.force_feedforward))?;
+    a.force_feedforward = match ff.as_str() {
+        "desired" => ForceFeedforward::Desired,
+        "measured" => ForceFeedforward::Measured,
+        other => {
+            return Err(Error::Config {
+                key: t.path("force_feedforward"),
+                message: format!("unknown form `{other}`; known: desired, measured"),
             })
         }
     };
@@ -442,6 +461,14 @@ fn mode_name(m: NullSpaceMode) -> &'static str {
     match m {
         NullSpaceMode::Prioritized => "prioritized",
         NullSpaceMode::Paper => "paper",
+        NullSpaceMode::PaperInertial => "paper_inertial",
+    }
+}
+
+fn feedforward_name(f: ForceFeedforward) -> &'static str {
+    match f {
+        ForceFeedforward::Desired => "desired",
+        ForceFeedforward::Measured => "measured",
     }
 }
 
@@ -638,6 +665,7 @@ impl Scenario {
                     .with("base_kp", g.base.kp)
                     .with("base_kv", g.base.kv)
                     .with("null_space", mode_name(g.null_space))
+                    .with("force_feedforward", feedforward_name(g.force_feedforward))
                     .with("force_filter_time", g.force_filter_time)
                     .with("singularity_threshold", g.singularity_threshold)
                     .with("internal_force", self.internal_force.clone()),

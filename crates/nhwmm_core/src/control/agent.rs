@@ -12,8 +12,11 @@
 //! F_1 = Lambda (u - Jdot nu) + Jbar^T h~ + F_d,      tau_1 = J^T F_1            (eq. 14)
 //! ```
 //! the end-effector obeys `xdd = u + Lambda^-1 (F_d - F_E)`: it tracks `u` of eq. (15) exactly when
-//! the contact force equals its set point, and behaves as an impedance otherwise. The base command
-//! is added in the null space, `tau = tau_1 + N^T tau_0`, in one of two forms ([`NullSpaceMode`]).
+//! the contact force equals its set point, and behaves as an impedance otherwise. That is the
+//! `"desired"` reading of eq. (14)'s `J^T tau_E` ([`ForceFeedforward`]); the paper's own
+//! (`"measured"`) feeds the wrist reading `F_E` forward instead, so that `xdd = u` whatever the
+//! contact force. The base command is added in the null space, `tau = tau_1 + N^T tau_0`, in one of
+//! three forms ([`NullSpaceMode`]).
 
 use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
 use super::impedance::{hybrid_impedance, ImpedanceGains, PointReference};
@@ -21,6 +24,22 @@ use super::operational_space::{damped_inverse, OperationalSpace};
 use crate::error::{Error, Result};
 use crate::math::{Chol4, Mat2, Nu, Vec2, Q};
 use crate::model::{reduced_terms, ReducedTerms, WmmParams};
+
+/// Which force eq. (14)'s `J^T tau_E` feeds forward.
+///
+/// With a wrist reading one control period old and the end-effector held by the stiff closed
+/// chain, the internal-force error is multiplied each period by `-lambda k_f` (`Desired`) or by
+/// `1 - lambda k_f` (`Measured`), `lambda` being the end-effector inertia along the grasp
+/// direction: unfiltered, `Desired` is stable for `k_f < 1 / lambda`, `Measured` for
+/// `0 < k_f < 2 / lambda` (`docs/control.md`, "The force loop").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceFeedforward {
+    /// `F_d`, the desired force: `xdd = u + Lambda^-1 (F_d - F_E)`.
+    Desired,
+    /// The (filtered) wrist reading `F_E`, as in the paper's eq. (14) and hybrid impedance
+    /// control: `xdd = u`.
+    Measured,
+}
 
 /// Gains and options of one agent's controller. Defaults: `docs/parameters.md`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,6 +50,8 @@ pub struct AgentGains {
     pub base: BaseGains,
     /// How the base task enters the null space. Default: strictly prioritized.
     pub null_space: NullSpaceMode,
+    /// Which force eq. (14) feeds forward. Default: the desired force.
+    pub force_feedforward: ForceFeedforward,
     /// Time constant of the wrist force sensor's first-order low-pass filter, s (0: none).
     /// Default 0.01 s.
     pub force_filter_time: f64,
@@ -48,6 +69,7 @@ impl Default for AgentGains {
             },
             base: BaseGains { kp: 16.0, kv: 8.0 },
             null_space: NullSpaceMode::Prioritized,
+            force_feedforward: ForceFeedforward::Desired,
             force_filter_time: 0.01,
             singularity_threshold: 1e-3,
         }
@@ -128,7 +150,7 @@ pub struct ControlOutput {
 /// product `Y_x^T D^-1 Y_z` and no projector is formed:
 ///
 /// ```text
-/// F_1 = Lambda (u - Jdot nu + J M~^-1 h~) + F_d,   tau_1 = J^T F_1
+/// F_1 = Lambda (u - Jdot nu + J M~^-1 h~) + F_ff,  tau_1 = J^T F_1   (F_ff: F_d or F_E)
 /// J_a|1 = J_a N = J_a - (J_a M~^-1 J^T) Lambda J
 /// F_2 = Lambda_a|1 (u_a - Jdot_a nu - J_a nudot_1),   nudot_1 = M~^-1 (J^T (F_1 - F_E) - h~)
 /// tau = tau_1 + J_a|1^T F_2
@@ -139,7 +161,7 @@ fn prioritized(
     t: &ReducedTerms,
     u: &Vec2,
     ua: &Vec2,
-    force_desired: &Vec2,
+    force_feedforward: &Vec2,
     force_measured: &Vec2,
     threshold: f64,
 ) -> (Nu, f64, f64) {
@@ -148,7 +170,7 @@ fn prioritized(
     let ya = chol.forward_mat(&ja.transpose());
     let yh = chol.forward(&t.bias);
     let (lambda, ee_condition) = damped_inverse(&chol.weighted(&yj, &yj), threshold);
-    let f1 = lambda * (u - t.ee.bias + chol.weighted(&yj, &yh)) + force_desired;
+    let f1 = lambda * (u - t.ee.bias + chol.weighted(&yj, &yh)) + force_feedforward;
     let tau1 = j.transpose() * f1;
     // J_a nudot_1 with L^-1 (J^T (F_1 - F_E) - h~) = Y_J (F_1 - F_E) - y_h
     let y1 = yj * (f1 - force_measured) - yh;
@@ -246,12 +268,16 @@ impl AgentController {
             &f_meas,
         );
         let ua = lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &(ja * s.nu));
+        let f_ff = match g.force_feedforward {
+            ForceFeedforward::Desired => c.ee_force,
+            ForceFeedforward::Measured => f_meas,
+        };
         let (tau, ee_condition, base_condition) = match g.null_space {
-            NullSpaceMode::Prioritized => prioritized(&chol, t, &u, &ua, &c.ee_force, &f_meas, thr),
-            NullSpaceMode::Paper => {
-                // the paper's form, eqs. (14)-(17), with the explicit projector N^T
+            NullSpaceMode::Prioritized => prioritized(&chol, t, &u, &ua, &f_ff, &f_meas, thr),
+            NullSpaceMode::Paper | NullSpaceMode::PaperInertial => {
+                // the paper's forms, eqs. (14)-(17), with the explicit projector N^T
                 let os = OperationalSpace::new(&chol, j, thr);
-                let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + c.ee_force;
+                let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + f_ff;
                 let tau1 = j.transpose() * f1;
                 let nudot1 = chol.solve(&(tau1 - t.bias - j.transpose() * f_meas));
                 let phi: Mat2 = ja.fixed_view::<2, 2>(0, 0).into_owned();
@@ -259,9 +285,15 @@ impl AgentController {
                     what: "Phi of eq. (17)".into(),
                 })?;
                 let zdd = phi_inv * (ua - t.lookahead.bias);
+                // v = [zdd_a; qdd_b]: eq. (17)'s wheels, the arm as the primary task moves it
                 let acc = Nu::new(zdd[0], zdd[1], nudot1[2], nudot1[3]);
-                let rows = t.mass * acc + t.bias + j.transpose() * f_meas;
-                let tau0 = Nu::new(rows[0], rows[1], 0.0, 0.0);
+                let tau0 = if g.null_space == NullSpaceMode::Paper {
+                    // tau_a of eq. (16): the base rows of the reduced inverse dynamics
+                    let rows = t.mass * acc + t.bias + j.transpose() * f_meas;
+                    Nu::new(rows[0], rows[1], 0.0, 0.0)
+                } else {
+                    t.mass * acc // M~ v
+                };
                 let cond_a = damped_inverse(&(ja * chol.solve_mat(&ja.transpose())), thr).1;
                 (
                     tau1 + os.null_space_projector(j).transpose() * tau0,
@@ -324,70 +356,126 @@ mod tests {
                 (fast - slow).norm() < 1e-9 * (1.0 + slow.norm()),
                 "{fast} vs {slow}"
             );
+            compared += 1;
         }
+        eprintln!("{compared} of 300 states compared");
+        assert!(compared >= 280, "only {compared} of 300 states compared");
+    }
+
+    /// Applies the controller's torques to its own model with the contact force `F_E` acting:
+    /// returns `(xdd, xdd_a, u, u_a, condition of the base task)`.
+    fn closed_loop(
+        gains: AgentGains,
+        q: Q,
+        nu: Nu,
+        fd: Vec2,
+        fe: Vec2,
+    ) -> (Vec2, Vec2, Vec2, Vec2, f64) {
+        let p = WmmParams::default();
+        let mut ctrl = AgentController::new(p, gains, 1e-3).unwrap();
+        let t = reduced_terms(&p, &q, &nu);
+        let cmd = AgentCommand {
+            ee: PointReference {
+                position: t.ee.position + Vec2::new(0.01, -0.02),
+                ..Default::default()
+            },
+            ee_force: fd,
+            base: PointReference {
+                position: t.lookahead.position + Vec2::new(-0.03, 0.01),
+                ..Default::default()
+            },
+        };
+        let s = Sensors {
+            q,
+            nu,
+            wrist_force: fe,
+        };
+        let out = ctrl.control(&s, &cmd).unwrap();
+        let nudot = t
+            .mass
+            .cholesky()
+            .unwrap()
+            .solve(&(out.tau - t.bias - t.ee.jacobian.transpose() * fe));
+        let xdd = t.ee.jacobian * nudot + t.ee.bias;
+        let xdd_a = t.lookahead.jacobian * nudot + t.lookahead.bias;
+        let ua = lookahead_acceleration(
+            &gains.base,
+            &cmd.base,
+            &t.lookahead.position,
+            &(t.lookahead.jacobian * nu),
+        );
+        (xdd, xdd_a, out.ee_acceleration, ua, out.base_condition)
     }
 
     #[test]
     fn primary_task_is_met_exactly_and_the_base_task_in_its_null_space() {
-        // apply the torques to the model itself: xdd = u + Lambda^-1 (F_d - F_E), xdd_a = u_a
+        // the torques applied to the model itself with a contact force F_E != F_d != 0:
+        // xdd = u + Lambda^-1 (F_ff - F_E) (F_ff = F_d or F_E), and in prioritized mode xdd_a = u_a
         let p = WmmParams::default();
         let mut rng = Rng::new(42);
         let mut checked = 0;
-        let mut ctrl = AgentController::new(
-            p,
-            AgentGains {
-                force_filter_time: 0.0,
-                ..Default::default()
-            },
-            1e-3,
-        )
-        .unwrap();
         for _ in 0..100 {
             let (q, nu) = (rng.q(), rng.nu());
-            let t = reduced_terms(&p, &q, &nu);
-            let fd = Vec2::zeros();
-            let cmd = AgentCommand {
-                ee: PointReference {
-                    position: t.ee.position + Vec2::new(0.01, -0.02),
-                    ..Default::default()
-                },
-                ee_force: fd,
-                base: PointReference {
-                    position: t.lookahead.position + Vec2::new(-0.03, 0.01),
-                    ..Default::default()
-                },
+            let fd = Vec2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0));
+            let fe = fd + Vec2::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
+            let lambda_inv = {
+                let t = reduced_terms(&p, &q, &nu);
+                let j = &t.ee.jacobian;
+                j * t.mass.cholesky().unwrap().solve(&j.transpose())
             };
-            let out = ctrl
-                .control(
-                    &Sensors {
-                        q,
-                        nu,
-                        wrist_force: fd,
-                    },
-                    &cmd,
-                )
-                .unwrap();
-            if out.base_condition > 1e3 {
-                continue;
+            for ff in [ForceFeedforward::Desired, ForceFeedforward::Measured] {
+                for mode in [
+                    NullSpaceMode::Prioritized,
+                    NullSpaceMode::Paper,
+                    NullSpaceMode::PaperInertial,
+                ] {
+                    let gains = AgentGains {
+                        force_filter_time: 0.0,
+                        force_feedforward: ff,
+                        null_space: mode,
+                        ..Default::default()
+                    };
+                    let (xdd, xdd_a, u, ua, cond) = closed_loop(gains, q, nu, fd, fe);
+                    if cond > 1e3 {
+                        continue;
+                    }
+                    // u itself carries k_f (F_d - F_E)
+                    let ff_force = if ff == ForceFeedforward::Desired {
+                        fd
+                    } else {
+                        fe
+                    };
+                    let expected = u + lambda_inv * (ff_force - fe);
+                    assert!(
+                        (xdd - expected).norm() < 1e-8 * (1.0 + xdd.norm()),
+                        "{ff:?} {mode:?}: ee {xdd} vs {expected}"
+                    );
+                    if mode == NullSpaceMode::Prioritized {
+                        assert!(
+                            (xdd_a - ua).norm() < 1e-8 * (1.0 + ua.norm()),
+                            "{ff:?}: base {xdd_a} vs {ua}"
+                        );
+                    }
+                    checked += 1;
+                }
             }
-            let nudot = t.mass.cholesky().unwrap().solve(&(out.tau - t.bias));
-            let xdd = t.ee.jacobian * nudot + t.ee.bias;
-            let xdd_a = t.lookahead.jacobian * nudot + t.lookahead.bias;
-            let ua = lookahead_acceleration(
-                &ctrl.gains.base,
-                &cmd.base,
-                &t.lookahead.position,
-                &(t.lookahead.jacobian * nu),
-            );
-            assert!(
-                (xdd - out.ee_acceleration).norm() < 1e-8 * (1.0 + xdd.norm()),
-                "ee {xdd} vs {}",
-                out.ee_acceleration
-            );
-            assert!(
-                (xdd_a - ua).norm() < 1e-8 * (1.0 + ua.norm()),
-                "base {xdd_a} vs {ua}"
-            );
         }
+        eprintln!("{checked} of 600 cases checked");
+        assert!(checked >= 570, "only {checked} of 600 cases checked");
+    }
+
+    #[test]
+    fn the_force_error_term_enters_the_command() {
+        // u = (motion terms) + k_f (F_d - F_E): the same state and force error, two k_f
+        let mut rng = Rng::new(43);
+        let (q, nu) = (rng.q(), rng.nu());
+        let (fd, fe) = (Vec2::new(2.0, -1.0), Vec2::new(-1.0, 3.0));
+        let with = |kf: f64| {
+            let mut g = AgentGains::default();
+            g.ee.kf = kf;
+            closed_loop(g, q, nu, fd, fe).2
+        };
+        let du = with(0.5) - with(0.0);
+        assert!((du - (fd - fe) * 0.5).norm() < 1e-12, "{du}");
     }
 }

@@ -27,9 +27,14 @@ pub enum NullSpaceMode {
     /// `J_a N`, with its own operational-space inertia, given the acceleration the primary
     /// task produces. Both tasks are met exactly wherever `[J; J_a]` has full rank.
     Prioritized,
-    /// The paper's form: wheel torques from the base's inverse dynamics, eq. (16), projected by
-    /// `N^T`. The projection removes part of the base command, so the two tasks couple.
+    /// The paper's form read as `N^T [tau_a; 0; 0]`: wheel torques `tau_a` from the base's inverse
+    /// dynamics, eq. (16), projected by `N^T`. The projection removes part of the base command, so
+    /// the two tasks couple.
     Paper,
+    /// The paper's eq. (14) null-space term read as `N^T M~ v` with `v = [zdd_a; qdd_b]`: the wheel
+    /// accelerations of eq. (17) and the arm accelerations the primary task produces, mapped by
+    /// the reduced inertia and projected by `N^T`.
+    PaperInertial,
 }
 
 /// xdd_a* of eq. (19).

@@ -47,6 +47,9 @@ pub struct CooperativeOutput {
     pub wrench: Vec3,
     /// This agent's command (desired end-effector path and force, desired base path).
     pub command: AgentCommand,
+    /// What the agent read this period (its own state, raw wrist force, grasp joint): everything
+    /// its output depends on besides the time and its own filter state.
+    pub sensors: AgentSensors,
 }
 
 impl CooperativeAgent {
@@ -121,6 +124,7 @@ impl CooperativeAgent {
             payload_twist: twist,
             wrench,
             command,
+            sensors: *s,
         })
     }
 }

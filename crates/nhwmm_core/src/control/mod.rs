@@ -7,7 +7,9 @@ pub mod impedance;
 pub mod operational_space;
 pub mod payload;
 
-pub use agent::{AgentCommand, AgentController, AgentGains, ControlOutput, Sensors};
+pub use agent::{
+    AgentCommand, AgentController, AgentGains, ControlOutput, ForceFeedforward, Sensors,
+};
 pub use base_tracking::{BaseGains, NullSpaceMode};
 pub use cooperative::{CooperativeAgent, CooperativeOutput, SharedPlan};
 pub use impedance::{ImpedanceGains, PointReference};

@@ -13,7 +13,8 @@ pub struct WmmParams {
     pub base_mass: f64,
     /// Yaw inertia of the base body about its CM, kg m^2. Table 1: 0.297.
     pub base_inertia: f64,
-    /// d: the wheel axle centre lies this far behind the base CM, m. Table 1: 0.116.
+    /// d: the wheel axle centre lies this far behind the base CM, m (negative: the CM is behind
+    /// the axle; either sign is valid). Table 1: 0.116.
     pub cm_offset: f64,
     /// r: wheel radius, m. Table 1: 0.0508.
     pub wheel_radius: f64,
@@ -179,7 +180,7 @@ impl WmmParams {
                 });
             }
         }
-        let non_negative = ["wheel_diam_inertia", "cm_offset", "link1_com", "link2_com"];
+        let non_negative = ["wheel_diam_inertia", "link1_com", "link2_com"];
         for name in non_negative {
             let v = self.get(name).unwrap_or(f64::NAN);
             if v < 0.0 {

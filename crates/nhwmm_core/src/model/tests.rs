@@ -9,13 +9,32 @@ fn rel(a: f64, scale: f64) -> f64 {
     a / scale.max(1e-300)
 }
 
+/// The default parameters, and the same with the centre of mass behind the wheel axle
+/// (`cm_offset < 0`): the model holds for either sign.
+fn both_cm_signs() -> [WmmParams; 2] {
+    let p = WmmParams::default();
+    [
+        p,
+        WmmParams {
+            cm_offset: -0.08,
+            ..p
+        },
+    ]
+}
+
 fn qdot_of(p: &WmmParams, q: &Q, nu: &Nu) -> Q {
     null_space_basis(p, q) * nu
 }
 
 #[test]
 fn mass_matrix_is_symmetric_positive_definite() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        mass_matrix_is_symmetric_positive_definite_for(&p);
+    }
+}
+
+fn mass_matrix_is_symmetric_positive_definite_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(1);
     for _ in 0..500 {
         let q = rng.q();
@@ -31,7 +50,13 @@ fn mass_matrix_is_symmetric_positive_definite() {
 
 #[test]
 fn pfaffian_annihilates_null_space_basis() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        pfaffian_annihilates_null_space_basis_for(&p);
+    }
+}
+
+fn pfaffian_annihilates_null_space_basis_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(2);
     for _ in 0..500 {
         let q = rng.q();
@@ -48,7 +73,13 @@ fn pfaffian_annihilates_null_space_basis() {
 
 #[test]
 fn reduced_terms_equal_projection_of_full_terms() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        reduced_terms_equal_projection_of_full_terms_for(&p);
+    }
+}
+
+fn reduced_terms_equal_projection_of_full_terms_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(3);
     for _ in 0..300 {
         let (q, nu) = (rng.q(), rng.nu());
@@ -71,7 +102,13 @@ fn reduced_terms_equal_projection_of_full_terms() {
 
 #[test]
 fn sdot_matches_finite_difference() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        sdot_matches_finite_difference_for(&p);
+    }
+}
+
+fn sdot_matches_finite_difference_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(4);
     let eps = 1e-6;
     for _ in 0..100 {
@@ -86,7 +123,13 @@ fn sdot_matches_finite_difference() {
 
 #[test]
 fn jacobians_and_bias_match_finite_differences() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        jacobians_and_bias_match_finite_differences_for(&p);
+    }
+}
+
+fn jacobians_and_bias_match_finite_differences_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(5);
     let eps = 1e-6;
     for _ in 0..100 {
@@ -114,7 +157,13 @@ fn jacobians_and_bias_match_finite_differences() {
 #[test]
 fn full_bias_matches_lagrangian_finite_difference() {
     // V = Mdot qdot - 1/2 d/dq (qdot^T M qdot), from the Lagrangian T = 1/2 qdot^T M(q) qdot.
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        full_bias_matches_lagrangian_finite_difference_for(&p);
+    }
+}
+
+fn full_bias_matches_lagrangian_finite_difference_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(6);
     let eps = 1e-6;
     for _ in 0..100 {
@@ -138,7 +187,13 @@ fn full_bias_matches_lagrangian_finite_difference() {
 #[test]
 fn power_identity_of_reduced_dynamics() {
     // nu . h~ = 1/2 nu . (dM~/dt) nu  (the reduced Coriolis matrix makes M~dot - 2C skew)
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        power_identity_of_reduced_dynamics_for(&p);
+    }
+}
+
+fn power_identity_of_reduced_dynamics_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(7);
     let eps = 1e-6;
     for _ in 0..100 {
@@ -158,7 +213,13 @@ fn power_identity_of_reduced_dynamics() {
 
 #[test]
 fn lookahead_jacobian_determinant() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        lookahead_jacobian_determinant_for(&p);
+    }
+}
+
+fn lookahead_jacobian_determinant_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(8);
     for _ in 0..50 {
         let phi = lookahead_jacobian(&p, &rng.q());
@@ -169,7 +230,13 @@ fn lookahead_jacobian_determinant() {
 
 #[test]
 fn inverse_kinematics_reaches_target() {
-    let p = WmmParams::default();
+    for p in both_cm_signs() {
+        inverse_kinematics_reaches_target_for(&p);
+    }
+}
+
+fn inverse_kinematics_reaches_target_for(p: &WmmParams) {
+    let p = *p;
     let mut rng = Rng::new(9);
     for _ in 0..200 {
         let base = (
@@ -197,12 +264,16 @@ fn inverse_kinematics_reaches_target() {
 
 #[test]
 fn invalid_parameters_are_named() {
-    let mut p = WmmParams::default();
-    p.link2_mass = -1.0;
+    let p = WmmParams {
+        link2_mass: -1.0,
+        ..Default::default()
+    };
     let e = p.validate().unwrap_err();
     assert!(e.to_string().contains("link2_mass"), "{e}");
-    let mut p = WmmParams::default();
-    p.base_inertia = f64::NAN;
+    let p = WmmParams {
+        base_inertia: f64::NAN,
+        ..Default::default()
+    };
     assert!(p
         .validate()
         .unwrap_err()

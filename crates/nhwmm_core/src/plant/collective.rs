@@ -93,6 +93,11 @@ pub struct AgentEvaluation {
     pub closure: Vec2,
     /// `M~ nu`: the agent's generalized momentum (its kinetic energy is `1/2 nu . M~ nu`).
     pub momentum: Nu,
+    /// `d^T Lambda d`, kg: the end-effector's operational-space inertia `Lambda = (J M~^-1 J^T)^-1`
+    /// along the unit vector `d` from the payload's reference point to the grasp point (along
+    /// the bar for two agents; 0 for a grasp at the reference point): the `lambda` of the force
+    /// loop (`docs/control.md`).
+    pub inertia_along_grasp: f64,
 }
 
 impl Workspace {
@@ -257,6 +262,11 @@ impl Collective {
                 lookahead: t.lookahead.position,
                 closure: phi,
                 momentum: t.mass * nu,
+                // a grasp at the reference point itself has no direction: 0 then
+                inertia_along_grasp: match r.try_normalize(0.0) {
+                    Some(d) => d.dot(&(lambda * d)),
+                    None => 0.0,
+                },
             };
             ws.scratch[i] = AgentScratch {
                 chol,

@@ -34,6 +34,7 @@ fn random_collective(rng: &mut Rng, n: usize) -> (Collective, Vec<f64>, Vec<Nu>)
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)] // agent i indexes several parallel arrays
 fn newton_euler_and_action_reaction_hold_with_solved_grasp_forces() {
     let mut rng = Rng::new(21);
     for n in [2, 3, 5, 8] {
@@ -72,6 +73,7 @@ fn newton_euler_and_action_reaction_hold_with_solved_grasp_forces() {
 }
 
 /// The same accelerations and forces from one dense solve of the whole KKT system.
+#[allow(clippy::needless_range_loop)] // agent i indexes several parallel arrays
 fn dense_kkt(c: &Collective, x: &[f64], tau: &[Nu]) -> (DVector<f64>, Vec<Vec2>) {
     let n = c.len();
     let dim = 4 * n + 3 + 2 * n;

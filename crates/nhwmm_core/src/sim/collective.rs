@@ -1,10 +1,10 @@
 //! The closed-loop simulation of the collective: decentralized controllers on the exact
 //! closed-chain plant, RK4 with zero-order-hold torques over each control period.
 //!
-//! Sensing: each agent reads its own `q`, `nu`, passive grasp angle, and its wrist force as
-//! measured during the previous control period (the grasp force at the start of that period,
-//! solved by the plant) through the sensor's low-pass filter. After setup, a step allocates
-//! nothing.
+//! Sensing: each agent reads its own `q`, `nu`, passive grasp angle and rate, and its wrist
+//! force sampled at the period's start `t_k` before the new torques act, `F(x_k, tau_{k-1})` (the
+//! plant evaluated once more at the end of each step), through the sensor's low-pass filter.
+//! After setup, a step allocates nothing.
 
 use super::{check_state, Outcome};
 use crate::control::CooperativeOutput;
@@ -35,6 +35,10 @@ struct Signals {
     grasp_force: SignalId,
     grasp_force_desired: SignalId,
     wrist_force: SignalId,
+    wrist_force_raw: SignalId,
+    grasp_angle: SignalId,
+    grasp_rate: SignalId,
+    ee_inertia_along_grasp: SignalId,
     internal_force: SignalId,
     internal_force_desired: SignalId,
     closure_residual: SignalId,
@@ -63,6 +67,10 @@ impl Signals {
             grasp_force: rec.add("grasp_force", &[n, 2]),
             grasp_force_desired: rec.add("grasp_force_desired", &[n, 2]),
             wrist_force: rec.add("wrist_force", &[n, 2]),
+            wrist_force_raw: rec.add("wrist_force_raw", &[n, 2]),
+            grasp_angle: rec.add("grasp_angle", &[n]),
+            grasp_rate: rec.add("grasp_rate", &[n]),
+            ee_inertia_along_grasp: rec.add("ee_inertia_along_grasp", &[n]),
             internal_force: rec.add("internal_force", &[m]),
             internal_force_desired: rec.add("internal_force_desired", &[m]),
             closure_residual: rec.add("closure_residual", &[n]),
@@ -87,6 +95,8 @@ pub struct Simulation {
     tau: Vec<Nu>,
     /// The wrist force each agent's sensor will read next.
     sensed: Vec<Vec2>,
+    /// Scratch derivative of the sensor's evaluation at the end of each step.
+    xdot: Vec<f64>,
     outputs: Vec<CooperativeOutput>,
     internal: Vec<f64>,
 }
@@ -110,6 +120,7 @@ impl Simulation {
             ws,
             tau,
             sensed,
+            xdot,
             outputs: Vec::with_capacity(n),
             internal: vec![0.0; m],
             x,
@@ -134,9 +145,9 @@ impl Simulation {
         Ok(())
     }
 
-    /// One control period: sense and control, evaluate the plant at the period's start (which
-    /// solves the grasp forces the sensors will read next), record if asked, and, if `integrate`,
-    /// advance RK4 over `dt` with the torques held.
+    /// One control period: sense and control, evaluate the plant at the period's start, record
+    /// if asked, and, if `integrate`, advance RK4 over `dt` with the torques held and evaluate the
+    /// plant at the new state with the same torques: the grasp forces the sensors read next.
     fn period(&mut self, record: Option<(&mut Record, &Signals)>, integrate: bool) -> Result<()> {
         self.control()?;
         let (dt, t, step) = (self.setup.dt, self.t, self.step);
@@ -149,7 +160,6 @@ impl Simulation {
                 })
                 .map_err(|e| diverged(t, step, e, None))?;
         }
-        self.sensed.copy_from_slice(&self.ws.grasp_forces);
         if let Some((rec, sig)) = record {
             self.record_sample(rec, sig);
         }
@@ -170,6 +180,13 @@ impl Simulation {
         if let Some(idx) = check_state(&self.x, self.setup.divergence_limit) {
             return Err(state_diverged(self.t, self.step, idx));
         }
+        // the wrist sensors sample F(x_k, tau_{k-1}) at t_k, before the next torques
+        let (t1, step1) = (self.t, self.step);
+        self.setup
+            .collective
+            .forward_dynamics(&self.x, &self.tau, &mut self.ws, &mut self.xdot)
+            .map_err(|e| diverged(t1, step1, e, None))?;
+        self.sensed.copy_from_slice(&self.ws.grasp_forces);
         Ok(())
     }
 
@@ -229,6 +246,10 @@ impl Simulation {
             rec.push(sig.grasp_force, self.ws.grasp_forces[i].as_slice());
             rec.push(sig.grasp_force_desired, o.command.ee_force.as_slice());
             rec.push(sig.wrist_force, o.control.wrist_force_filtered.as_slice());
+            rec.push(sig.wrist_force_raw, o.sensors.own.wrist_force.as_slice());
+            rec.push1(sig.grasp_angle, o.sensors.grasp_angle);
+            rec.push1(sig.grasp_rate, o.sensors.grasp_rate);
+            rec.push1(sig.ee_inertia_along_grasp, ev.inertia_along_grasp);
             rec.push1(sig.closure_residual, ev.closure.norm());
             rec.push1(sig.ee_condition, o.control.ee_condition);
             rec.push1(sig.base_condition, o.control.base_condition);

@@ -4,7 +4,8 @@
 use super::*;
 use crate::control::cooperative::central_grasp_forces;
 use crate::control::{
-    AgentCommand, AgentController, AgentGains, NullSpaceMode, PointReference, Sensors,
+    AgentCommand, AgentController, AgentGains, ForceFeedforward, NullSpaceMode, PointReference,
+    Sensors,
 };
 use crate::math::{Nu, Vec2, Q};
 use crate::model::{forward_dynamics, null_space_basis, pfaffian, reduced_terms, WmmParams};
@@ -39,7 +40,10 @@ fn index_at(rec: &Record, t: f64) -> usize {
 /// Free agent, tau = 0: relative kinetic-energy drift after `duration` with RK4 at `dt`, and the
 /// largest |A(q) qdot| met. `bias_scale` != 1 breaks the Coriolis term on purpose.
 fn free_agent_drift(dt: f64, duration: f64, bias_scale: f64) -> (f64, f64) {
-    let p = WmmParams::default();
+    free_agent_drift_of(WmmParams::default(), dt, duration, bias_scale)
+}
+
+fn free_agent_drift_of(p: WmmParams, dt: f64, duration: f64, bias_scale: f64) -> (f64, f64) {
     let mut x = [0.0, 0.0, 0.3, 0.0, 0.0, 0.8, -1.2, 2.0, -1.0, 1.5, -2.0];
     let mut rk = Rk4::new(11);
     let energy = |x: &[f64]| {
@@ -82,6 +86,18 @@ fn free_agent_conserves_energy_and_constraints() {
 }
 
 #[test]
+fn free_agent_with_its_centre_of_mass_behind_the_axle_conserves_energy() {
+    let p = WmmParams {
+        cm_offset: -0.08,
+        ..Default::default()
+    };
+    let (drift, constraint) = free_agent_drift_of(p, 1e-3, 10.0, 1.0);
+    eprintln!("cm_offset < 0: drift {drift:e}, constraint {constraint:e}");
+    assert!(drift < 1e-8, "relative energy drift {drift:e}");
+    assert!(constraint < 1e-14, "|A qdot| = {constraint:e}");
+}
+
+#[test]
 fn energy_test_fails_with_a_broken_bias_term() {
     // The guard of the test above: 1 % off in h~ makes the same run drift by far more than 1e-8.
     let (drift, _) = free_agent_drift(1e-3, 10.0, 0.99);
@@ -114,10 +130,11 @@ fn single_errors(mode: NullSpaceMode) -> (f64, f64) {
 }
 
 #[test]
-fn single_agent_converges_below_a_millimetre_after_4_s() {
+fn single_agent_converges_after_4_s() {
     let (ee, base) = single_errors(NullSpaceMode::Prioritized);
+    eprintln!("single agent, prioritized: ee {ee:e}, base {base:e}");
     assert!(
-        ee < 1e-3 && base < 1e-3,
+        ee < 3e-6 && base < 3e-6,
         "after 4 s: ee {ee:e} m, base {base:e} m"
     );
 }
@@ -127,8 +144,17 @@ fn paper_null_space_form_couples_the_tasks() {
     // The paper's eq. (16) projected by N^T keeps the end-effector exact but leaves a base error
     // that the strictly prioritized form removes.
     let (ee_p, base_p) = single_errors(NullSpaceMode::Paper);
+    let (ee_i, base_i) = single_errors(NullSpaceMode::PaperInertial);
     let (_, base_s) = single_errors(NullSpaceMode::Prioritized);
-    assert!(ee_p < 1e-3, "paper form, ee {ee_p:e}");
+    eprintln!("single agent: paper ee {ee_p:e} base {base_p:e}; paper_inertial ee {ee_i:e} base {base_i:e}");
+    assert!(
+        ee_p < 3e-6 && ee_i < 3e-6,
+        "paper forms, ee {ee_p:e}, {ee_i:e}"
+    );
+    assert!(
+        base_i > 10.0 * base_s,
+        "paper_inertial form base {base_i:e} vs prioritized {base_s:e}"
+    );
     assert!(
         base_p > 100.0 * base_s,
         "paper form base {base_p:e} vs prioritized {base_s:e}"
@@ -209,6 +235,11 @@ fn case_summary(s: &Scenario) -> (f64, f64, f64, f64, f64, f64, Outcome) {
         }
     }
     assert!(closure < 1e-9, "closure residual {closure:e}");
+    eprintln!(
+        "{}: initial {e0:e}, at 2 s {e2:e}; after 4 s: payload {payload:e}, ee {ee:e}, \
+         base {base:e}, internal force {int_err:e}; closure {closure:e}",
+        s.name
+    );
     (e0, e2, payload, ee, base, int_err, o)
 }
 
@@ -217,15 +248,15 @@ fn paper_case1_converges() {
     let (e0, e2, payload, ee, base, int_err, _) = case_summary(&Scenario::paper_case1());
     assert!(e0 > 0.05, "there must be an initial error: {e0}");
     assert!(
-        e2 < 0.05 * e0,
+        e2 < 5e-4 * e0,
         "payload error at 2 s {e2:e} vs initial {e0:e}"
     );
     assert!(
-        payload < 1e-3 && ee < 1e-3 && base < 1e-3,
+        payload < 5e-5 && ee < 5e-5 && base < 5e-5,
         "after 4 s: payload {payload:e}, ee {ee:e}, base {base:e}"
     );
     assert!(
-        int_err < 0.1,
+        int_err < 1e-3,
         "internal force off its set point by {int_err} N after 4 s"
     );
 }
@@ -239,7 +270,7 @@ fn paper_case2_stays_bounded_and_is_worse() {
         "case II must be worse: payload {p2:e} vs {p1:e}"
     );
     assert!(
-        p2 < 0.01 && base2 < 0.01,
+        p2 < 2e-3 && base2 < 2e-5,
         "case II must stay bounded: payload {p2:e}, base {base2:e}"
     );
     assert!(i2 >= i1, "internal force error {i2} vs {i1}");
@@ -252,17 +283,50 @@ fn formations_converge() {
         s.duration = 8.0;
         let (e0, e2, payload, ee, base, int_err, _) = case_summary(&s);
         assert!(
-            e2 < 0.05 * e0,
+            e2 < 5e-4 * e0,
             "N = {n}: payload error at 2 s {e2:e} vs {e0:e}"
         );
         assert!(
-            payload < 1e-3 && ee < 1e-3 && base < 1e-3,
+            payload < 1e-4 && ee < 1e-4 && base < 1e-4,
             "N = {n}: payload {payload:e} ee {ee:e} base {base:e}"
         );
-        assert!(int_err < 0.5, "N = {n}: internal force error {int_err}");
+        assert!(int_err < 0.04, "N = {n}: internal force error {int_err}");
     }
 }
 
+#[test]
+fn paper_null_space_forms_leave_a_base_error_carrying_the_payload() {
+    // case I: the end-effector is decoupled either way; the base is not, in the paper's forms
+    let mut errors = Vec::new();
+    for mode in [
+        NullSpaceMode::Prioritized,
+        NullSpaceMode::PaperInertial,
+        NullSpaceMode::Paper,
+    ] {
+        let mut s = Scenario::paper_case1();
+        s.agent_gains.null_space = mode;
+        let (_, _, payload, ee, base, _, _) = case_summary(&s);
+        eprintln!("case I, {mode:?}: payload {payload:e}, ee {ee:e}, base {base:e}");
+        assert!(
+            payload < 5e-5 && ee < 5e-5,
+            "{mode:?}: payload {payload:e}, ee {ee:e}"
+        );
+        errors.push(base);
+    }
+    assert!(errors[0] < 2e-5, "prioritized base error {:e}", errors[0]);
+    assert!(
+        errors[1] > 10.0 * errors[0] && errors[1] < 3e-3,
+        "{errors:?}"
+    );
+    assert!(
+        errors[2] > 10.0 * errors[1] && errors[2] < 0.1,
+        "{errors:?}"
+    );
+}
+
+/// Consistency of the decentralized computation with the central one (decentralization itself:
+/// `changing_another_agent_leaves_an_agents_torques_bitwise_unchanged` and
+/// `torques_are_recomputed_from_the_agents_own_recorded_signals`).
 #[test]
 fn decentralized_shares_equal_the_central_computation() {
     let mut sim = Simulation::new(Scenario::formation(5).unwrap().build().unwrap()).unwrap();
@@ -364,6 +428,24 @@ fn bad_scenarios_are_rejected_with_names() {
         .with("payload", crate::config::Value::table().with("mas", 3.0));
     let e = Scenario::from_value(&v).unwrap_err();
     assert!(e.to_string().contains("payload.mas"), "{e}");
+    for (key, bad) in [("force_feedforward", "both"), ("null_space", "papers")] {
+        let v = crate::config::Value::table()
+            .with("control", crate::config::Value::table().with(key, bad));
+        let e = Scenario::from_value(&v).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("control.{key}")) && e.contains(bad),
+            "{e}"
+        );
+    }
+    let v = crate::config::Value::table().with(
+        "control",
+        crate::config::Value::table()
+            .with("force_feedforward", "measured")
+            .with("null_space", "paper_inertial"),
+    );
+    let g = Scenario::from_value(&v).unwrap().agent_gains;
+    assert_eq!(g.force_feedforward, ForceFeedforward::Measured);
+    assert_eq!(g.null_space, NullSpaceMode::PaperInertial);
 }
 
 #[test]
@@ -376,4 +458,255 @@ fn scenario_value_round_trip() {
         let back = Scenario::from_value(&s.to_value()).unwrap();
         assert_eq!(back, s);
     }
+}
+
+/// Case I with the force-loop options: feedforward form, `k_f`, filter time, duration.
+fn force_loop_case(ff: ForceFeedforward, kf: f64, filter: f64, duration: f64) -> Scenario {
+    let mut s = Scenario::paper_case1();
+    s.agent_gains.force_feedforward = ff;
+    s.agent_gains.ee.kf = kf;
+    s.agent_gains.force_filter_time = filter;
+    s.duration = duration;
+    s
+}
+
+/// The range of the end-effector inertia along the bar, `lambda`, over a default case I run
+/// (both agents, every sample).
+fn lambda_range() -> (f64, f64) {
+    let o = simulate(&Scenario::paper_case1()).unwrap();
+    assert!(o.error.is_none());
+    let lam = &o.record.get("ee_inertia_along_grasp").unwrap().data;
+    let lo = lam.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = lam.iter().copied().fold(0.0, f64::max);
+    (lo, hi)
+}
+
+/// Largest |F_int - F_int^d| over the samples from `from` s on.
+fn internal_force_error_after(o: &Outcome, from: f64) -> f64 {
+    let r = &o.record;
+    let (f, d) = (
+        &r.get("internal_force").unwrap().data,
+        &r.get("internal_force_desired").unwrap().data,
+    );
+    let k0 = index_at(r, from);
+    let m = r.get("internal_force").unwrap().width();
+    (k0 * m..f.len())
+        .map(|k| (f[k] - d[k]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn force_loop_thresholds_follow_the_end_effector_inertia() {
+    // one period of delay: the internal-force error is multiplied per period by -lambda k_f
+    // ("desired" fed forward) or 1 - lambda k_f ("measured"); unfiltered, the first is stable
+    // for k_f < 1 / lambda, the second for k_f < 2 / lambda
+    let (lo, hi) = lambda_range();
+    eprintln!("lambda over case I: {lo} .. {hi} kg");
+    assert!(lo > 0.0 && hi < 10.0 * lo);
+    for (ff, bound) in [
+        (ForceFeedforward::Desired, 1.0),
+        (ForceFeedforward::Measured, 2.0),
+    ] {
+        let bad = simulate(&force_loop_case(ff, 1.15 * bound / lo, 0.0, 1.0)).unwrap();
+        match &bad.error {
+            Some(crate::Error::Diverged { time, .. }) => {
+                eprintln!("{ff:?} at 1.15 x {bound} / lambda_min: diverged at t = {time}")
+            }
+            other => panic!("{ff:?} at k_f = 1.15 x {bound} / lambda_min must diverge: {other:?}"),
+        }
+        let good = simulate(&force_loop_case(ff, 0.85 * bound / hi, 0.0, 5.0)).unwrap();
+        assert!(good.error.is_none(), "{ff:?}: {:?}", good.error);
+        let e = internal_force_error_after(&good, 4.0);
+        eprintln!("{ff:?} at 0.85 x {bound} / lambda_max: internal force error after 4 s {e:e} N");
+        assert!(e < 1e-3, "{ff:?}: internal force error {e:e} N after 4 s");
+    }
+}
+
+#[test]
+fn measured_force_feedforward_is_stable_unfiltered_at_the_default_gain() {
+    let kf = AgentGains::default().ee.kf;
+    let o = simulate(&force_loop_case(ForceFeedforward::Measured, kf, 0.0, 5.0)).unwrap();
+    assert!(o.error.is_none(), "{:?}", o.error);
+    let e = internal_force_error_after(&o, 4.0);
+    let p = (index_at(&o.record, 4.0)..o.record.len())
+        .map(|k| payload_error(&o.record, k))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "measured, unfiltered, k_f = {kf}: internal force {e:e} N, payload {p:e} m after 4 s"
+    );
+    assert!(e < 1e-3, "internal force error {e:e} N");
+    assert!(p < 1e-4, "payload error {p:e} m");
+}
+
+#[test]
+fn desired_force_feedforward_diverges_unfiltered_at_the_default_gain() {
+    let kf = AgentGains::default().ee.kf;
+    let o = simulate(&force_loop_case(ForceFeedforward::Desired, kf, 0.0, 1.0)).unwrap();
+    assert!(
+        matches!(o.error, Some(crate::Error::Diverged { .. })),
+        "{:?}",
+        o.error
+    );
+}
+
+#[test]
+fn internal_force_follows_non_zero_set_points_in_closed_loop() {
+    // the grasp forces the plant solves follow F_int^d (a squeeze, a stretch) with either form
+    for ff in [ForceFeedforward::Desired, ForceFeedforward::Measured] {
+        for set_point in [-10.0, 4.0] {
+            let mut s = force_loop_case(ff, 0.5, 0.01, 5.0);
+            s.internal_force = vec![set_point];
+            let o = simulate(&s).unwrap();
+            assert!(o.error.is_none(), "{:?}", o.error);
+            let e = internal_force_error_after(&o, 4.0);
+            let last = o.record.len() - 1;
+            let f = o.record.get("internal_force").unwrap().data[last];
+            eprintln!("{ff:?}, F_int^d = {set_point}: F_int = {f}, error after 4 s {e:e}");
+            assert!(e < 1e-3, "{ff:?}, {set_point} N: error {e:e} N");
+        }
+    }
+}
+
+#[test]
+fn torques_are_recomputed_from_the_agents_own_recorded_signals() {
+    // agent i's torques follow from its own recorded sensor signals alone (q, nu, raw wrist
+    // force, grasp joint angle and rate) and the time, bitwise
+    let mut s = Scenario::paper_case1();
+    s.duration = 1.0;
+    let setup = s.build().unwrap();
+    let agents = setup.agents.clone();
+    let o = simulate(&s).unwrap();
+    assert!(o.error.is_none());
+    let r = &o.record;
+    let n = agents.len();
+    let sig = |name: &str| &r.get(name).unwrap().data;
+    let (t, q, nu, wf, ga, gr, tau) = (
+        sig("t"),
+        sig("q"),
+        sig("nu"),
+        sig("wrist_force_raw"),
+        sig("grasp_angle"),
+        sig("grasp_rate"),
+        sig("tau"),
+    );
+    let mut compared = 0;
+    for (i, agent) in agents.into_iter().enumerate() {
+        let mut agent = agent;
+        for (k, &tk) in t.iter().enumerate() {
+            let j = k * n + i;
+            let sensors = crate::plant::AgentSensors {
+                own: Sensors {
+                    q: Q::from_column_slice(&q[7 * j..7 * j + 7]),
+                    nu: Nu::from_column_slice(&nu[4 * j..4 * j + 4]),
+                    wrist_force: Vec2::new(wf[2 * j], wf[2 * j + 1]),
+                },
+                grasp_angle: ga[j],
+                grasp_rate: gr[j],
+            };
+            let out = agent.control(tk, &sensors).unwrap();
+            assert_eq!(
+                out.control.tau.as_slice(),
+                &tau[4 * j..4 * j + 4],
+                "agent {i} at t = {tk}"
+            );
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, n * r.len());
+    assert!(compared > 2000);
+}
+
+#[test]
+fn changing_another_agent_leaves_an_agents_torques_bitwise_unchanged() {
+    let mut sim = Simulation::new(Scenario::formation(3).unwrap().build().unwrap()).unwrap();
+    for _ in 0..300 {
+        sim.step().unwrap();
+    }
+    let before = sim.setup.agents.clone();
+    sim.step().unwrap();
+    let t = sim.t - sim.setup.dt;
+    let outs: Vec<_> = sim.outputs().to_vec();
+    let n = before.len();
+    let mut checked = 0;
+    for j in 0..n {
+        // agent j with another model, other gains and another sensor reading
+        let mut changed = before.clone();
+        let mut model = *changed[j].low_level.model();
+        model.link1_length *= 1.05;
+        model.base_mass *= 0.9;
+        let mut gains = *changed[j].low_level.gains();
+        gains.ee.kp *= 2.0;
+        gains.null_space = NullSpaceMode::Paper;
+        changed[j].low_level = AgentController::new(model, gains, sim.setup.dt).unwrap();
+        let mut sensors: Vec<_> = outs.iter().map(|o| o.sensors).collect();
+        sensors[j].own.wrist_force += Vec2::new(3.0, -2.0);
+        sensors[j].own.nu[0] += 0.1;
+        sensors[j].grasp_angle += 0.05;
+        for (i, agent) in changed.iter_mut().enumerate() {
+            let out = agent.control(t, &sensors[i]).unwrap();
+            if i == j {
+                assert_ne!(
+                    out.control.tau, outs[i].control.tau,
+                    "agent {j} must change"
+                );
+            } else {
+                assert_eq!(
+                    out.control.tau, outs[i].control.tau,
+                    "agent {i}, agent {j} changed"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, n * (n - 1));
+}
+
+#[test]
+fn agents_with_mismatched_models_converge_to_a_bounded_error() {
+    // every agent's model off its plant by a few per cent in link lengths and masses
+    let mut s = Scenario::formation(3).unwrap();
+    s.duration = 8.0;
+    let factors = [(1.03, 0.95), (0.97, 1.05), (1.02, 1.04)];
+    for (a, (fl, fm)) in s.agents.iter_mut().zip(factors) {
+        a.model.link1_length *= fl;
+        a.model.link2_length *= 2.0 - fl;
+        a.model.link1_mass *= fm;
+        a.model.link2_mass *= 2.0 - fm;
+        a.model.base_mass *= fm;
+    }
+    // the largest error of an agent's own kinematic model: |dl_1| + |dl_2|, m
+    let kinematic = s
+        .agents
+        .iter()
+        .map(|a| {
+            (a.model.link1_length - a.params.link1_length).abs()
+                + (a.model.link2_length - a.params.link2_length).abs()
+        })
+        .fold(0.0, f64::max);
+    let (e0, _, payload, ee, base, int_err, o) = case_summary(&s);
+    let r = &o.record;
+    let n = s.agents.len();
+    let est = &r.get("payload_pose_estimate").unwrap().data;
+    let mut spread: f64 = 0.0;
+    for k in index_at(r, 4.0)..r.len() {
+        for i in 0..n {
+            for j in 0..i {
+                let (a, b) = (3 * (k * n + i), 3 * (k * n + j));
+                let d = ((est[a] - est[b]).powi(2) + (est[a + 1] - est[b + 1]).powi(2)).sqrt();
+                spread = spread.max(d);
+            }
+        }
+    }
+    eprintln!(
+        "mismatch: kinematic {kinematic:e}, initial {e0:e}, after 4 s payload {payload:e}, ee {ee:e}, base {base:e}, \
+         internal force {int_err:e}, estimate spread {spread:e}"
+    );
+    // the payload and the estimates stay within the agents' kinematic model errors
+    assert!(payload < 2.0 * kinematic, "payload error {payload:e} m");
+    assert!(spread < 2.0 * kinematic, "estimates' spread {spread:e} m");
+    assert!(
+        spread > 0.01 * kinematic,
+        "the estimates must differ: {spread:e} m"
+    );
+    assert!(int_err < 5.0, "internal force error {int_err} N");
 }
