@@ -35,5 +35,6 @@ def test_three_agent_scenario_file_runs_and_converges() -> None:
     assert d["agents"][2]["model"]["link2_mass"] == 1.07  # unknown to its controller
     r = nhwmm.simulate(s.replace(duration=6.0, record_every=10))
     late = r.t >= 4.0
-    assert r.payload_error()[late].max() < 1e-3
-    assert max(r.ee_error(i)[late].max() for i in range(3)) < 1e-3
+    # measured: payload 9.8e-6 m, ee 1.0e-5 m
+    assert r.payload_error()[late].max() < 1e-4
+    assert max(r.ee_error(i)[late].max() for i in range(3)) < 1e-4

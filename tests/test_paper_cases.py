@@ -22,37 +22,38 @@ def case2() -> nhwmm.Result:
 def test_case1_payload_converges_within_2_s(case1: nhwmm.Result) -> None:
     m = case1.metrics()
     assert m["initial_payload_error"] == pytest.approx(0.05 * np.sqrt(2), rel=1e-9)
-    assert m["payload_error_2s"] < 0.05 * m["initial_payload_error"]
+    assert m["payload_error_2s"] < 5e-4 * m["initial_payload_error"]  # measured: 4.3e-5
 
 
 def test_case1_every_agent_converges_within_4_s(case1: nhwmm.Result) -> None:
     t = case1.t
     late = t >= 4.0
     for i in range(case1.n_agents):
-        assert case1.ee_error(i)[late].max() < 1e-3
-        assert case1.base_error(i)[late].max() < 1e-3
+        assert case1.ee_error(i)[late].max() < 5e-5  # measured: 5.2e-6
+        assert case1.base_error(i)[late].max() < 5e-5  # measured: 1.5e-6
 
 
 def test_case1_internal_force_settles_at_its_set_point(case1: nhwmm.Result) -> None:
     err = case1.internal_force_error()
     t = case1.t
-    assert np.abs(err[t >= 1.0]).max() < 0.05  # N, after the initial transient
+    assert np.abs(err[t >= 1.0]).max() < 2e-3  # N, after the initial transient; measured: 2.1e-4
     assert np.abs(case1.internal_force_desired[0, 0]) > 1.0  # a real squeeze, not zero
 
 
 def test_case1_closure_and_grasp_forces(case1: nhwmm.Result) -> None:
-    assert case1.closure_residual.max() < 1e-9
+    assert case1.closure_residual.max() < 1e-12  # measured: 7.1e-14
     # the measured grasp forces follow the distributed set points once the payload tracks
     late = case1.t >= 4.0
     diff = case1.grasp_force[late] - case1.grasp_force_desired[late]
-    assert np.abs(diff).max() < 0.05
+    assert np.abs(diff).max() < 2e-3  # N; measured: 1.9e-4
 
 
 def test_case2_is_bounded_but_worse(case1: nhwmm.Result, case2: nhwmm.Result) -> None:
     m1, m2 = case1.metrics(), case2.metrics()
-    assert m2["payload_rms_error_after_4s"] > 5 * m1["payload_rms_error_after_4s"]
-    assert m2["payload_rms_error_after_4s"] < 5e-3
-    assert max(m2["ee_max_error_after_4s"]) < 5e-3
+    # measured: 1.4e-4 vs 2.6e-6 m; ee 2.1e-4 m
+    assert m2["payload_rms_error_after_4s"] > 20 * m1["payload_rms_error_after_4s"]
+    assert m2["payload_rms_error_after_4s"] < 1.5e-3
+    assert max(m2["ee_max_error_after_4s"]) < 2e-3
     assert m2["internal_force_settled_error"] > m1["internal_force_settled_error"]
     assert np.isfinite(case2.q).all()
 
@@ -61,11 +62,12 @@ def test_case2_is_bounded_but_worse(case1: nhwmm.Result, case2: nhwmm.Result) ->
 def test_formations_converge(n: int) -> None:
     r = nhwmm.simulate(nhwmm.formation(n).replace(duration=6.0, record_every=10))
     late = r.t >= 4.0
-    assert r.payload_error()[late].max() < 1e-3
+    # measured (N = 3..8): payload <= 4.3e-6, ee <= 7.1e-6, base <= 9.6e-6, closure <= 1.5e-13
+    assert r.payload_error()[late].max() < 5e-5
     for i in range(n):
-        assert r.ee_error(i)[late].max() < 1e-3
-        assert r.base_error(i)[late].max() < 1e-3
-    assert r.closure_residual.max() < 1e-9
+        assert r.ee_error(i)[late].max() < 1e-4
+        assert r.base_error(i)[late].max() < 1e-4
+    assert r.closure_residual.max() < 2e-12
 
 
 def test_batches_are_bitwise_identical_whatever_the_thread_count() -> None:

@@ -2,8 +2,9 @@
 
 ``reference_pinocchio`` builds the same planar wheeled mobile manipulator as a
 Pinocchio kinematic tree (configuration vector identical to nhwmm's ``q``).
-These tests compare, over hundreds of random states and three parameter sets
-(defaults plus two randomized sets):
+These tests compare, over hundreds of random states and four parameter sets
+(defaults, two randomized sets, and the defaults with the centre of mass behind
+the wheel axle, ``cm_offset < 0``):
 
 1. the joint-space mass matrix ``M(q)`` and bias forces ``V(q, qdot)``;
 2. the reduced (constrained) quantities ``S^T M S`` and
@@ -57,6 +58,8 @@ PARAM_SETS = {
     "default": dict(ref.DEFAULT_PARAMS),
     "random_a": _random_params(101),
     "random_b": _random_params(202),
+    # the centre of mass behind the wheel axle (cm_offset < 0), common on real bases
+    "cm_behind_axle": {**ref.DEFAULT_PARAMS, "cm_offset": -0.08},
 }
 
 

@@ -39,7 +39,7 @@ def animate(
 ) -> Path:
     """Writes an animated GIF of the collective seen from above.
 
-    Each base is drawn as a rectangle of length ``2 (cm_offset + 0.05)`` and width
+    Each base is drawn as a rectangle of length ``2 (|cm_offset| + 0.05)`` and width
     ``2 half_track`` centred on its centre of mass, with its wheels at the axle (``cm_offset``
     behind the centre of mass); each arm as the polyline shoulder - elbow - end-effector; the
     payload as the polygon through its grasp points (a bar for two agents); plus the payload's
@@ -128,7 +128,7 @@ def animate(
             heading = np.array([math.cos(phi), math.sin(phi)])
             lateral = np.array([-heading[1], heading[0]])
             cm = np.array([x, y])
-            half_length = p["cm_offset"] + _BASE_MARGIN
+            half_length = abs(p["cm_offset"]) + _BASE_MARGIN
             bodies[i].set_xy(_rectangle(cm, heading, half_length, p["half_track"]))
             axle = cm - p["cm_offset"] * heading
             for side, wheel in zip((1.0, -1.0), wheels[i]):
@@ -184,7 +184,7 @@ def _set_limits(ax: plt.Axes, result: Result, params: list[dict[str, float]]) ->
         result.payload_pose[:, :2],
         result.payload_pose_desired[:, :2],
     ])
-    margin = max(max(p["cm_offset"] + _BASE_MARGIN, p["half_track"]) for p in params) + 0.1
+    margin = max(max(abs(p["cm_offset"]) + _BASE_MARGIN, p["half_track"]) for p in params) + 0.1
     lo, hi = points.min(axis=0) - margin, points.max(axis=0) + margin
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
