@@ -393,7 +393,8 @@ def test_cli_paper_writes_figures_7_to_10(tmp_path):
     assert code == EXIT_OK
     for name in ("case1/fig7_payload.png", "case1/fig8a_robot1.png", "case1/fig8b_robot2.png",
                  "case1/fig8c_internal_force.png", "case2/fig9_payload.png",
-                 "case2/fig10_errors.png", "case1/metrics.json", "case2/metrics.json"):
+                 "case2/fig10_errors.png", "case1/metrics.json", "case2/metrics.json",
+                 "case_comparison.png"):
         assert (tmp_path / name).stat().st_size > 0, name
     m1 = json.loads((tmp_path / "case1/metrics.json").read_text())
     m2 = json.loads((tmp_path / "case2/metrics.json").read_text())

@@ -1,7 +1,7 @@
 """Command line: ``nhwmm run case1 --out DIR``, ``nhwmm single --out DIR``, ``nhwmm --version``.
 
 ``nhwmm run TARGET`` runs a scenario (TARGET: ``case1``, ``case2``, ``paper`` for both cases
-into ``OUT/case1`` and ``OUT/case2``, ``formation`` with ``--agents N``, or a TOML file) and writes into ``--out``: the figures (the paper's for case1 and
+into ``OUT/case1`` and ``OUT/case2`` and their overlay ``OUT/case_comparison.png``, ``formation`` with ``--agents N``, or a TOML file) and writes into ``--out``: the figures (the paper's for case1 and
 case2; for the others ``payload.png``, ``agent0.png``, ``internal_force.png``),
 ``animation.gif`` (unless ``--no-animation``), ``result.npz`` and ``metrics.json``; then prints a
 metrics table and the paths. ``nhwmm single`` runs one WMM without payload and writes
@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 from . import __version__
 from .animation import animate
 from .errors import DivergenceError, NhwmmError
-from .plotting import plot_single, save_overview_figures, save_paper_figures
+from .plotting import plot_single, save_case_comparison, save_overview_figures, save_paper_figures
 from .results import Result
 from .scenarios import Scenario
 from .simulate import simulate, simulate_many, simulate_single
@@ -128,6 +128,9 @@ def _run_paper(args: argparse.Namespace) -> int:
             print(f"nhwmm: {case}: {result.error['message']}", file=sys.stderr)
             status = EXIT_DIVERGED
         _write_run(result, out / case, case, not args.no_animation)
+    if all(r.n_samples > 1 for r in results):
+        for path in save_case_comparison(results, out):
+            print(path)
     return status
 
 

@@ -3,7 +3,9 @@
 Every function draws into the axes it is given (``ax`` for one panel, ``axes`` for several) or
 into a new figure (``fig``, or a new pyplot figure), and returns ``(fig, axes)``. Nothing here
 needs a display: the functions work under the Agg backend. Robots are numbered from 1 in titles
-and legends, as in the paper: agent index ``i`` is "robot i+1".
+and legends, as in the paper: agent index ``i`` is "robot i+1". Error panels are drawn on a log
+scale by default (``log=False``: linear, signed components), so that errors of 1e-6 m and of
+1e-4 m, case I's and case II's, can be told apart.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ __all__ = [
     "plot_single",
     "plot_internal_force",
     "plot_errors_case2",
+    "plot_case_comparison",
     "save_paper_figures",
+    "save_case_comparison",
     "save_overview_figures",
 ]
 
@@ -37,12 +41,13 @@ _PANEL_SIZE = (5.0, 4.0)
 
 
 def plot_payload(
-    result: Result, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+    result: Result, fig: Figure | None = None, axes: Sequence[Axes] | None = None,
+    log: bool = True,
 ) -> tuple[Figure, list[Axes]]:
     """Figure 7 / 9: the payload's motion.
 
     (a) desired and actual payload path in the plane; (b) x and y tracking error
-    (desired minus actual) against time.
+    (desired minus actual) against time: their magnitudes on a log scale (default), or signed.
 
     Parameters
     ----------
@@ -52,6 +57,8 @@ def plot_payload(
         Figure to draw the two panels in.
     axes : sequence of 2 Axes, optional
         Axes to draw in (takes precedence over ``fig``).
+    log : bool, default True
+        Error panel on a log scale.
 
     Returns
     -------
@@ -65,16 +72,13 @@ def plot_payload(
     a.plot(pose[:1, 0], pose[:1, 1], "C0o", ms=4, label="start")
     _plane(a, "(a) payload path")
     a.legend(loc="best")
-    err = result.payload_error_xy()
-    b.plot(result.t, err[:, 0], "C0", label="x error")
-    b.plot(result.t, err[:, 1], "C1", label="y error")
-    _time(b, "(b) payload tracking error", "error (m)")
-    b.legend(loc="best")
+    _xy_errors(b, result.t, result.payload_error_xy(), "(b) payload tracking error", log)
     return fig, [a, b]
 
 
 def plot_agent(
-    result: Result, i: int = 0, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+    result: Result, i: int = 0, fig: Figure | None = None, axes: Sequence[Axes] | None = None,
+    log: bool = True,
 ) -> tuple[Figure, list[Axes]]:
     """Figure 8(a) / 8(b): one robot's base (look-ahead point P_a) and end-effector tracking.
 
@@ -91,6 +95,8 @@ def plot_agent(
         Figure to draw the two panels in.
     axes : sequence of 2 Axes, optional
         Axes to draw in (takes precedence over ``fig``).
+    log : bool, default True
+        Error panel on a log scale.
 
     Returns
     -------
@@ -110,6 +116,8 @@ def plot_agent(
     b.plot(result.t, result.ee_error(i), "C0", label="end-effector")
     b.plot(result.t, result.base_error(i), "C1", label="base")
     _time(b, f"(b) {label}: tracking error", "|error| (m)")
+    if log:
+        b.set_yscale("log")
     b.legend(loc="best")
     return fig, [a, b]
 
@@ -197,10 +205,12 @@ def plot_internal_force(
 
 
 def plot_errors_case2(
-    result: Result, i: int = 0, fig: Figure | None = None, axes: Sequence[Axes] | None = None
+    result: Result, i: int = 0, fig: Figure | None = None, axes: Sequence[Axes] | None = None,
+    log: bool = True,
 ) -> tuple[Figure, list[Axes]]:
     """Figure 10: (a) base tracking error of robot ``i+1``, (b) its end-effector tracking error
-    (x and y, desired minus actual), (c) the internal force(s).
+    (x and y, desired minus actual; magnitudes on a log scale by default), (c) the internal
+    force(s).
 
     Parameters
     ----------
@@ -212,6 +222,8 @@ def plot_errors_case2(
         Figure to draw the three panels in.
     axes : sequence of 3 Axes, optional
         Axes to draw in (takes precedence over ``fig``).
+    log : bool, default True
+        Error panels on a log scale.
 
     Returns
     -------
@@ -223,11 +235,49 @@ def plot_errors_case2(
         (a, result.base_error_xy(i), "base", "a"),
         (b, result.ee_error_xy(i), "end-effector", "b"),
     ):
-        ax.plot(result.t, err[:, 0], "C0", label="x error")
-        ax.plot(result.t, err[:, 1], "C1", label="y error")
-        _time(ax, f"({tag}) robot {i + 1}: {what} tracking error", "error (m)")
-        ax.legend(loc="best")
+        _xy_errors(ax, result.t, err, f"({tag}) robot {i + 1}: {what} tracking error", log)
     plot_internal_force(result, ax=c)
+    return fig, [a, b, c]
+
+
+def plot_case_comparison(
+    results: Sequence[Result], fig: Figure | None = None, axes: Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """Runs overlaid (e.g. case I and case II): (a) payload tracking error ``|x_o^d - x_o|`` on a
+    log scale, (b) the internal force(s) and set points, (c) ``|F_int - F_int^d|`` on a log
+    scale.
+
+    Parameters
+    ----------
+    results : sequence of Result
+        Runs of the collective; each is labelled by its name.
+    fig : Figure, optional
+        Figure to draw the three panels in.
+    axes : sequence of 3 Axes, optional
+        Axes to draw in (takes precedence over ``fig``).
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 3 Axes
+    """
+    fig, (a, b, c) = _panels(3, fig, axes)
+    for k, r in enumerate(results):
+        color = f"C{k % 10}"
+        a.plot(r.t, r.payload_error(), color=color, label=r.name)
+        for m in range(r.internal_force.shape[1]):
+            b.plot(r.t, r.internal_force[:, m], color=color, label=r.name if m == 0 else None)
+            c.plot(r.t, np.abs(r.internal_force_error()[:, m]), color=color,
+                   label=r.name if m == 0 else None)
+        if k == 0:
+            b.plot(r.t, r.internal_force_desired, "k--", lw=1, label="set point")
+    _time(a, "(a) payload tracking error", "|error| (m)")
+    _time(b, "(b) internal force", "tension (N)  (< 0: squeeze)")
+    _time(c, "(c) internal force error", "|F_int - F_int^d| (N)")
+    for ax in (a, c):
+        ax.set_yscale("log")
+    for ax in (a, b, c):
+        ax.legend(loc="best")
     return fig, [a, b, c]
 
 
@@ -274,6 +324,15 @@ def save_paper_figures(
     else:
         raise ValueError(f"unknown case `{case}`; known: case1, case2")
     return _save_all(figures, out_dir, dpi, result.name)
+
+
+def save_case_comparison(
+    results: Sequence[Result], out_dir: str | os.PathLike[str], dpi: int = 120
+) -> list[Path]:
+    """Writes ``case_comparison.png`` (:func:`plot_case_comparison` of ``results``) into
+    ``out_dir`` and returns its path in a list."""
+    figures = [("case_comparison.png", lambda: plot_case_comparison(results))]
+    return _save_all(figures, out_dir, dpi, " vs ".join(r.name for r in results))
 
 
 def save_overview_figures(
@@ -345,6 +404,20 @@ def _plane(ax: Axes, title: str) -> None:
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
+
+
+def _xy_errors(ax: Axes, t: np.ndarray, err: np.ndarray, title: str, log: bool) -> None:
+    """x and y error components against time: magnitudes on a log scale, or signed."""
+    if log:
+        ax.plot(t, np.abs(err[:, 0]), "C0", label="|x error|")
+        ax.plot(t, np.abs(err[:, 1]), "C1", label="|y error|")
+        _time(ax, title, "|error| (m)")
+        ax.set_yscale("log")
+    else:
+        ax.plot(t, err[:, 0], "C0", label="x error")
+        ax.plot(t, err[:, 1], "C1", label="y error")
+        _time(ax, title, "error (m)")
+    ax.legend(loc="best")
 
 
 def _time(ax: Axes, title: str, ylabel: str) -> None:
