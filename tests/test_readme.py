@@ -36,4 +36,5 @@ def test_toml_example_is_a_valid_scenario(tmp_path) -> None:
     d = s.to_dict()
     assert d["payload"]["estimated_mass"] == 1.5
     assert d["control"]["null_space"] == "paper"
+    assert d["control"]["force_feedforward"] == "measured"
     assert d["control"]["internal_force"] == [-8.0]

@@ -516,9 +516,8 @@ impl Scenario {
                     s.payload_estimate.mass
                 },
             )?;
-            let est_inertia = t
-                .opt_f64("estimated_inertia")?
-                .unwrap_or(inertia * est_mass / mass);
+            // as in the paper's case II, a wrong mass estimate leaves the inertia estimate alone
+            let est_inertia = t.opt_f64("estimated_inertia")?.unwrap_or(inertia);
             s.payload = PayloadInertia { mass, inertia };
             s.payload_estimate = PayloadInertia {
                 mass: est_mass,
