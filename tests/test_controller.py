@@ -42,3 +42,21 @@ def test_bad_gains_and_shapes() -> None:
         ctrl.control(np.zeros(7), np.zeros(4), ee=np.zeros((2, 2)))
     with pytest.raises(nhwmm.NonFiniteError, match="nu"):
         ctrl.control(np.zeros(7), np.array([0.0, np.nan, 0.0, 0.0]))
+
+
+def test_force_feedforward_forms_agree_only_when_the_force_is_at_its_set_point() -> None:
+    # tau_1 = J^T (... + F_ff) with F_ff = F_d ("desired") or F_E ("measured"): bitwise the same
+    # torques when the wrist reads F_d, different ones otherwise (the exact closed-loop effect of
+    # both forms is checked in Rust: control::agent::tests)
+    q = np.array([0.0, 0.0, 0.1, 0.0, 0.0, 0.8, -1.2])
+    nu = np.array([0.5, -0.3, 0.2, 0.1])
+    fd, fe = np.array([2.0, -1.0]), np.array([-1.0, 3.0])
+    gains = {"force_filter_time": 0.0, "null_space": "paper"}
+    desired = nhwmm.AgentController(gains=gains)
+    measured = nhwmm.AgentController(gains={**gains, "force_feedforward": "measured"})
+    same = [c.control(q, nu, ee_force=fd, wrist_force=fd)["tau"] for c in (desired, measured)]
+    assert np.array_equal(same[0], same[1])
+    differ = [c.control(q, nu, ee_force=fd, wrist_force=fe)["tau"] for c in (desired, measured)]
+    assert np.abs(differ[1] - differ[0]).max() > 0.1
+    with pytest.raises(nhwmm.ConfigError, match="force_feedforward"):
+        nhwmm.AgentController(gains={"force_feedforward": "both"})

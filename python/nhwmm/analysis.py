@@ -141,7 +141,7 @@ def case_table(null_space_modes: Sequence[str] = NULL_SPACE_MODES,
                     m = r.metrics()
                     rows.append({"case": case, "null_space": mode, "force_feedforward": form,
                                  "force_filter_time": tf, "diverged": r.diverged,
-                                 "final_time": m["final_time"], **m})
+                                 "diverged_at": r.error["time"] if r.diverged else None, **m})
     return rows
 
 
@@ -160,7 +160,7 @@ def _cases(args: argparse.Namespace) -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     for row in case_table(filter_times=args.filter_times):
         if row["diverged"]:
-            cells = [f"diverges at t = {row['final_time']:.3f} s"] + [""] * 4
+            cells = [f"diverges at t = {row['diverged_at']:.3f} s"] + [""] * 4
         else:
             cells = [_fmt(row[k]) for k in (
                 "payload_rms_error_after_4s", "ee_max_error_after_4s", "base_max_error_after_4s",

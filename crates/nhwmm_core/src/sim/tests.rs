@@ -234,7 +234,7 @@ fn case_summary(s: &Scenario) -> (f64, f64, f64, f64, f64, f64, Outcome) {
             int_err = int_err.max((fi.data[k * m + j] - fd[k * m + j]).abs());
         }
     }
-    assert!(closure < 1e-9, "closure residual {closure:e}");
+    assert!(closure < 1e-12, "closure residual {closure:e}"); // measured: <= 1.8e-13
     eprintln!(
         "{}: initial {e0:e}, at 2 s {e2:e}; after 4 s: payload {payload:e}, ee {ee:e}, \
          base {base:e}, internal force {int_err:e}; closure {closure:e}",
