@@ -330,6 +330,7 @@ fn paper_null_space_forms_leave_a_base_error_carrying_the_payload() {
 #[test]
 fn decentralized_shares_equal_the_central_computation() {
     let mut sim = Simulation::new(Scenario::formation(5).unwrap().build().unwrap()).unwrap();
+    let mut worst = (0.0f64, 0.0f64);
     for k in 0..1500 {
         sim.step().unwrap();
         if k % 100 != 0 {
@@ -346,19 +347,25 @@ fn decentralized_shares_equal_the_central_computation() {
             let (p_est, tw_est) = agent.estimate_payload(&s);
             let mut d = p_est - pose;
             d.z = crate::model::wrap_angle(d.z);
+            worst.0 = worst.0.max(d.norm()).max((tw_est - twist).norm());
             assert!(
-                d.norm() < 1e-9 && (tw_est - twist).norm() < 1e-9,
+                d.norm() < 3e-11 && (tw_est - twist).norm() < 3e-11, // measured: 2.5e-12
                 "agent {i} estimate off by {d}"
             );
             let (cmd, _) = agent.command(&sim.setup.plan.reference.at(t), &p_est, &tw_est, t);
+            worst.1 = worst.1.max((cmd.ee_force - central[i]).norm());
             assert!(
-                (cmd.ee_force - central[i]).norm() < 1e-9,
+                (cmd.ee_force - central[i]).norm() < 3e-10, // measured: 2.2e-11
                 "agent {i}: {} vs {}",
                 cmd.ee_force,
                 central[i]
             );
         }
     }
+    eprintln!(
+        "estimate vs truth {:e}, share vs central {:e}",
+        worst.0, worst.1
+    );
 }
 
 #[test]
