@@ -341,6 +341,7 @@ mod tests {
         let p = WmmParams::default();
         let mut rng = Rng::new(41);
         let mut compared = 0;
+        let mut worst: f64 = 0.0;
         for _ in 0..300 {
             let (q, nu) = (rng.q(), rng.nu());
             let t = reduced_terms(&p, &q, &nu);
@@ -352,13 +353,14 @@ mod tests {
                 continue; // damped region: both forms damp the same compliance, compared elsewhere
             }
             let slow = textbook(&chol, &t, &u, &ua, &fd, &fm);
+            worst = worst.max((fast - slow).norm() / (1.0 + slow.norm()));
             assert!(
-                (fast - slow).norm() < 1e-9 * (1.0 + slow.norm()),
+                (fast - slow).norm() < 1e-12 * (1.0 + slow.norm()), // measured: 5.0e-14
                 "{fast} vs {slow}"
             );
             compared += 1;
         }
-        eprintln!("{compared} of 300 states compared");
+        eprintln!("{compared} of 300 states compared, worst relative difference {worst:e}");
         assert!(compared >= 280, "only {compared} of 300 states compared");
     }
 
@@ -414,6 +416,7 @@ mod tests {
         let p = WmmParams::default();
         let mut rng = Rng::new(42);
         let mut checked = 0;
+        let mut worst = (0.0f64, 0.0f64);
         for _ in 0..100 {
             let (q, nu) = (rng.q(), rng.nu());
             let fd = Vec2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0));
@@ -446,13 +449,17 @@ mod tests {
                         fe
                     };
                     let expected = u + lambda_inv * (ff_force - fe);
+                    worst.0 = worst.0.max((xdd - expected).norm() / (1.0 + xdd.norm()));
+                    if mode == NullSpaceMode::Prioritized {
+                        worst.1 = worst.1.max((xdd_a - ua).norm() / (1.0 + ua.norm()));
+                    }
                     assert!(
-                        (xdd - expected).norm() < 1e-8 * (1.0 + xdd.norm()),
+                        (xdd - expected).norm() < 5e-13 * (1.0 + xdd.norm()), // measured: 2.7e-14
                         "{ff:?} {mode:?}: ee {xdd} vs {expected}"
                     );
                     if mode == NullSpaceMode::Prioritized {
                         assert!(
-                            (xdd_a - ua).norm() < 1e-8 * (1.0 + ua.norm()),
+                            (xdd_a - ua).norm() < 1e-11 * (1.0 + ua.norm()), // measured: 6.5e-13
                             "{ff:?}: base {xdd_a} vs {ua}"
                         );
                     }
@@ -460,7 +467,7 @@ mod tests {
                 }
             }
         }
-        eprintln!("{checked} of 600 cases checked");
+        eprintln!("{checked} of 600 cases checked, worst relative errors {worst:?}");
         assert!(checked >= 570, "only {checked} of 600 cases checked");
     }
 
