@@ -55,8 +55,13 @@ pub struct Scenario {
     pub reference: PayloadReference,
     pub payload_gains: PayloadGains,
     pub agent_gains: AgentGains,
-    /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes.
+    /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes. Used when
+    /// `squeeze` is `None`.
     pub internal_force: Vec<f64>,
+    /// `control.squeeze`: the force each agent presses toward the grasp centroid, N (positive
+    /// inward), converted to member tensions by [`VirtualLinkage::squeeze_tensions`]. When set,
+    /// `internal_force` is not used. Default: `None` for the paper's cases, 5 for formations.
+    pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
     /// A state entry above this magnitude counts as diverged. Default 1e6.
@@ -104,6 +109,7 @@ impl Scenario {
             payload_gains: PayloadGains::default(),
             agent_gains: AgentGains::default(),
             internal_force: vec![-5.0],
+            squeeze: None,
             baumgarte: Baumgarte::default(),
             agents: vec![agent(1.0), agent(-1.0)],
             divergence_limit: 1e6,
@@ -153,7 +159,8 @@ impl Scenario {
             name: format!("formation{n}"),
             payload,
             payload_estimate: payload,
-            internal_force: vec![-5.0; 2 * n - 3],
+            internal_force: Vec::new(),
+            squeeze: Some(5.0),
             agents,
             ..Scenario::paper_case1()
         })
@@ -220,14 +227,18 @@ impl Scenario {
         )?;
         crate::error::check_finite("payload.initial_offset", self.initial_payload_offset.iter())?;
         let m = 2 * self.agents.len() - 3;
-        if self.internal_force.len() != m {
+        if let Some(sq) = self.squeeze {
+            crate::error::check_finite("control.squeeze", [sq].iter())?;
+        } else if self.internal_force.len() != m {
             return Err(Error::SizeMismatch {
                 quantity: "control.internal_force".into(),
                 expected: format!("{m} values (2N - 3) or one"),
                 got: format!("{}", self.internal_force.len()),
             });
         }
-        crate::error::check_finite("control.internal_force", self.internal_force.iter())?;
+        if self.squeeze.is_none() {
+            crate::error::check_finite("control.internal_force", self.internal_force.iter())?;
+        }
         for (i, a) in self.agents.iter().enumerate() {
             a.params
                 .validate()
@@ -266,11 +277,14 @@ impl Scenario {
         };
         collective.validate()?;
         let plan = Arc::new(SharedPlan {
-            linkage,
             payload_model: self.payload_estimate,
             gains: self.payload_gains,
             reference: self.reference,
-            internal_desired: self.internal_force.clone(),
+            internal_desired: match self.squeeze {
+                Some(sq) => linkage.squeeze_tensions(sq).0,
+                None => self.internal_force.clone(),
+            },
+            linkage,
         });
         // initial state: payload offset from its reference, bases offset from their paths, arms by IK
         let n = self.agents.len();
@@ -508,12 +522,22 @@ impl Scenario {
             t.finish()?;
         }
         let mut internal: Option<Vec<f64>> = None;
+        let mut squeeze: Option<f64> = None;
         if let Some(mut t) = r.table("control")? {
             let g = &mut s.payload_gains;
             g.kp = Vec3::from(t.array_or("payload_kp", arr3(&g.kp), true)?);
             g.kv = Vec3::from(t.array_or("payload_kv", arr3(&g.kv), true)?);
             s.agent_gains = read_agent_gains(&mut t, s.agent_gains)?;
             internal = t.numbers("internal_force")?;
+            squeeze = t.opt_f64("squeeze")?;
+            if internal.is_some() && squeeze.is_some() {
+                return Err(Error::Config {
+                    key: t.path("squeeze"),
+                    message: "give either `squeeze` (N per agent, toward the grasp centroid) or \
+                              `internal_force` (N per virtual member), not both"
+                        .into(),
+                });
+            }
             t.finish()?;
         }
         if let Some(mut t) = r.table("closure")? {
@@ -567,7 +591,14 @@ impl Scenario {
             s.agents = agents;
         }
         let m = (2 * s.agents.len()).saturating_sub(3);
+        if squeeze.is_some() {
+            s.squeeze = squeeze;
+            s.internal_force = Vec::new();
+        } else if internal.is_some() {
+            s.squeeze = None;
+        }
         s.internal_force = match internal {
+            _ if s.squeeze.is_some() => s.internal_force,
             Some(v) if v.len() == 1 => vec![v[0]; m],
             Some(v) => v,
             None if s.internal_force.len() == m => s.internal_force,
@@ -601,6 +632,10 @@ impl Scenario {
             .collect();
         let p = &self.reference.position;
         let g = &self.agent_gains;
+        let set_point: (&str, Value) = match self.squeeze {
+            Some(sq) => ("squeeze", sq.into()),
+            None => ("internal_force", self.internal_force.clone().into()),
+        };
         Value::table()
             .with("name", self.name.as_str())
             .with("dt", self.dt)
@@ -640,7 +675,7 @@ impl Scenario {
                     .with("null_space", mode_name(g.null_space))
                     .with("force_filter_time", g.force_filter_time)
                     .with("singularity_threshold", g.singularity_threshold)
-                    .with("internal_force", self.internal_force.clone()),
+                    .with(set_point.0, set_point.1),
             )
             .with(
                 "closure",

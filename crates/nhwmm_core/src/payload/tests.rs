@@ -137,3 +137,249 @@ fn degenerate_grasps_are_rejected_with_agents_named() {
     .unwrap_err();
     assert!(e.to_string().contains("collinear"), "{e}");
 }
+
+/// Grasp points of `Scenario::formation(n)`.
+fn formation_grasps(n: usize) -> Vec<Vec2> {
+    crate::scenario::Scenario::formation(n)
+        .unwrap()
+        .agents
+        .iter()
+        .map(|a| a.grasp)
+        .collect()
+}
+
+/// A random permutation of 0..n (Fisher-Yates).
+fn permutation(rng: &mut Rng, n: usize) -> Vec<usize> {
+    let mut p: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        p.swap(i, j);
+    }
+    p
+}
+
+/// cond(E) by a dense SVD.
+fn dense_condition(vl: &VirtualLinkage) -> f64 {
+    let s = vl.internal_force_basis(0.3).singular_values();
+    s.max() / s.min()
+}
+
+#[test]
+fn member_set_does_not_depend_on_the_numbering() {
+    let mut rng = Rng::new(21);
+    let mut layouts: Vec<Vec<Vec2>> = [3, 4, 8, 9, 32, 33]
+        .iter()
+        .map(|&n| formation_grasps(n))
+        .collect();
+    for n in [5, 12, 40] {
+        layouts.push(
+            (0..n)
+                .map(|_| Vec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-0.5, 0.5)))
+                .collect(),
+        );
+    }
+    for pts in &layouts {
+        let n = pts.len();
+        let pairs = |vl: &VirtualLinkage, label: &[usize]| {
+            let mut s: Vec<(usize, usize)> = vl
+                .members()
+                .iter()
+                .map(|m| (label[m.a].min(label[m.b]), label[m.a].max(label[m.b])))
+                .collect();
+            s.sort();
+            s
+        };
+        let reference = pairs(
+            &VirtualLinkage::new(pts).unwrap(),
+            &(0..n).collect::<Vec<_>>(),
+        );
+        assert_eq!(reference.len(), 2 * n - 3);
+        for _ in 0..5 {
+            // agent j of the permuted layout holds grasp point perm[j]
+            let perm = permutation(&mut rng, n);
+            let permuted: Vec<Vec2> = perm.iter().map(|&k| pts[k]).collect();
+            let vl = VirtualLinkage::new(&permuted).unwrap();
+            assert_eq!(pairs(&vl, &perm), reference, "N = {n}");
+            assert_eq!(vl.centroid(), VirtualLinkage::new(pts).unwrap().centroid());
+        }
+    }
+}
+
+#[test]
+fn truss_is_statically_determinate_with_bounded_degree() {
+    for n in [2, 3, 8, 33, 256] {
+        let vl = VirtualLinkage::new(&formation_grasps(n)).unwrap();
+        assert_eq!(vl.n_internal(), 2 * n - 3);
+        let mut degree = vec![0; n];
+        for m in vl.members() {
+            assert!(m.a < m.b);
+            degree[m.a] += 1;
+            degree[m.b] += 1;
+        }
+        let max = *degree.iter().max().unwrap();
+        assert!(
+            max <= if n % 2 == 0 { 4 } else { 5 },
+            "N = {n}: degree {max}"
+        );
+        if n > 2 {
+            // full column rank: G G^-1 = I
+            let g = vl.grasp_description_matrix(0.0).unwrap();
+            let gi = vl.grasp_description_inverse(0.0).unwrap();
+            let err = (&g * &gi - DMatrix::identity(2 * n, 2 * n)).abs().max();
+            assert!(err < 1e-9, "N = {n}: |G G^-1 - I| = {err}");
+        }
+    }
+}
+
+#[test]
+fn condition_number_equals_dense_svd() {
+    let mut rng = Rng::new(22);
+    let mut layouts: Vec<Vec<Vec2>> = [2, 3, 4, 8, 15, 32, 64]
+        .iter()
+        .map(|&n| formation_grasps(n))
+        .collect();
+    for n in [3, 6, 11, 20] {
+        layouts.push(
+            (0..n)
+                .map(|_| Vec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)))
+                .collect(),
+        );
+    }
+    for pts in &layouts {
+        let vl = VirtualLinkage::new(pts).unwrap();
+        let (fast, dense) = (vl.condition_number(), dense_condition(&vl));
+        let rel = (fast - dense).abs() / dense;
+        println!(
+            "N = {:4}: cond(E) {fast:.6} (dense {dense:.6}, rel {rel:.1e})",
+            pts.len()
+        );
+        assert!(rel < 1e-9, "N = {}: {fast} vs {dense}", pts.len());
+    }
+}
+
+#[test]
+fn formation_truss_stays_well_conditioned() {
+    // cond(E) on formation(n): grows about linearly (0.58 N); the chain (1,2), (k-2,k), (k-1,k)
+    // it replaced reached 3.3e3 at N = 32 and 1.1e8 at N = 1024
+    for n in [3, 8, 32, 128, 1024] {
+        let c = VirtualLinkage::new(&formation_grasps(n))
+            .unwrap()
+            .condition_number();
+        println!("formation({n}): cond(E) = {c:.3}");
+        assert!(c < 2.0 + 0.7 * n as f64, "N = {n}: cond(E) = {c}");
+    }
+}
+
+#[test]
+fn even_squeeze_of_a_symmetric_layout_is_exact() {
+    for n in [2, 3, 8, 9, 64] {
+        let vl = VirtualLinkage::new(&formation_grasps(n)).unwrap();
+        let (t, dropped) = vl.squeeze_tensions(5.0);
+        assert!(dropped < 1e-12, "N = {n}: dropped {dropped}");
+        let c = vl.centroid();
+        for (i, g) in vl.grasps().iter().enumerate() {
+            let f = vl.agent_share(i, 0.0, &Vec3::zeros(), &t);
+            let want = -(g - c).normalize() * 5.0;
+            assert!(
+                (f - want).norm() < 1e-11,
+                "N = {n} agent {i}: {f} vs {want}"
+            );
+        }
+    }
+    // two agents: squeeze s is tension -s
+    let vl = VirtualLinkage::new(&[Vec2::new(0.0, 0.2), Vec2::new(0.0, -0.2)]).unwrap();
+    assert_eq!(vl.squeeze_tensions(5.0).0, vec![-5.0]);
+}
+
+#[test]
+fn uneven_squeeze_drops_only_its_resultant() {
+    // an asymmetric layout: the tensions are the least-squares fit, E t = P f
+    let mut rng = Rng::new(23);
+    let pts: Vec<Vec2> = (0..7)
+        .map(|_| Vec2::new(rng.uniform(-1.0, 1.0), rng.uniform(-0.6, 0.6)))
+        .collect();
+    let vl = VirtualLinkage::new(&pts).unwrap();
+    let (t, dropped) = vl.squeeze_tensions(4.0);
+    let c = vl.centroid();
+    let f = DVector::from_iterator(
+        14,
+        pts.iter().flat_map(|g| {
+            let u = -(g - c).normalize() * 4.0;
+            [u.x, u.y]
+        }),
+    );
+    let w = vl.grasp_matrix(0.0);
+    let p = DMatrix::identity(14, 14)
+        - w.transpose() * (&w * w.transpose()).try_inverse().unwrap() * &w;
+    let e = vl.internal_force_basis(0.0);
+    let err = (&e * DVector::from_column_slice(&t) - &p * &f).abs().max();
+    assert!(err < 1e-11, "|E t - P f| = {err}");
+    let want = (&f - &p * &f).norm() / f.norm();
+    assert!(
+        dropped > 1e-3 && (dropped - want).abs() < 1e-12,
+        "{dropped} vs {want}"
+    );
+}
+
+#[test]
+fn agent_shares_equal_dense_inverse_for_any_numbering() {
+    let mut rng = Rng::new(24);
+    for n in [3, 8, 9, 33] {
+        let pts = formation_grasps(n);
+        let perm = permutation(&mut rng, n);
+        let permuted: Vec<Vec2> = perm.iter().map(|&k| pts[k]).collect();
+        let vl = VirtualLinkage::new(&permuted).unwrap();
+        let psi = rng.uniform(-3.0, 3.0);
+        let wrench = Vec3::new(
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-3.0, 3.0),
+            rng.uniform(-1.0, 1.0),
+        );
+        let int: Vec<f64> = (0..vl.n_internal())
+            .map(|_| rng.uniform(-5.0, 5.0))
+            .collect();
+        let gi = vl.grasp_description_inverse(psi).unwrap();
+        let rhs = DVector::from_iterator(2 * n, wrench.iter().copied().chain(int.iter().copied()));
+        let dense = gi * rhs;
+        for i in 0..n {
+            let s = vl.agent_share(i, psi, &wrench, &int);
+            let err = (s - Vec2::new(dense[2 * i], dense[2 * i + 1])).norm();
+            assert!(err < 1e-11, "N = {n} agent {i}: {err}");
+        }
+        // and the O(N) read-out is the dense G's internal rows
+        let forces: Vec<Vec2> = (0..n)
+            .map(|_| Vec2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)))
+            .collect();
+        let mut t = vec![0.0; vl.n_internal()];
+        vl.internal_forces(psi, &forces, &mut t);
+        let g = vl.grasp_description_matrix(psi).unwrap();
+        let fv = DVector::from_iterator(2 * n, forces.iter().flat_map(|f| [f.x, f.y]));
+        let d = (&g * fv).rows(3, 2 * n - 3).into_owned();
+        let err = (DVector::from_column_slice(&t) - d).abs().max();
+        assert!(err < 1e-10, "N = {n}: read-out vs dense {err}");
+    }
+}
+
+#[test]
+fn nearly_collinear_grasps_are_refused_with_their_angle() {
+    // four grasps on a line bent by 1e-8 rad: refused, the message gives the angle
+    let pts: Vec<Vec2> = (0..4)
+        .map(|i| Vec2::new(0.2 * i as f64, 1e-9 * (i * i) as f64))
+        .collect();
+    let e = VirtualLinkage::new(&pts).unwrap_err();
+    assert!(
+        matches!(e, crate::Error::DegenerateGrasp { .. })
+            && e.to_string().contains("rad from parallel"),
+        "{e}"
+    );
+    // bent by 0.1: accepted, the bracing sine reports how close it is
+    let pts: Vec<Vec2> = (0..4)
+        .map(|i| Vec2::new(0.2 * i as f64, 0.05 * (i * i) as f64))
+        .collect();
+    let vl = VirtualLinkage::new(&pts).unwrap();
+    assert!(
+        vl.min_bracing_sine() > 1e-3 && vl.min_bracing_sine() < 0.5,
+        "{}",
+        vl.min_bracing_sine()
+    );
+}
