@@ -86,8 +86,10 @@ def simulate(config: dict[str, Any]) -> _RunOutput:
     elbow, base, base_desired, grasp_force, grasp_force_desired, wrist_force (T, N, 2);
     internal_force, internal_force_desired (T, M); closure_residual, ee_condition,
     base_condition (T, N); kinetic_energy (T,).
-    ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), dt, steps,
-    record_every, scenario (the resolved dict), agent_params (N dicts of WmmParams fields).
+    ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), linkage_condition
+    (cond(E) of the virtual truss), linkage_min_bracing_sine (least |sin| between the two members
+    bracing a node), dt, steps, record_every, scenario (the resolved dict), agent_params (N dicts
+    of WmmParams fields).
 
     Raises DivergenceError(message, time, step, quantity, agent, result) with ``result`` the same
     dict holding everything recorded before the divergence."""

@@ -71,10 +71,19 @@ fn collective_result<'py>(
     meta.set_item("name", &s.name)?;
     meta.set_item("n_agents", n)?;
     let grasps: Vec<_> = s.agents.iter().map(|a| a.grasp).collect();
-    let members: Vec<(usize, usize)> = match VirtualLinkage::new(&grasps) {
-        Ok(l) => l.members().iter().map(|m| (m.a, m.b)).collect(),
-        Err(_) => Vec::new(),
+    let linkage = VirtualLinkage::new(&grasps).ok();
+    let members: Vec<(usize, usize)> = match &linkage {
+        Some(l) => l.members().iter().map(|m| (m.a, m.b)).collect(),
+        None => Vec::new(),
     };
+    meta.set_item(
+        "linkage_condition",
+        linkage.as_ref().map(|l| l.condition_number()),
+    )?;
+    meta.set_item(
+        "linkage_min_bracing_sine",
+        linkage.as_ref().map(|l| l.min_bracing_sine()),
+    )?;
     meta.set_item("n_internal", members.len())?;
     let m = Array2::from_shape_fn((members.len(), 2), |(r, c)| {
         if c == 0 {
