@@ -51,15 +51,9 @@ def test_formation_defaults_to_an_even_squeeze() -> None:
     assert "squeeze" not in control and control["internal_force"] == [-2.0] * 9
 
 
-# Measured peak read-out / largest grasp force: 0.56 (N = 8), 1.87 (32), 7.2 (128), 57 (1024).
-# The peak is the start-up transient (first samples): its internal grasp forces vary slowly
-# around the payload, which the ladder truss carries as bending, with tensions growing about
-# linearly in N like cond(E) (5.5, 18.9, 74.8, 598). The bound is not met for N >= 128.
-@pytest.mark.parametrize(
-    "n",
-    [8, 32] + [pytest.param(n, marks=pytest.mark.xfail(
-        strict=True, reason="measured ratio 7.2 (N = 128) and 57 (N = 1024)")) for n in (128, 1024)],
-)
+# Measured peak read-out / largest grasp force: 0.61 (N = 8), 1.17 (32), 0.68 (128), 3.19 (1024);
+# the peak is the start-up transient (first samples).
+@pytest.mark.parametrize("n", [8, 32, 128, 1024])
 def test_internal_force_readout_stays_below_five_grasp_forces(n: int) -> None:
     r = nhwmm.simulate(nhwmm.formation(n).replace(**RUN))
     grasp = np.linalg.norm(r.grasp_force, axis=-1).max()
@@ -103,5 +97,6 @@ def test_even_squeeze_is_even_under_any_numbering(seed: int) -> None:
 
 def test_conditioning_is_in_the_metadata() -> None:
     r = nhwmm.simulate(nhwmm.formation(8).replace(duration=0.01))
-    assert r.meta["linkage_condition"] == pytest.approx(5.454, rel=1e-3)
-    assert 0.0 < r.meta["linkage_min_bracing_sine"] <= 1.0
+    e = nhwmm.grasp_description(np.asarray(r.meta["grasps"]))["E"]
+    assert r.meta["linkage_condition"] == pytest.approx(np.linalg.cond(e), rel=1e-9)
+    assert 0.5 < r.meta["linkage_min_bracing_sine"] <= 1.0

@@ -12,8 +12,8 @@
 //! G = [W; (E^T E)^-1 E^T],   G^-1 = [W^T (W W^T)^-1, E],   W E = 0
 //! ```
 //! Everything is computed in the payload frame once (the truss turns with the payload), so an
-//! agent's share of a wrench, and the internal forces of measured grasp forces, cost O(1) per
-//! agent.
+//! agent's share of a wrench costs O(its number of members), and the internal forces of measured
+//! grasp forces O(N) in all.
 
 use super::linkage::{select_members, Topology};
 use crate::error::{Error, Result};
@@ -132,7 +132,7 @@ impl VirtualLinkage {
 
     /// Agent `i`'s rows of eq. (6): `F_i = Gbar_res,i F_o + Gbar_int,i F_int`, world frame, for a
     /// payload at heading `psi`, a world-frame wrench `F_o` and member tensions `internal` (N).
-    /// Costs O(1): only the members incident to agent i are read.
+    /// Costs O(deg i): only the members incident to agent i are read (at most about 2 log2 N).
     pub fn agent_share(&self, i: usize, psi: f64, wrench: &Vec3, internal: &[f64]) -> Vec2 {
         self.agent_share_rotated(i, &Rot2::new(psi), wrench, internal)
     }

@@ -1,29 +1,34 @@
 //! Which grasp points the virtual truss joins: the member selection of the virtual linkage
 //! (eqs. 4-7), chosen from the geometry alone.
 //!
-//! The grasp points are ordered by their angle around the grasp centroid and split into two
-//! rails, the first half `p_0 .. p_{h-1}` and the second half `p_h .. p_{2h-1}` of that order
-//! (`h = floor(N/2)`), so that `p_k` and `p_{k+h}` lie roughly opposite each other. The truss is a
-//! braced ladder between the rails, built by Henneberg steps (every new node joined to two placed
-//! ones, which keeps it statically determinate: `2N - 3` members):
+//! The grasp points are ordered by their angle around the grasp centroid (positions
+//! `0 .. N-1`) and placed in bisection order of those positions (0, N/2, N/4, 3N/4, N/8 ...:
+//! [`bisection_order`]), so that every stage of the build spreads evenly around the payload. The
+//! first two are joined by member 0; every later node is joined to two placed nodes (a Henneberg
+//! step, which keeps the truss statically determinate: `2N - 3` members, rigid while the two
+//! members are not parallel):
 //!
-//! ```text
-//! rung (p_0, p_h)
-//! k = 1 .. h-1:  p_k     joined to p_{k-1} (rail) and p_{k-1+h} (diagonal)
-//!                p_{k+h} joined to p_{k+h-1} (rail) and p_k (rung)
-//! N odd:         p_{2h}  joined to p_{2h-1} (rail) and p_{h-1} (diagonal)
-//! ```
-//! Each new node's two members run one along its rail and one across the payload, near a right
-//! angle for grasps around the payload, and no node has more than five members (four for even N), whatever N.
-//! An even squeeze of a centrally symmetric layout is carried by the rungs alone.
+//! - the placed node nearest in angle to `theta + 5 pi / 6` ([`FAR_TURN`]), and
+//! - the placed node nearest in angle to `theta - pi / 2` ([`BACK_TURN`]), another one if that is
+//!   the first.
 //!
-//! The order depends on the geometry only: the centroid is summed in lexicographic order of the
-//! points, and angle ties are broken by the distance from the centroid, then by x, then by y
-//! (coincident points are refused), so the member set, as pairs of grasp points, does not depend
-//! on how the agents are numbered. Cost: one sort, O(N log N).
+//! For grasps on a circle the two members meet at 60 degrees (half the 120 degree arc between
+//! the targets), and they reach across the payload, so a load anywhere is carried by members of
+//! every direction without long chains of short members. If the two members of this default
+//! pair are less than [`FALLBACK_SINE`] from parallel (irregular layouts), the best-braced pair
+//! among five candidates (the two above, the placed node nearest to `theta + pi / 2`, and the
+//! placed angular neighbours before and after) is used; below [`MIN_BRACING_SINE`] the layout
+//! is refused, naming the agents and the angle.
+//!
+//! The result depends on the geometry only: the centroid is summed in lexicographic order of the
+//! points; angle ties are broken by the distance from the centroid, then by x, then by y
+//! (coincident points are refused); equally near candidates go to the lower angular position.
+//! So the member set, as pairs of grasp points, does not depend on how the agents are numbered.
+//! Cost: two sorts and one ordered-set query per target, O(N log N).
 
 use crate::error::{Error, Result};
 use crate::math::{cross2, Vec2};
+use std::collections::BTreeSet;
 
 /// The minimum distance between grasp points, m.
 pub const MIN_GRASP_SEPARATION: f64 = 1e-6;
@@ -31,6 +36,17 @@ pub const MIN_GRASP_SEPARATION: f64 = 1e-6;
 /// The least `|sin|` of the angle between a node's two new members: below it the layout is
 /// refused (the truss would be a mechanism at that node).
 pub const MIN_BRACING_SINE: f64 = 1e-6;
+
+/// The turn around the centroid, from a new node, of the placed node its first member goes to:
+/// 5 pi / 6 (150 degrees).
+pub const FAR_TURN: f64 = 5.0 * std::f64::consts::FRAC_PI_6;
+
+/// The turn of its second member's node: -pi / 2 (a quarter turn back).
+pub const BACK_TURN: f64 = -std::f64::consts::FRAC_PI_2;
+
+/// Below this `|sin|` between the default pair of members (0.87 for grasps on a circle: the two members meet at 60 degrees),
+/// the best-braced pair among five candidates is taken instead.
+pub const FALLBACK_SINE: f64 = 0.3;
 
 /// One Henneberg step: `node` joined to two placed nodes by members `members` (indices into the
 /// member list).
@@ -122,56 +138,162 @@ pub fn select_members(grasps: &[Vec2]) -> Result<Topology> {
             .then(a.2.total_cmp(&b.2))
             .then(a.3.total_cmp(&b.3))
     });
-    let p = |k: usize| order[k];
-    let h = n / 2;
+    let angles: Vec<f64> = order.iter().map(|&i| key(i).0).collect();
+    let mut placed = BTreeSet::new();
     let mut pairs = Vec::with_capacity(2 * n - 3);
     let mut steps = Vec::with_capacity(n - 2);
     let mut min_sine: f64 = 1.0;
-    let mut join = |node: usize,
-                    x: usize,
-                    y: usize,
-                    pairs: &mut Vec<(usize, usize)>|
-     -> Result<()> {
-        let (u, v) = (
-            (grasps[x] - grasps[node]).normalize(),
-            (grasps[y] - grasps[node]).normalize(),
+    let sequence = bisection_order(n);
+    let (b0, b1) = (order[sequence[0]], order[sequence[1]]);
+    pairs.push((b0.min(b1), b0.max(b1)));
+    placed.insert(sequence[0]);
+    placed.insert(sequence[1]);
+    for &j in &sequence[2..] {
+        let node = order[j];
+        // candidates (angular positions), the default pair first
+        let near = |target: f64, exclude: Option<usize>| {
+            nearest_placed(&angles, &placed, wrap(angles[j] + target), exclude)
+        };
+        let far = near(FAR_TURN, None);
+        let back = near(BACK_TURN, Some(far));
+        let mut best = (
+            far,
+            back,
+            bracing_sine(grasps, node, order[far], order[back]),
         );
-        let s = cross2(u, v).abs();
-        if s < MIN_BRACING_SINE {
+        if best.2 < FALLBACK_SINE {
+            let ahead = near(-BACK_TURN, Some(far));
+            let (pred, succ) = placed_neighbours(&placed, j, n);
+            let cands = [far, back, ahead, pred, succ];
+            for (x, &a) in cands.iter().enumerate() {
+                for &b in &cands[x + 1..] {
+                    let s = if a == b {
+                        0.0
+                    } else {
+                        bracing_sine(grasps, node, order[a], order[b])
+                    };
+                    if s > best.2 {
+                        best = (a, b, s);
+                    }
+                }
+            }
+        }
+        let (a, b, sine) = (order[best.0], order[best.1], best.2);
+        if sine < MIN_BRACING_SINE {
             return Err(Error::DegenerateGrasp {
-                agents: vec![x, y, node],
+                agents: vec![a, b, node],
                 reason: format!(
                     "the grasp points are nearly collinear: the virtual truss would brace agent \
                      {node} by two members {:.2e} rad from parallel (at least {MIN_BRACING_SINE:.0e} \
                      needed); spread the grasps",
-                    s.asin()
+                    sine.asin()
                 ),
             });
         }
-        min_sine = min_sine.min(s);
+        min_sine = min_sine.min(sine);
         let m = pairs.len();
-        pairs.push((node.min(x), node.max(x)));
-        pairs.push((node.min(y), node.max(y)));
+        pairs.push((node.min(a), node.max(a)));
+        pairs.push((node.min(b), node.max(b)));
         steps.push(Step {
             node,
             members: [m, m + 1],
         });
-        Ok(())
-    };
-    pairs.push((p(0).min(p(h)), p(0).max(p(h))));
-    for k in 1..h {
-        join(p(k), p(k - 1), p(k - 1 + h), &mut pairs)?;
-        join(p(k + h), p(k + h - 1), p(k), &mut pairs)?;
-    }
-    if n % 2 == 1 {
-        join(p(2 * h), p(2 * h - 1), p(h - 1), &mut pairs)?;
+        placed.insert(j);
     }
     debug_assert_eq!(pairs.len(), 2 * n - 3);
     Ok(Topology {
         centroid: c,
         pairs,
-        base: [p(0), p(h)],
+        base: [b0, b1],
         steps,
         min_bracing_sine: min_sine,
     })
+}
+
+/// Angle wrapped to (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    crate::model::wrap_angle(a)
+}
+
+/// `|sin|` of the angle at `node` between the members to `a` and to `b`.
+fn bracing_sine(grasps: &[Vec2], node: usize, a: usize, b: usize) -> f64 {
+    let u = (grasps[a] - grasps[node]).normalize();
+    let v = (grasps[b] - grasps[node]).normalize();
+    cross2(u, v).abs()
+}
+
+/// The placed position (index into the angular order) nearest in angle to `target`, other than
+/// `exclude`; ties go to the lower position. O(log N).
+fn nearest_placed(
+    angles: &[f64],
+    placed: &BTreeSet<usize>,
+    target: f64,
+    exclude: Option<usize>,
+) -> usize {
+    let at = angles.partition_point(|&a| a < target);
+    let dist = |k: usize| wrap(angles[k] - target).abs();
+    let mut best: Option<(f64, usize)> = None;
+    let mut consider = |k: usize| {
+        if Some(k) != exclude {
+            let d = dist(k);
+            if best.is_none_or(|(bd, bk)| d < bd || (d == bd && k < bk)) {
+                best = Some((d, k));
+            }
+        }
+    };
+    // two placed positions on either side (wrapping), enough with one excluded
+    for &k in placed
+        .range(at..)
+        .take(2)
+        .chain(placed.iter().take(2))
+        .take(2)
+    {
+        consider(k);
+    }
+    for &k in placed
+        .range(..at)
+        .rev()
+        .take(2)
+        .chain(placed.iter().rev().take(2))
+        .take(2)
+    {
+        consider(k);
+    }
+    best.map(|(_, k)| k).unwrap_or(0)
+}
+
+/// The placed positions before and after position `j` in the angular order (wrapping).
+fn placed_neighbours(placed: &BTreeSet<usize>, j: usize, n: usize) -> (usize, usize) {
+    let pred = placed
+        .range(..j)
+        .next_back()
+        .or_else(|| placed.iter().next_back())
+        .copied()
+        .unwrap_or(0);
+    let succ = placed
+        .range(j + 1..n)
+        .next()
+        .or_else(|| placed.iter().next())
+        .copied()
+        .unwrap_or(0);
+    (pred, succ)
+}
+
+/// The positions 0..n in bisection order: position `floor(v_k n)` for the base-2 radical
+/// inverses `v_k` of k = 0, 1, 2, ... (0, 1/2, 1/4, 3/4, 1/8 ...), repeats skipped. Exact in
+/// integers; every position appears once because the `2^L >= n` values `j / 2^L` are at most
+/// `1/n` apart. O(N).
+pub fn bisection_order(n: usize) -> Vec<usize> {
+    let bits = usize::BITS - (n.max(2) - 1).leading_zeros();
+    let mut seen = vec![false; n];
+    let mut out = Vec::with_capacity(n);
+    for k in 0..(1usize << bits) {
+        let v = k.reverse_bits() >> (usize::BITS - bits);
+        let j = ((v as u128 * n as u128) >> bits) as usize;
+        if !seen[j] {
+            seen[j] = true;
+            out.push(j);
+        }
+    }
+    out
 }

@@ -206,8 +206,8 @@ fn member_set_does_not_depend_on_the_numbering() {
 }
 
 #[test]
-fn truss_is_statically_determinate_with_bounded_degree() {
-    for n in [2, 3, 8, 33, 256] {
+fn truss_is_statically_determinate_with_logarithmic_degree() {
+    for n in [2, 3, 8, 33, 256, 1000, 1024, 4096] {
         let vl = VirtualLinkage::new(&formation_grasps(n)).unwrap();
         assert_eq!(vl.n_internal(), 2 * n - 3);
         let mut degree = vec![0; n];
@@ -217,11 +217,13 @@ fn truss_is_statically_determinate_with_bounded_degree() {
             degree[m.b] += 1;
         }
         let max = *degree.iter().max().unwrap();
+        println!("formation({n}): largest node degree {max}");
+        // measured: 5 (N = 8), 9 (33), 13 (256), 19 (1024), 21 (4096)
         assert!(
-            max <= if n % 2 == 0 { 4 } else { 5 },
+            max as f64 <= 2.0 * (n as f64).log2() + 2.0,
             "N = {n}: degree {max}"
         );
-        if n > 2 {
+        if n > 2 && n <= 256 {
             // full column rank: G G^-1 = I
             let g = vl.grasp_description_matrix(0.0).unwrap();
             let gi = vl.grasp_description_inverse(0.0).unwrap();
@@ -259,14 +261,14 @@ fn condition_number_equals_dense_svd() {
 
 #[test]
 fn formation_truss_stays_well_conditioned() {
-    // cond(E) on formation(n): grows about linearly (0.58 N); the chain (1,2), (k-2,k), (k-1,k)
-    // it replaced reached 3.3e3 at N = 32 and 1.1e8 at N = 1024
+    // cond(E) on formation(n): measured 1.41, 5.58, 22.2, 45.5, 146 (about 4.5 sqrt(N)); the
+    // chain (1,2), (k-2,k), (k-1,k) it replaced reached 3.3e3 at N = 32 and 1.1e8 at N = 1024
     for n in [3, 8, 32, 128, 1024] {
         let c = VirtualLinkage::new(&formation_grasps(n))
             .unwrap()
             .condition_number();
         println!("formation({n}): cond(E) = {c:.3}");
-        assert!(c < 2.0 + 0.7 * n as f64, "N = {n}: cond(E) = {c}");
+        assert!(c < 2.0 + 6.0 * (n as f64).sqrt(), "N = {n}: cond(E) = {c}");
     }
 }
 
