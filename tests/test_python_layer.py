@@ -317,7 +317,8 @@ def test_plots_into_given_axes(case1, single, tmp_path):
 def test_internal_force_legend_is_capped(formation4):
     fig, ax = plotting.plot_internal_force(formation4, legend_cap=2)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert labels == ["member 1-2", "set point", "member 1-3"]
+    (a0, b0), (a1, b1) = formation4.meta["members"][:2]
+    assert labels == [f"member {a0 + 1}-{b0 + 1}", "set point", f"member {a1 + 1}-{b1 + 1}"]
     assert len(ax.lines) == 2 * formation4.meta["n_internal"]
     plt.close(fig)
 

@@ -22,7 +22,7 @@ pub enum Error {
     },
     /// A collective needs at least two agents.
     TooFewAgents { got: usize },
-    /// Two grasp points coincide, or three consecutive ones are collinear (the virtual linkage degenerates).
+    /// Two grasp points coincide, or the grasps are so nearly collinear that the virtual truss cannot be braced.
     DegenerateGrasp { agents: Vec<usize>, reason: String },
     /// A grasp point cannot be reached by its agent's arm from the base start pose.
     Unreachable {
