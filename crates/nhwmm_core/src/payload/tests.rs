@@ -385,3 +385,42 @@ fn nearly_collinear_grasps_are_refused_with_their_angle() {
         vl.min_bracing_sine()
     );
 }
+
+#[test]
+fn thin_layouts_take_the_fallback_pair_and_stay_rigid() {
+    // grasps on an ellipse 20 times longer than wide: the default pair of some steps is nearly
+    // parallel, the fallback picks a better-braced one; the truss stays rigid
+    let mut rng = Rng::new(25);
+    for n in [6, 12, 40] {
+        let pts: Vec<Vec2> = (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64 + 0.1;
+                Vec2::new(a.cos(), 0.05 * a.sin())
+            })
+            .collect();
+        let vl = VirtualLinkage::new(&pts).unwrap();
+        let g = vl.grasp_description_matrix(0.4).unwrap();
+        let gi = vl.grasp_description_inverse(0.4).unwrap();
+        let err = (&g * &gi - DMatrix::identity(2 * n, 2 * n)).abs().max();
+        println!(
+            "ellipse N = {n}: least bracing sine {:.3}, cond(E) {:.1}",
+            vl.min_bracing_sine(),
+            vl.condition_number()
+        );
+        assert!(err < 1e-9, "N = {n}: |G G^-1 - I| = {err}");
+        assert!(vl.min_bracing_sine() > 0.01, "N = {n}");
+        // and it does not depend on the numbering
+        let perm = permutation(&mut rng, n);
+        let permuted: Vec<Vec2> = perm.iter().map(|&k| pts[k]).collect();
+        let mut a: Vec<(usize, usize)> = VirtualLinkage::new(&permuted)
+            .unwrap()
+            .members()
+            .iter()
+            .map(|m| (perm[m.a].min(perm[m.b]), perm[m.a].max(perm[m.b])))
+            .collect();
+        let mut b: Vec<(usize, usize)> = vl.members().iter().map(|m| (m.a, m.b)).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b, "N = {n}");
+    }
+}
