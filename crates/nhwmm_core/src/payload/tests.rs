@@ -94,23 +94,35 @@ fn agent_shares_equal_dense_inverse() {
     let mut rng = Rng::new(13);
     for n in 2..=8 {
         let vl = VirtualLinkage::new(&polygon(n, 0.7)).unwrap();
-        let psi = rng.uniform(-3.0, 3.0);
-        let wrench = Vec3::new(
-            rng.uniform(-3.0, 3.0),
-            rng.uniform(-3.0, 3.0),
-            rng.uniform(-1.0, 1.0),
-        );
-        let int: Vec<f64> = (0..vl.n_internal())
-            .map(|_| rng.uniform(-5.0, 5.0))
-            .collect();
-        let gi = vl.grasp_description_inverse(psi).unwrap();
-        let rhs = DVector::from_iterator(2 * n, wrench.iter().copied().chain(int.iter().copied()));
-        let dense = gi * rhs;
-        for i in 0..n {
-            let s = vl.agent_share(i, psi, &wrench, &int);
-            assert!((s.x - dense[2 * i]).abs() < 1e-12 && (s.y - dense[2 * i + 1]).abs() < 1e-12);
-        }
+        let (psi, err) = share_error(&vl, &mut rng);
+        assert!(err < 1e-12, "N = {n}: {err} (psi {psi})");
     }
+}
+
+/// The largest component difference between the agents' shares of eq. (6) and the dense
+/// `G^-1 [F_o; F_int]` for a random heading, wrench and tensions (returns the heading too).
+fn share_error(vl: &VirtualLinkage, rng: &mut Rng) -> (f64, f64) {
+    let n = vl.len();
+    let psi = rng.uniform(-3.0, 3.0);
+    let wrench = Vec3::new(
+        rng.uniform(-3.0, 3.0),
+        rng.uniform(-3.0, 3.0),
+        rng.uniform(-1.0, 1.0),
+    );
+    let int: Vec<f64> = (0..vl.n_internal())
+        .map(|_| rng.uniform(-5.0, 5.0))
+        .collect();
+    let gi = vl.grasp_description_inverse(psi).unwrap();
+    let rhs = DVector::from_iterator(2 * n, wrench.iter().copied().chain(int.iter().copied()));
+    let dense = gi * rhs;
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        let s = vl.agent_share(i, psi, &wrench, &int);
+        worst = worst
+            .max((s.x - dense[2 * i]).abs())
+            .max((s.y - dense[2 * i + 1]).abs());
+    }
+    (psi, worst)
 }
 
 #[test]
@@ -331,23 +343,8 @@ fn agent_shares_equal_dense_inverse_for_any_numbering() {
         let perm = permutation(&mut rng, n);
         let permuted: Vec<Vec2> = perm.iter().map(|&k| pts[k]).collect();
         let vl = VirtualLinkage::new(&permuted).unwrap();
-        let psi = rng.uniform(-3.0, 3.0);
-        let wrench = Vec3::new(
-            rng.uniform(-3.0, 3.0),
-            rng.uniform(-3.0, 3.0),
-            rng.uniform(-1.0, 1.0),
-        );
-        let int: Vec<f64> = (0..vl.n_internal())
-            .map(|_| rng.uniform(-5.0, 5.0))
-            .collect();
-        let gi = vl.grasp_description_inverse(psi).unwrap();
-        let rhs = DVector::from_iterator(2 * n, wrench.iter().copied().chain(int.iter().copied()));
-        let dense = gi * rhs;
-        for i in 0..n {
-            let s = vl.agent_share(i, psi, &wrench, &int);
-            let err = (s - Vec2::new(dense[2 * i], dense[2 * i + 1])).norm();
-            assert!(err < 1e-11, "N = {n} agent {i}: {err}");
-        }
+        let (psi, err) = share_error(&vl, &mut rng);
+        assert!(err < 1e-11, "N = {n}: shares vs dense G^-1 {err}");
         // and the O(N) read-out is the dense G's internal rows
         let forces: Vec<Vec2> = (0..n)
             .map(|_| Vec2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)))
