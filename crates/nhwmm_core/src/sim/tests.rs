@@ -265,7 +265,20 @@ fn formations_converge() {
 
 #[test]
 fn decentralized_shares_equal_the_central_computation() {
-    let mut sim = Simulation::new(Scenario::formation(5).unwrap().build().unwrap()).unwrap();
+    // formation(5), and formation(8) with its agents renumbered (its members then join other
+    // agent indices)
+    let mut shuffled = Scenario::formation(8).unwrap();
+    shuffled.agents = [5, 2, 7, 0, 3, 6, 1, 4]
+        .iter()
+        .map(|&k| shuffled.agents[k].clone())
+        .collect();
+    for scenario in [Scenario::formation(5).unwrap(), shuffled] {
+        check_shares_against_central(scenario);
+    }
+}
+
+fn check_shares_against_central(scenario: Scenario) {
+    let mut sim = Simulation::new(scenario.build().unwrap()).unwrap();
     for k in 0..1500 {
         sim.step().unwrap();
         if k % 100 != 0 {
