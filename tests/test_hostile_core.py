@@ -104,13 +104,25 @@ def test_grasp_description_refuses_large_n_naming_the_linear_form() -> None:
     g = 100.0 * np.stack([np.cos(a), np.sin(a)], axis=1)
     with pytest.raises(ShapeError, match=r"at most 1000 points.*internal_forces.*got 20000"):
         _core.grasp_description(g)
-    # the O(N) form takes them: equal and opposite forces along member (0, 1) load only it
-    f = np.zeros((20000, 2))
-    d = (g[1] - g[0]) / np.linalg.norm(g[1] - g[0])
-    f[0], f[1] = -d, d
-    out = _core.internal_forces(g, 0.0, f)
+    # the O(N) form takes them: a load that only translates the payload has no internal part,
+    # and the read-out is linear in the grasp forces
+    uniform = np.tile([1.0, -2.0], (20000, 1))
+    out = _core.internal_forces(g, 0.0, uniform)
     assert out.shape == (2 * 20000 - 3,)
-    assert abs(abs(out[0]) - 1.0) < 1e-9 and np.abs(out[1:]).max() < 1e-9
+    assert np.abs(out).max() < 3e-10  # measured: 2.9e-11 N
+    rng = np.random.default_rng(3)
+    f1, f2 = rng.normal(size=(20000, 2)), rng.normal(size=(20000, 2))
+    t12 = _core.internal_forces(g, 0.0, f1 + f2)
+    t1, t2 = _core.internal_forces(g, 0.0, f1), _core.internal_forces(g, 0.0, f2)
+    assert np.all(np.isfinite(t12))
+    assert np.abs(t12 - t1 - t2).max() < 1e-13 * np.abs(t12).max()  # measured: 8e-15
+    # at the dense helper's limit both forms agree: E t reproduces the internal grasp forces
+    n = 1000
+    gd = _core.grasp_description(g[:: 20000 // n][:n])
+    fd = rng.normal(size=(n, 2))
+    t = _core.internal_forces(g[:: 20000 // n][:n], 0.0, fd)
+    dense = gd["G"] @ fd.reshape(-1)
+    assert np.abs(t - dense[3:]).max() < 1e-12 * np.abs(dense[3:]).max()  # measured: 5e-14
 
 
 def test_a_one_by_two_grasp_array_is_refused_not_flattened() -> None:

@@ -74,14 +74,19 @@ fn case1_case2_and_single_agent_runs_match_their_golden_hashes() {
     let stored: BTreeMap<String, String> = text.lines().map(key).collect();
     let fresh: BTreeMap<String, String> = now.iter().map(|l| key(l)).collect();
     let missing: Vec<_> = stored.keys().filter(|k| !fresh.contains_key(*k)).collect();
-    assert!(missing.is_empty(), "signals no longer recorded: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "signals no longer recorded: {missing:?}"
+    );
     // every stored signal must be bitwise identical; new signals are allowed only with a bless
     let mut differ = Vec::new();
     for (k, line) in &fresh {
         match stored.get(k) {
             Some(s) if s == line => {}
             Some(s) => differ.push(format!("{k}: stored `{s}`, now `{line}`")),
-            None => differ.push(format!("{k}: not in the golden file (new signal: bless it)")),
+            None => differ.push(format!(
+                "{k}: not in the golden file (new signal: bless it)"
+            )),
         }
     }
     assert!(
@@ -90,5 +95,9 @@ fn case1_case2_and_single_agent_runs_match_their_golden_hashes() {
         differ.len(),
         differ.join("\n")
     );
-    assert!(stored.len() >= 30, "golden file too small: {} lines", stored.len());
+    assert!(
+        stored.len() >= 30,
+        "golden file too small: {} lines",
+        stored.len()
+    );
 }

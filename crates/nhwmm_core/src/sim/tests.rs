@@ -329,7 +329,20 @@ fn paper_null_space_forms_leave_a_base_error_carrying_the_payload() {
 /// `torques_are_recomputed_from_the_agents_own_recorded_signals`).
 #[test]
 fn decentralized_shares_equal_the_central_computation() {
-    let mut sim = Simulation::new(Scenario::formation(5).unwrap().build().unwrap()).unwrap();
+    // formation(5), and formation(8) with its agents renumbered (its members then join other
+    // agent indices)
+    let mut shuffled = Scenario::formation(8).unwrap();
+    shuffled.agents = [5, 2, 7, 0, 3, 6, 1, 4]
+        .iter()
+        .map(|&k| shuffled.agents[k].clone())
+        .collect();
+    for scenario in [Scenario::formation(5).unwrap(), shuffled] {
+        check_shares_against_central(scenario);
+    }
+}
+
+fn check_shares_against_central(scenario: Scenario) {
+    let mut sim = Simulation::new(scenario.build().unwrap()).unwrap();
     let mut worst = (0.0f64, 0.0f64);
     for k in 0..1500 {
         sim.step().unwrap();
