@@ -5,7 +5,7 @@
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use nhwmm_core::math::{Nu, Vec2, Q};
 use nhwmm_core::model::{bias_forces, mass_matrix, reduced_terms, WmmParams};
-use nhwmm_core::plant::Workspace;
+use nhwmm_core::plant::{Plant, Workspace};
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{simulate, Simulation};
 use std::hint::black_box;
@@ -37,10 +37,10 @@ fn controller(c: &mut Criterion) {
     let setup = Scenario::paper_case1().build().unwrap();
     let sim = Simulation::new(setup).unwrap();
     let s = sim
-        .setup
+        .plant
         .collective
-        .sensors(&sim.x, 0, Vec2::new(0.5, -1.0));
-    let mut agent = sim.setup.agents[0].clone();
+        .sensors(sim.plant.state(), 0, Vec2::new(0.5, -1.0));
+    let mut agent = sim.controllers.agents[0].clone();
     c.bench_function("controller/one agent (eq. 8 share + eqs. 14-19)", |b| {
         b.iter(|| agent.control(black_box(1.0), black_box(&s)).unwrap())
     });
@@ -122,7 +122,7 @@ fn case1(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     for every in [1usize, 100] {
         let mut s = Scenario::paper_case1();
-        s.record_every = every;
+        s.run.record_every = every;
         g.bench_with_input(BenchmarkId::new("record_every", every), &s, |b, s| {
             b.iter_batched(
                 || s.clone(),

@@ -28,9 +28,9 @@ fn main() -> Result<(), nhwmm_core::Error> {
     println!(
         "{} steps of {} s in {:.1} ms ({:.0}x real time)",
         outcome.steps,
-        scenario.dt,
+        scenario.run.dt,
         wall * 1e3,
-        scenario.duration / wall
+        scenario.run.duration / wall
     );
     for ts in [0.0, 0.5, 1.0, 2.0, 4.0, 20.0] {
         if let Some(k) = t.data.iter().position(|x| *x >= ts - 1e-9) {

@@ -11,8 +11,9 @@ use crate::error::{Error, Result};
 use crate::math::{rotate, unit, Vec2, Vec3};
 use crate::model::{arm_inverse_kinematics, WmmParams, PARAM_NAMES};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::plant::{Baumgarte, Collective, AGENT_STATE, PAYLOAD_STATE};
+use crate::plant::{Baumgarte, Collective, StateLayout};
 use crate::reference::LineSine;
+use crate::sim::settings::{RunSettings, SettingsKeys};
 use std::sync::Arc;
 
 /// One agent of a scenario.
@@ -40,12 +41,8 @@ pub struct AgentSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     pub name: String,
-    /// Integration and control period, s. Default 1e-3.
-    pub dt: f64,
-    /// Simulated time, s. Default 20.
-    pub duration: f64,
-    /// Record every k-th step (the last step is always recorded). Default 1.
-    pub record_every: usize,
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `closure_limit`, `record_limit`.
+    pub run: RunSettings,
     /// The true payload.
     pub payload: PayloadInertia,
     /// What the controllers believe (eq. 8's M_o).
@@ -64,16 +61,7 @@ pub struct Scenario {
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
-    /// A state entry above this magnitude counts as diverged. Default 1e6.
-    pub divergence_limit: f64,
-    /// A loop-closure residual above this (m) counts as diverged. Default 1e-3.
-    pub closure_limit: f64,
-    /// The largest record the run may reserve, bytes (default: [`crate::memory`]).
-    pub record_limit: Option<u64>,
 }
-
-/// The most steps a run may take.
-const MAX_STEPS: f64 = 1e10;
 
 /// Length of the paper's payload, m (Table 1).
 pub const PAPER_PAYLOAD_LENGTH: f64 = 0.4;
@@ -98,9 +86,7 @@ impl Scenario {
         };
         Scenario {
             name: "case1".into(),
-            dt: 1e-3,
-            duration: 20.0,
-            record_every: 1,
+            run: RunSettings::default(),
             payload,
             payload_estimate: payload,
             initial_payload_offset: Vec3::new(-0.05, 0.05, 0.0),
@@ -111,9 +97,6 @@ impl Scenario {
             squeeze: None,
             baumgarte: Baumgarte::default(),
             agents: vec![agent(1.0), agent(-1.0)],
-            divergence_limit: 1e6,
-            closure_limit: 1e-3,
-            record_limit: None,
         }
     }
 
@@ -173,50 +156,13 @@ impl Scenario {
 
     /// Number of simulation steps.
     pub fn steps(&self) -> usize {
-        (self.duration / self.dt).round() as usize
+        self.run.steps()
     }
 
     /// Checks everything that can be checked without building. (Whether the record fits in
     /// memory is checked when the run starts, on the settings it runs with.)
     pub fn validate(&self) -> Result<()> {
-        let positive = [
-            ("dt", self.dt),
-            ("duration", self.duration),
-            ("divergence_limit", self.divergence_limit),
-            ("closure_limit", self.closure_limit),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name: name.into(),
-                    value: v,
-                    requirement: "positive and finite",
-                });
-            }
-        }
-        if self.duration / self.dt > MAX_STEPS {
-            return Err(Error::InvalidParameter {
-                name: "duration".into(),
-                value: self.duration,
-                requirement: "at most 1e10 steps of dt",
-            });
-        }
-        if self.steps() == 0 {
-            return Err(Error::Config {
-                key: "duration".into(),
-                message: format!(
-                    "`duration` = {} s is less than half of `dt` = {} s: the run would take 0 steps",
-                    self.duration, self.dt
-                ),
-            });
-        }
-        if self.record_every == 0 {
-            return Err(Error::InvalidParameter {
-                name: "record_every".into(),
-                value: 0.0,
-                requirement: "at least 1",
-            });
-        }
+        self.run.validate()?;
         if self.agents.len() < 2 {
             return Err(Error::TooFewAgents {
                 got: self.agents.len(),
@@ -312,7 +258,8 @@ impl Scenario {
         });
         // initial state: payload offset from its reference, bases offset from their paths, arms by IK
         let n = self.agents.len();
-        let mut x0 = vec![0.0; PAYLOAD_STATE + AGENT_STATE * n];
+        let layout = StateLayout::collective(n);
+        let mut x0 = vec![0.0; layout.len()];
         let pose0 = self.reference.at(0.0).pose + self.initial_payload_offset;
         x0[0..3].copy_from_slice(pose0.as_slice());
         let mut controllers = Vec::with_capacity(n);
@@ -329,12 +276,12 @@ impl Scenario {
             let target = Vec2::new(pose0.x, pose0.y) + rotate(pose0.z, a.grasp);
             let (t1, t2) =
                 arm_inverse_kinematics(&a.params, (cm.x, cm.y, heading), target, a.elbow, i)?;
-            let o = PAYLOAD_STATE + AGENT_STATE * i;
+            let o = layout.agent(i);
             x0[o..o + 7].copy_from_slice(&[cm.x, cm.y, heading, 0.0, 0.0, t1, t2]);
             controllers.push(CooperativeAgent {
                 index: i,
                 plan: plan.clone(),
-                low_level: AgentController::new(a.model, self.agent_gains, self.dt)?,
+                low_level: AgentController::new(a.model, self.agent_gains, self.run.dt)?,
                 base_reference: LineSine::line(a.base_start, a.base_velocity),
             });
         }
@@ -343,26 +290,8 @@ impl Scenario {
             agents: controllers,
             plan,
             x0,
-            dt: self.dt,
-            steps: self.steps(),
-            record_every: self.record_every,
-            divergence_limit: self.divergence_limit,
-            closure_limit: self.closure_limit,
-            record_limit: self.record_limit,
+            run: self.run,
         })
-    }
-}
-
-/// Reads the `record_limit` key (bytes, at least 1) over `base`.
-pub(crate) fn read_record_limit(r: &mut TableReader<'_>, base: Option<u64>) -> Result<Option<u64>> {
-    match r.opt_f64("record_limit")? {
-        None => Ok(base),
-        Some(v) if (1.0..1.8e19).contains(&v) => Ok(Some(v as u64)),
-        Some(v) => Err(Error::InvalidParameter {
-            name: "record_limit".into(),
-            value: v,
-            requirement: "a number of bytes, at least 1",
-        }),
     }
 }
 
@@ -389,12 +318,7 @@ pub struct Setup {
     pub plan: Arc<SharedPlan>,
     /// Initial state (layout: [`crate::plant::collective`]).
     pub x0: Vec<f64>,
-    pub dt: f64,
-    pub steps: usize,
-    pub record_every: usize,
-    pub divergence_limit: f64,
-    pub closure_limit: f64,
-    pub record_limit: Option<u64>,
+    pub run: RunSettings,
 }
 
 // ---- reading and writing the Value tree -----------------------------------------------------
@@ -546,12 +470,7 @@ impl Scenario {
             }
         };
         s.name = r.text_or("name", &s.name)?;
-        s.dt = r.f64_or("dt", s.dt)?;
-        s.duration = r.f64_or("duration", s.duration)?;
-        s.record_every = r.usize_or("record_every", s.record_every)?;
-        s.divergence_limit = r.f64_or("divergence_limit", s.divergence_limit)?;
-        s.closure_limit = r.f64_or("closure_limit", s.closure_limit)?;
-        s.record_limit = read_record_limit(&mut r, s.record_limit)?;
+        s.run = RunSettings::read(&mut r, s.run, SettingsKeys::All)?;
 
         if let Some(mut t) = r.table("payload")? {
             let mass = t.f64_or("mass", s.payload.mass)?;
@@ -701,17 +620,9 @@ impl Scenario {
             Some(sq) => ("squeeze", sq.into()),
             None => ("internal_force", self.internal_force.clone().into()),
         };
-        let root = Value::table();
-        let root = match self.record_limit {
-            Some(l) => root.with("record_limit", l as f64),
-            None => root,
-        };
-        root.with("name", self.name.as_str())
-            .with("dt", self.dt)
-            .with("duration", self.duration)
-            .with("record_every", self.record_every)
-            .with("divergence_limit", self.divergence_limit)
-            .with("closure_limit", self.closure_limit)
+        let root = Value::table().with("name", self.name.as_str());
+        self.run
+            .write(root, SettingsKeys::All)
             .with(
                 "payload",
                 Value::table()

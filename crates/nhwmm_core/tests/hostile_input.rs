@@ -125,15 +125,15 @@ fn divergence_messages_quote_once() {
 fn formation_3000_is_checked_on_the_settings_it_runs_with() {
     // the preset's 20 s at every step would be a 21.6 GB record; these settings record 2 samples
     let mut s = Scenario::formation(3000).unwrap();
-    s.duration = 0.01;
-    s.record_every = 100_000;
+    s.run.duration = 0.01;
+    s.run.record_every = 100_000;
     let o = simulate(&s).unwrap();
     assert!(o.error.is_none(), "{:?}", o.error);
     assert_eq!(o.steps, 10);
     assert_eq!(o.record.len(), 2);
     // and the full-length record is refused before running, naming size and remedy
     let mut s = Scenario::formation(3000).unwrap();
-    s.record_limit = Some(16_000_000_000);
+    s.run.record_limit = Some(16_000_000_000);
     let m = message(simulate(&s).map(|o| o.steps));
     assert!(m.contains("record_every") && m.contains("GB"), "{m}");
 }
@@ -142,7 +142,7 @@ fn formation_3000_is_checked_on_the_settings_it_runs_with() {
 fn record_above_its_limit_is_refused_before_running() {
     let mut s = Scenario::paper_case1();
     let bytes = sim::record_bytes(&s);
-    s.record_limit = Some(bytes - 1);
+    s.run.record_limit = Some(bytes - 1);
     match simulate(&s) {
         Err(Error::OutOfMemory {
             bytes: b, limit, ..
@@ -151,17 +151,17 @@ fn record_above_its_limit_is_refused_before_running() {
         }
         other => panic!("{:?}", other.map(|o| o.steps)),
     }
-    s.record_limit = Some(bytes);
-    s.duration = 0.05;
+    s.run.record_limit = Some(bytes);
+    s.run.duration = 0.05;
     assert!(simulate(&s).unwrap().error.is_none());
 }
 
 #[test]
 fn simulate_many_checks_the_records_together() {
     let mut s = Scenario::paper_case1();
-    s.duration = 1.0;
+    s.run.duration = 1.0;
     let one = sim::record_bytes(&s);
-    s.record_limit = Some(2 * one + one / 2); // two fit, three do not
+    s.run.record_limit = Some(2 * one + one / 2); // two fit, three do not
     let stop = AtomicBool::new(false);
     let m = message(simulate_many_until(
         &[s.clone(), s.clone(), s.clone()],
@@ -188,8 +188,8 @@ impl Monitor for StopAt {
 #[test]
 fn interrupted_run_keeps_the_record_it_computed() {
     let mut s = Scenario::paper_case1();
-    s.duration = 1.0;
-    s.record_every = 10;
+    s.run.duration = 1.0;
+    s.run.record_every = 10;
     let full = simulate(&s).unwrap();
     let o = simulate_monitored(&s, &mut StopAt(305)).unwrap();
     match o.error {
@@ -210,10 +210,8 @@ fn interrupted_run_keeps_the_record_it_computed() {
 
 #[test]
 fn interrupted_single_run_keeps_the_record_it_computed() {
-    let s = SingleScenario {
-        duration: 1.0,
-        ..Default::default()
-    };
+    let mut s = SingleScenario::default();
+    s.run.duration = 1.0;
     let full = sim::simulate_single(&s).unwrap();
     let o = sim::simulate_single_monitored(&s, &mut StopAt(42)).unwrap();
     assert!(
@@ -230,7 +228,7 @@ fn interrupted_single_run_keeps_the_record_it_computed() {
 #[test]
 fn stop_flag_stops_every_run_of_simulate_many() {
     let mut s = Scenario::paper_case1();
-    s.duration = 5.0;
+    s.run.duration = 5.0;
     let stop = AtomicBool::new(true);
     let outs = simulate_many_until(&[s.clone(), s.clone(), s], &stop).unwrap();
     for o in outs {
@@ -247,13 +245,13 @@ fn stop_flag_stops_every_run_of_simulate_many() {
 #[test]
 fn closure_residual_beyond_its_limit_ends_the_record_at_the_last_physical_sample() {
     let mut s = Scenario::paper_case1();
-    s.duration = 2.0;
+    s.run.duration = 2.0;
     let free = simulate(&s).unwrap();
     let res = &free.record.get("closure_residual").unwrap().data;
     let worst = res.iter().cloned().fold(0.0, f64::max);
     assert!(worst > 0.0 && worst < 1e-12, "{worst}");
     // a limit below what the run reaches: it stops where the residual first exceeds it
-    s.closure_limit = worst / 2.0;
+    s.run.closure_limit = worst / 2.0;
     let o = simulate(&s).unwrap();
     match &o.error {
         Some(Error::Diverged {
@@ -289,8 +287,8 @@ fn condition_numbers_are_capped_and_finite_at_singularities() {
 #[test]
 fn soak_one_hour_of_case1_stays_closed_and_does_not_drift() {
     let mut s = Scenario::paper_case1();
-    s.duration = 3600.0;
-    s.record_every = 1000;
+    s.run.duration = 3600.0;
+    s.run.record_every = 1000;
     let o = simulate(&s).unwrap();
     assert!(o.error.is_none(), "{:?}", o.error);
     let r = &o.record;

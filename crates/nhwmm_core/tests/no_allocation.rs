@@ -2,7 +2,7 @@
 //! of allocations of a run does not grow with its number of steps, recorded or not.
 
 use nhwmm_core::scenario::Scenario;
-use nhwmm_core::sim::Simulation;
+use nhwmm_core::sim::{Simulation, SingleScenario};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -53,11 +53,23 @@ fn stepping_allocates_nothing() {
 }
 
 #[test]
+fn single_agent_stepping_allocates_nothing() {
+    let mut sim = SingleScenario::default().build().unwrap();
+    sim.step().unwrap();
+    let n = allocations_of(|| {
+        for _ in 0..2000 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+}
+
+#[test]
 fn recorded_runs_allocate_the_same_for_any_length() {
     let run = |duration: f64, every: usize| {
         let mut s = Scenario::paper_case1();
-        s.duration = duration;
-        s.record_every = every;
+        s.run.duration = duration;
+        s.run.record_every = every;
         let setup = s.build().unwrap();
         let sim = Simulation::new(setup).unwrap();
         allocations_of(move || {

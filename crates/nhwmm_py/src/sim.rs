@@ -103,9 +103,9 @@ fn collective_result<'py>(
     meta.set_item("members", m.into_pyarray(py))?;
     let g = Array2::from_shape_fn((n, 2), |(r, c)| grasps[r][c]);
     meta.set_item("grasps", g.into_pyarray(py))?;
-    meta.set_item("dt", s.dt)?;
+    meta.set_item("dt", s.run.dt)?;
     meta.set_item("steps", steps)?;
-    meta.set_item("record_every", s.record_every)?;
+    meta.set_item("record_every", s.run.record_every)?;
     meta.set_item("scenario", to_py(py, &s.to_value())?)?;
     let params = PyList::empty(py);
     for a in &s.agents {
@@ -325,9 +325,9 @@ pub fn simulate_single<'py>(
     out.set_item("signals", signals(py, o.record)?)?;
     let meta = PyDict::new(py);
     meta.set_item("name", "single")?;
-    meta.set_item("dt", s.dt)?;
+    meta.set_item("dt", s.run.dt)?;
     meta.set_item("steps", steps)?;
-    meta.set_item("record_every", s.record_every)?;
+    meta.set_item("record_every", s.run.record_every)?;
     meta.set_item(
         "agent_params",
         PyList::new(py, [params_dict(py, &s.params)?])?,

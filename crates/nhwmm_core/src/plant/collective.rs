@@ -1,7 +1,7 @@
 //! The closed-chain plant: N agents and one payload, each end-effector pinned to its grasp point.
 //!
-//! State (flat, length `6 + 11 N`): payload pose `[x_o, y_o, psi]` and twist, then per agent
-//! `q` (7) and `nu` (4). The equations, for agent i with grasp force `F_i` (the force its
+//! State (flat, length `6 + 11 N`, [`super::layout`]): payload pose `[x_o, y_o, psi]` and twist,
+//! then per agent `q` (7) and `nu` (4). The equations, for agent i with grasp force `F_i` (the force its
 //! end-effector applies to the payload, world frame):
 //!
 //! ```text
@@ -23,10 +23,7 @@ use crate::math::{
 use crate::model::{kinematics::wrap_angle, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 
-/// State entries of the payload (pose and twist).
-pub const PAYLOAD_STATE: usize = 6;
-/// State entries of one agent (`q` and `nu`).
-pub const AGENT_STATE: usize = 11;
+use super::layout::StateLayout;
 
 /// Baumgarte stabilization of the loop closure: `phidd + 2 alpha phid + beta^2 phi = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,24 +108,25 @@ impl Workspace {
     }
 }
 
+/// The layout of a collective state (the views below do not depend on N).
+const LAYOUT: StateLayout = StateLayout::collective(0);
+
 /// Views of a flat collective state.
 #[inline]
 pub fn payload_pose(x: &[f64]) -> Vec3 {
-    Vec3::new(x[0], x[1], x[2])
+    LAYOUT.payload_pose(x)
 }
 #[inline]
 pub fn payload_twist(x: &[f64]) -> Vec3 {
-    Vec3::new(x[3], x[4], x[5])
+    LAYOUT.payload_twist(x)
 }
 #[inline]
 pub fn agent_q(x: &[f64], i: usize) -> Q {
-    let o = PAYLOAD_STATE + AGENT_STATE * i;
-    Q::from_column_slice(&x[o..o + 7])
+    LAYOUT.q(x, i)
 }
 #[inline]
 pub fn agent_nu(x: &[f64], i: usize) -> Nu {
-    let o = PAYLOAD_STATE + AGENT_STATE * i + 7;
-    Nu::from_column_slice(&x[o..o + 4])
+    LAYOUT.nu(x, i)
 }
 
 /// Loop-closure residual of agent i: `ee_i - (x_o + R(psi) rho_i)` and its rate.
@@ -150,7 +148,7 @@ impl Collective {
 
     /// State length `6 + 11 N`.
     pub fn state_len(&self) -> usize {
-        PAYLOAD_STATE + AGENT_STATE * self.len()
+        StateLayout::collective(self.len()).len()
     }
 
     /// Checks agents, payload and grasps are physical and N >= 2.
@@ -276,7 +274,7 @@ impl Collective {
                 b,
                 r,
             };
-            let o = PAYLOAD_STATE + AGENT_STATE * i;
+            let o = LAYOUT.agent(i);
             xdot[o..o + 7].copy_from_slice(t.qdot.as_slice());
         }
         let acc = solve3(&k, &rhs).ok_or_else(|| Error::Singular {
@@ -289,7 +287,7 @@ impl Collective {
             let f = s.lambda * (s.b - grasp_map(s.r).transpose() * acc);
             ws.grasp_forces[i] = f;
             let nudot = s.chol.back(&(s.y_free - s.y_jt * f));
-            let o = PAYLOAD_STATE + AGENT_STATE * i + 7;
+            let o = LAYOUT.agent(i) + 7;
             xdot[o..o + 4].copy_from_slice(nudot.as_slice());
         }
         Ok(())

@@ -1,14 +1,24 @@
-//! Running simulations. One step reads as the pipeline it is:
-//! sense -> payload control -> agent control -> forward dynamics with loop closure -> integrate -> record.
+//! Running simulations: one loop ([`Simulation`], `simulation.rs`) generic over the plant
+//! ([`crate::plant::Plant`]) and the controllers ([`Controllers`]), one recording path
+//! (`recording.rs`), one settings struct ([`RunSettings`]). One step reads as the pipeline it is:
+//! sense -> payload control -> agent control -> plant (forward dynamics with loop closure,
+//! integrate) -> record. `collective.rs` and `single.rs` are the two scenario kinds run by it.
 
 pub mod collective;
+pub mod controllers;
 pub mod monitor;
+mod recording;
+pub mod settings;
+pub mod simulation;
 pub mod single;
 
 pub use collective::{
-    record_bytes, simulate, simulate_many, simulate_many_until, simulate_monitored, Simulation,
+    record_bytes, simulate, simulate_many, simulate_many_until, simulate_monitored,
 };
+pub use controllers::{AgentOutput, Controllers, Cooperative, FixedReferences, SingleOutput};
 pub use monitor::{Monitor, Progress, StopFlag, Throttle, Unmonitored};
+pub use settings::RunSettings;
+pub use simulation::{Simulation, RECORD_REMEDY};
 pub use single::{simulate_single, simulate_single_monitored, SingleScenario};
 
 use crate::error::Error;
@@ -32,3 +42,6 @@ pub(crate) fn check_state(x: &[f64], limit: f64) -> Option<usize> {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod loop_tests;

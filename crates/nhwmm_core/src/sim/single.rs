@@ -1,22 +1,20 @@
 //! One agent alone, no payload: the end-effector tracks a path while the base tracks its line.
-//! The first runnable scenario (robot 1 of the paper's case study, without the payload).
+//! The first runnable scenario (robot 1 of the paper's case study, without the payload): the
+//! [`FreeAgent`] plant under [`FixedReferences`], driven by the one loop ([`Simulation`]).
 
-use super::monitor::{Monitor, Progress, Unmonitored};
-use super::{check_state, Outcome};
+use super::controllers::FixedReferences;
+use super::monitor::{Monitor, Unmonitored};
+use super::settings::{RunSettings, SettingsKeys};
+use super::simulation::Simulation;
+use super::Outcome;
 use crate::config::{TableReader, Value};
-use crate::control::{AgentCommand, AgentController, AgentGains, Sensors};
+use crate::control::{AgentController, AgentGains};
 use crate::error::{Error, Result};
 use crate::math::{unit, Nu, Vec2, Q};
-use crate::model::{
-    arm_inverse_kinematics, end_effector, forward_dynamics, lookahead_point, null_space_basis,
-    WmmParams,
-};
-use crate::plant::Rk4;
-use crate::record::Record;
+use crate::model::{arm_inverse_kinematics, WmmParams};
+use crate::plant::FreeAgent;
 use crate::reference::LineSine;
-use crate::scenario::{
-    arr2, read_agent_gains, read_line_sine, read_params, read_record_limit, vec2,
-};
+use crate::scenario::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
 
 /// A single-agent scenario.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,11 +36,9 @@ pub struct SingleScenario {
     pub initial_heading: f64,
     /// Arm branch, +1 or -1. Default -1 (elbow away from the payload side).
     pub elbow: f64,
-    pub dt: f64,
-    pub duration: f64,
-    pub record_every: usize,
-    /// The largest record the run may reserve, bytes (default: [`crate::memory`]).
-    pub record_limit: Option<u64>,
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `record_limit` (no
+    /// `closure_limit`: nothing closes).
+    pub run: RunSettings,
 }
 
 impl Default for SingleScenario {
@@ -58,10 +54,7 @@ impl Default for SingleScenario {
             initial_base_offset: Vec2::new(-0.05, 0.02),
             initial_heading: 0.0,
             elbow: -1.0,
-            dt: 1e-3,
-            duration: 20.0,
-            record_every: 1,
-            record_limit: None,
+            run: RunSettings::default(),
         }
     }
 }
@@ -69,7 +62,8 @@ impl Default for SingleScenario {
 impl SingleScenario {
     /// Reads a single-agent scenario (keys: `params`, `model`, `control`, `ee_reference`,
     /// `base_reference`, `initial_ee_offset`, `initial_base_offset`, `initial_heading`, `elbow`,
-    /// `dt`, `duration`, `record_every`, `record_limit`) over the defaults; unknown keys are errors.
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `record_limit`) over the defaults;
+    /// unknown keys are errors.
     pub fn from_value(v: &Value) -> Result<Self> {
         let mut r = TableReader::new("", v)?;
         let mut s = SingleScenario::default();
@@ -97,10 +91,7 @@ impl SingleScenario {
             vec2(r.array_or("initial_base_offset", arr2(&s.initial_base_offset), false)?);
         s.initial_heading = r.f64_or("initial_heading", s.initial_heading)?;
         s.elbow = r.f64_or("elbow", s.elbow)?;
-        s.dt = r.f64_or("dt", s.dt)?;
-        s.duration = r.f64_or("duration", s.duration)?;
-        s.record_every = r.usize_or("record_every", s.record_every)?;
-        s.record_limit = read_record_limit(&mut r, s.record_limit)?;
+        s.run = RunSettings::read(&mut r, s.run, SettingsKeys::NoClosure)?;
         r.finish()?;
         s.validate()?;
         Ok(s)
@@ -127,44 +118,12 @@ impl SingleScenario {
                 requirement: "+1 or -1",
             });
         }
-        for (name, v) in [("dt", self.dt), ("duration", self.duration)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(Error::InvalidParameter {
-                    name: name.into(),
-                    value: v,
-                    requirement: "positive and finite",
-                });
-            }
-        }
-        if self.record_every == 0 {
-            return Err(Error::InvalidParameter {
-                name: "record_every".into(),
-                value: 0.0,
-                requirement: "at least 1",
-            });
-        }
-        if self.duration / self.dt > 1e10 {
-            return Err(Error::InvalidParameter {
-                name: "duration".into(),
-                value: self.duration,
-                requirement: "at most 1e10 steps of dt",
-            });
-        }
-        if self.steps() == 0 {
-            return Err(Error::Config {
-                key: "duration".into(),
-                message: format!(
-                    "`duration` = {} s is less than half of `dt` = {} s: the run would take 0 steps",
-                    self.duration, self.dt
-                ),
-            });
-        }
-        Ok(())
+        self.run.validate()
     }
 
     /// Number of simulation steps.
     pub fn steps(&self) -> usize {
-        (self.duration / self.dt).round() as usize
+        self.run.steps()
     }
 
     /// The initial state `(q, nu)`: base offset from its path, arm by inverse kinematics, at rest.
@@ -185,6 +144,18 @@ impl SingleScenario {
             Nu::zeros(),
         ))
     }
+
+    /// The plant, the controller and the settings of the run.
+    pub fn build(&self) -> Result<Simulation<FreeAgent, FixedReferences>> {
+        self.validate()?;
+        let (q0, nu0) = self.initial_state()?;
+        let controllers = FixedReferences {
+            controller: AgentController::new(self.model, self.gains, self.run.dt)?,
+            ee_reference: self.ee_reference,
+            base_reference: self.base_reference,
+        };
+        Simulation::from_parts(FreeAgent::new(self.params, q0, nu0), controllers, self.run)
+    }
 }
 
 /// Runs a single-agent scenario. Signals: `t`, `q` (7), `nu` (4), `tau` (4), `ee`, `ee_desired`,
@@ -199,132 +170,5 @@ pub fn simulate_single_monitored(
     s: &SingleScenario,
     monitor: &mut impl Monitor,
 ) -> Result<Outcome> {
-    s.validate()?;
-    let mut ctrl = AgentController::new(s.model, s.gains, s.dt)?;
-    let (q0, nu0) = s.initial_state()?;
-    let steps = s.steps();
-    let mut rec = Record::new(steps / s.record_every + 2);
-    let sig_t = rec.add("t", &[]);
-    let sig_q = rec.add("q", &[7]);
-    let sig_nu = rec.add("nu", &[4]);
-    let sig_tau = rec.add("tau", &[4]);
-    let sig_ee = rec.add("ee", &[2]);
-    let sig_eed = rec.add("ee_desired", &[2]);
-    let sig_b = rec.add("base", &[2]);
-    let sig_bd = rec.add("base_desired", &[2]);
-    let sig_ke = rec.add("kinetic_energy", &[]);
-    let sig_ce = rec.add("ee_condition", &[]);
-    let sig_cb = rec.add("base_condition", &[]);
-    let limit = match s.record_limit {
-        Some(l) => l,
-        None => crate::memory::default_record_limit()?,
-    };
-    rec.reserve(limit, crate::sim::collective::RECORD_REMEDY)?;
-
-    let mut x = [0.0; 11];
-    x[..7].copy_from_slice(q0.as_slice());
-    x[7..].copy_from_slice(nu0.as_slice());
-    let mut rk = Rk4::new(11);
-    let p = s.params;
-    let mut error = None;
-    let mut k = 0;
-    loop {
-        let t = k as f64 * s.dt;
-        let q = Q::from_column_slice(&x[..7]);
-        let nu = Nu::from_column_slice(&x[7..]);
-        let cmd = AgentCommand {
-            ee: s.ee_reference.at(t),
-            ee_force: Vec2::zeros(),
-            base: s.base_reference.at(t),
-        };
-        let out = match ctrl.control(
-            &Sensors {
-                q,
-                nu,
-                wrist_force: Vec2::zeros(),
-            },
-            &cmd,
-        ) {
-            Ok(o) => o,
-            Err(e) => {
-                error = Some(Error::Diverged {
-                    time: t,
-                    step: k,
-                    quantity: e.to_string(),
-                    agent: Some(0),
-                });
-                break;
-            }
-        };
-        if k % s.record_every == 0 || k == steps {
-            rec.push1(sig_t, t);
-            rec.push(sig_q, q.as_slice());
-            rec.push(sig_nu, nu.as_slice());
-            rec.push(sig_tau, out.tau.as_slice());
-            rec.push(sig_ee, end_effector(&p, &q, &nu).position.as_slice());
-            rec.push(sig_eed, cmd.ee.position.as_slice());
-            rec.push(sig_b, lookahead_point(&p, &q, &nu).position.as_slice());
-            rec.push(sig_bd, cmd.base.position.as_slice());
-            rec.push1(sig_ke, crate::model::kinetic_energy(&p, &q, &nu));
-            rec.push1(sig_ce, out.ee_condition);
-            rec.push1(sig_cb, out.base_condition);
-        }
-        if k == steps {
-            break;
-        }
-        let tau = out.tau;
-        let res = rk.step(&mut x, t, s.dt, |_, st, xd| {
-            let q = Q::from_column_slice(&st[..7]);
-            let nu = Nu::from_column_slice(&st[7..]);
-            let nud = forward_dynamics(&p, &q, &nu, &tau, &Vec2::zeros()).ok_or_else(|| {
-                Error::NonFinite {
-                    quantity: "agent state".into(),
-                }
-            })?;
-            xd[..7].copy_from_slice((null_space_basis(&p, &q) * nu).as_slice());
-            xd[7..].copy_from_slice(nud.as_slice());
-            Ok(())
-        });
-        k += 1;
-        if let Err(e) = res {
-            error = Some(Error::Diverged {
-                time: t,
-                step: k - 1,
-                quantity: e.to_string(),
-                agent: Some(0),
-            });
-            break;
-        }
-        if let Some(idx) = check_state(&x, 1e6) {
-            let quantity = if idx < 7 {
-                format!("q[{idx}]")
-            } else {
-                format!("nu[{}]", idx - 7)
-            };
-            error = Some(Error::Diverged {
-                time: k as f64 * s.dt,
-                step: k,
-                quantity,
-                agent: Some(0),
-            });
-            break;
-        }
-        let progress = Progress {
-            step: k,
-            steps,
-            time: k as f64 * s.dt,
-        };
-        if k < steps && monitor.poll(progress).is_break() {
-            error = Some(Error::Interrupted {
-                time: progress.time,
-                step: k,
-            });
-            break;
-        }
-    }
-    Ok(Outcome {
-        record: rec,
-        error,
-        steps: k,
-    })
+    s.build()?.run_monitored(monitor)
 }

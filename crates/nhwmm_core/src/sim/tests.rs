@@ -10,7 +10,7 @@ use crate::control::{
 use crate::math::{Nu, Vec2, Q};
 use crate::model::{forward_dynamics, null_space_basis, pfaffian, reduced_terms, WmmParams};
 use crate::plant::collective::{payload_pose, payload_twist};
-use crate::plant::Rk4;
+use crate::plant::{Plant, Rk4};
 use crate::record::Record;
 use crate::scenario::Scenario;
 
@@ -280,7 +280,7 @@ fn paper_case2_stays_bounded_and_is_worse() {
 fn formations_converge() {
     for n in [3, 4, 6, 8] {
         let mut s = Scenario::formation(n).unwrap();
-        s.duration = 8.0;
+        s.run.duration = 8.0;
         let (e0, e2, payload, ee, base, int_err, _) = case_summary(&s);
         assert!(
             e2 < 5e-4 * e0,
@@ -352,11 +352,14 @@ fn check_shares_against_central(scenario: Scenario) {
         // the last period's commands were computed at time t - dt from the state then: recompute
         // both ways on the current state
         let t = sim.t;
-        let pose = payload_pose(&sim.x);
-        let twist = payload_twist(&sim.x);
-        let central = central_grasp_forces(&sim.setup.plan, t, &pose, &twist).unwrap();
-        for (i, agent) in sim.setup.agents.iter().enumerate() {
-            let s = sim.setup.collective.sensors(&sim.x, i, Vec2::zeros());
+        let pose = payload_pose(sim.plant.state());
+        let twist = payload_twist(sim.plant.state());
+        let central = central_grasp_forces(&sim.controllers.plan, t, &pose, &twist).unwrap();
+        for (i, agent) in sim.controllers.agents.iter().enumerate() {
+            let s = sim
+                .plant
+                .collective
+                .sensors(sim.plant.state(), i, Vec2::zeros());
             let (p_est, tw_est) = agent.estimate_payload(&s);
             let mut d = p_est - pose;
             d.z = crate::model::wrap_angle(d.z);
@@ -365,7 +368,7 @@ fn check_shares_against_central(scenario: Scenario) {
                 d.norm() < 3e-11 && (tw_est - twist).norm() < 3e-11, // measured: 2.5e-12
                 "agent {i} estimate off by {d}"
             );
-            let (cmd, _) = agent.command(&sim.setup.plan.reference.at(t), &p_est, &tw_est, t);
+            let (cmd, _) = agent.command(&sim.controllers.plan.reference.at(t), &p_est, &tw_est, t);
             worst.1 = worst.1.max((cmd.ee_force - central[i]).norm());
             assert!(
                 (cmd.ee_force - central[i]).norm() < 3e-10, // measured: 2.2e-11
@@ -384,12 +387,12 @@ fn check_shares_against_central(scenario: Scenario) {
 #[test]
 fn repeated_runs_are_bitwise_equal_and_batches_match() {
     let mut s = Scenario::paper_case1();
-    s.duration = 2.0;
+    s.run.duration = 2.0;
     let a = simulate(&s).unwrap().record;
     let b = simulate(&s).unwrap().record;
     assert_eq!(a, b);
     let mut s2 = Scenario::formation(3).unwrap();
-    s2.duration = 1.0;
+    s2.run.duration = 1.0;
     let batch = simulate_many(&[s.clone(), s2.clone(), s.clone()]).unwrap();
     assert_eq!(batch[0].as_ref().unwrap().record, a);
     assert_eq!(batch[2].as_ref().unwrap().record, a);
@@ -402,7 +405,7 @@ fn repeated_runs_are_bitwise_equal_and_batches_match() {
 #[test]
 fn divergence_stops_with_time_quantity_and_keeps_results() {
     let mut s = Scenario::paper_case1();
-    s.dt = 0.05; // far too large for the stiff impedance loop
+    s.run.dt = 0.05; // far too large for the stiff impedance loop
     let o = simulate(&s).unwrap();
     let e = o.error.expect("must diverge");
     assert!(matches!(e, crate::Error::Diverged { .. }), "{e}");
@@ -486,7 +489,7 @@ fn force_loop_case(ff: ForceFeedforward, kf: f64, filter: f64, duration: f64) ->
     s.agent_gains.force_feedforward = ff;
     s.agent_gains.ee.kf = kf;
     s.agent_gains.force_filter_time = filter;
-    s.duration = duration;
+    s.run.duration = duration;
     s
 }
 
@@ -592,7 +595,7 @@ fn torques_are_recomputed_from_the_agents_own_recorded_signals() {
     // agent i's torques follow from its own recorded sensor signals alone (q, nu, raw wrist
     // force, grasp joint angle and rate) and the time, bitwise
     let mut s = Scenario::paper_case1();
-    s.duration = 1.0;
+    s.run.duration = 1.0;
     let setup = s.build().unwrap();
     let agents = setup.agents.clone();
     let o = simulate(&s).unwrap();
@@ -642,9 +645,9 @@ fn changing_another_agent_leaves_an_agents_torques_bitwise_unchanged() {
     for _ in 0..300 {
         sim.step().unwrap();
     }
-    let before = sim.setup.agents.clone();
+    let before = sim.controllers.agents.clone();
     sim.step().unwrap();
-    let t = sim.t - sim.setup.dt;
+    let t = sim.t - sim.settings.dt;
     let outs: Vec<_> = sim.outputs().to_vec();
     let n = before.len();
     let mut checked = 0;
@@ -657,7 +660,7 @@ fn changing_another_agent_leaves_an_agents_torques_bitwise_unchanged() {
         let mut gains = *changed[j].low_level.gains();
         gains.ee.kp *= 2.0;
         gains.null_space = NullSpaceMode::Paper;
-        changed[j].low_level = AgentController::new(model, gains, sim.setup.dt).unwrap();
+        changed[j].low_level = AgentController::new(model, gains, sim.settings.dt).unwrap();
         let mut sensors: Vec<_> = outs.iter().map(|o| o.sensors).collect();
         sensors[j].own.wrist_force += Vec2::new(3.0, -2.0);
         sensors[j].own.nu[0] += 0.1;
@@ -685,7 +688,7 @@ fn changing_another_agent_leaves_an_agents_torques_bitwise_unchanged() {
 fn agents_with_mismatched_models_converge_to_a_bounded_error() {
     // every agent's model off its plant by a few per cent in link lengths and masses
     let mut s = Scenario::formation(3).unwrap();
-    s.duration = 8.0;
+    s.run.duration = 8.0;
     let factors = [(1.03, 0.95), (0.97, 1.05), (1.02, 1.04)];
     for (a, (fl, fm)) in s.agents.iter_mut().zip(factors) {
         a.model.link1_length *= fl;

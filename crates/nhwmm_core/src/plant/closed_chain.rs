@@ -1,0 +1,140 @@
+//! The analytic closed chain as a [`Plant`]: the [`Collective`]'s exact O(N) forward dynamics,
+//! RK4 over each control period with the torques held. The evaluation at the period's start is
+//! RK4's first stage and what the record reads; one more evaluation at the new state, with the
+//! torques just held, gives the grasp forces the wrist sensors sample.
+
+use super::collective::{Collective, Workspace};
+use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
+use super::{AgentSensors, Rk4, StateLayout};
+use crate::error::{Error, Result};
+use crate::math::{Nu, Vec2};
+
+/// The closed-chain plant: the physical collective, its state and every buffer, allocated once.
+#[derive(Debug, Clone)]
+pub struct ClosedChain {
+    pub collective: Collective,
+    x: Vec<f64>,
+    ws: Workspace,
+    rk: Rk4,
+    /// The wrist force each agent's sensor reads next.
+    sensed: Vec<Vec2>,
+    /// Scratch derivative of the sensors' evaluation.
+    xdot: Vec<f64>,
+}
+
+impl ClosedChain {
+    /// The plant at state `x0`; the first wrist reading is the grasp force at zero torques.
+    pub fn new(collective: Collective, x0: Vec<f64>) -> Result<Self> {
+        let n = collective.len();
+        let len = collective.state_len();
+        if x0.len() != len {
+            return Err(Error::SizeMismatch {
+                quantity: "initial state".into(),
+                expected: format!("{len} entries (6 + 11 N)"),
+                got: format!("{}", x0.len()),
+            });
+        }
+        let mut ws = Workspace::new(n);
+        let mut xdot = vec![0.0; len];
+        collective.forward_dynamics(&x0, &vec![Nu::zeros(); n], &mut ws, &mut xdot)?;
+        Ok(ClosedChain {
+            sensed: ws.grasp_forces.clone(),
+            rk: Rk4::new(len),
+            ws,
+            xdot,
+            x: x0,
+            collective,
+        })
+    }
+
+    /// The forward dynamics' workspace of the last evaluation.
+    pub fn workspace(&self) -> &Workspace {
+        &self.ws
+    }
+}
+
+impl Plant for ClosedChain {
+    fn layout(&self) -> StateLayout {
+        StateLayout::collective(self.collective.len())
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn sensors(&self, i: usize) -> AgentSensors {
+        self.collective.sensors(&self.x, i, self.sensed[i])
+    }
+
+    fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
+        let (c, ws) = (&self.collective, &mut self.ws);
+        self.rk.begin(&self.x, t, dt, |_, x, xd| {
+            c.forward_dynamics(x, tau, ws, xd)
+        })
+    }
+
+    fn closure_violation(&self, limit: f64) -> Option<usize> {
+        self.ws
+            .agents
+            .iter()
+            .position(|ev| !(ev.closure.norm() <= limit))
+    }
+
+    /// From the evaluation of [`begin`](Plant::begin) (the plant's own model; the controllers'
+    /// may differ).
+    fn truth(&self, i: usize) -> AgentTruth {
+        let (q, nu) = agent_state(&self.layout(), &self.x, i);
+        let ev = &self.ws.agents[i];
+        let (shoulder, elbow) = crate::model::arm_joints(&self.collective.agents[i], &q);
+        AgentTruth {
+            q,
+            nu,
+            ee: ev.ee,
+            lookahead: ev.lookahead,
+            shoulder,
+            elbow,
+            closure_residual: ev.closure.norm(),
+            grasp_force: self.ws.grasp_forces[i],
+            inertia_along_grasp: ev.inertia_along_grasp,
+        }
+    }
+
+    fn payload(&self) -> Option<PayloadTruth> {
+        let l = self.layout();
+        Some(PayloadTruth {
+            pose: l.payload_pose(&self.x),
+            twist: l.payload_twist(&self.x),
+        })
+    }
+
+    fn grasp_forces(&self) -> &[Vec2] {
+        &self.ws.grasp_forces
+    }
+
+    /// `1/2 m v^2 + 1/2 I psidot^2 + sum_i 1/2 nu_i . M~_i nu_i`, the momenta of the last evaluation.
+    fn kinetic_energy(&self) -> f64 {
+        let c = &self.collective;
+        let l = self.layout();
+        let twist = l.payload_twist(&self.x);
+        let mut energy = 0.5 * c.payload.mass * (twist.x * twist.x + twist.y * twist.y)
+            + 0.5 * c.payload.inertia * twist.z * twist.z;
+        for (i, ev) in self.ws.agents.iter().enumerate() {
+            energy += 0.5 * l.nu(&self.x, i).dot(&ev.momentum);
+        }
+        energy
+    }
+
+    fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
+        let (c, ws) = (&self.collective, &mut self.ws);
+        self.rk.finish(&mut self.x, t, dt, |_, x, xd| {
+            c.forward_dynamics(x, tau, ws, xd)
+        })
+    }
+
+    fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()> {
+        self.collective
+            .forward_dynamics(&self.x, tau, &mut self.ws, &mut self.xdot)?;
+        self.sensed.copy_from_slice(&self.ws.grasp_forces);
+        Ok(())
+    }
+}

@@ -1,0 +1,105 @@
+//! The interface every plant implements: what the simulation loop ([`crate::sim::Simulation`])
+//! asks of the physics, and nothing else. The analytic closed chain ([`super::ClosedChain`]) and
+//! the free single agent ([`super::FreeAgent`]) implement it; a new plant (a rapier one, say)
+//! implements the same methods and runs under the same loop, controllers and record
+//! (`docs/architecture.md` has the checklist).
+//!
+//! One control period `[t_k, t_k + dt]`, as the loop calls it:
+//!
+//! ```text
+//! sensors(i)              each agent's reading at x_k (its wrist force: the latest sample)
+//! begin(t_k, dt, tau)     evaluate at x_k with the new torques (truth and checks read this)
+//! closure_violation(lim)  the first agent whose loop no longer closes, if any
+//! truth(i), payload(), grasp_forces(), kinetic_energy()     what the record stores at t_k
+//! advance(t_k, dt, tau)   x_k -> x_{k+1}, the torques held over dt
+//! state()                 checked for non-finite and huge entries (named by layout())
+//! sample_sensors(tau)     the wrist sensors sample at t_{k+1}, before the next torques
+//! ```
+
+use super::{AgentSensors, StateLayout};
+use crate::error::Result;
+use crate::math::{Nu, Vec2, Vec3, Q};
+
+/// The ground truth of one agent at the period's start `t_k` (world frame), for the record.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AgentTruth {
+    /// Generalized coordinates `q` (7).
+    pub q: Q,
+    /// Reduced velocities `nu` (4).
+    pub nu: Nu,
+    /// End-effector position, m.
+    pub ee: Vec2,
+    /// Look-ahead point P_a, m.
+    pub lookahead: Vec2,
+    /// Shoulder (joint 1) and elbow (joint 2) positions, m.
+    pub shoulder: Vec2,
+    pub elbow: Vec2,
+    /// `|ee_i - (x_o + R(psi) rho_i)|`, m (0 without a payload).
+    pub closure_residual: f64,
+    /// F_i, the force the end-effector applies to the payload, N (0 without a payload).
+    pub grasp_force: Vec2,
+    /// `d^T Lambda d`, kg: the end-effector's operational-space inertia along the unit vector
+    /// from the payload's reference point to the grasp point (0 without a payload).
+    pub inertia_along_grasp: f64,
+}
+
+/// The payload's ground truth at `t_k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadTruth {
+    /// `[x_o, y_o, psi]`, m and rad.
+    pub pose: Vec3,
+    /// `[xdot_o, ydot_o, psidot]`.
+    pub twist: Vec3,
+}
+
+/// A simulated plant of N agents (and maybe a payload), advanced one control period at a time
+/// with zero-order-hold torques. Static dispatch: the loop is generic over it, and none of these
+/// methods may allocate (the loop's no-allocation test runs through them).
+pub trait Plant {
+    /// Where the state's entries are (N, payload or not); names entries in divergence messages.
+    fn layout(&self) -> StateLayout;
+
+    /// The current state `x_k`, flat (see [`StateLayout`]).
+    fn state(&self) -> &[f64];
+
+    /// What agent i's sensors read now: its own `q`, `nu`, its wrist force (the sample of
+    /// [`sample_sensors`](Self::sample_sensors), or the initial one) and its passive grasp joint.
+    fn sensors(&self, i: usize) -> AgentSensors;
+
+    /// Evaluates the plant at `x_k` with the torques `tau` (one per agent) about to be held over
+    /// `[t, t + dt]`: afterwards [`truth`](Self::truth), [`grasp_forces`](Self::grasp_forces),
+    /// [`kinetic_energy`](Self::kinetic_energy) and
+    /// [`closure_violation`](Self::closure_violation) describe `x_k`. A plant whose truth needs no
+    /// evaluation may do nothing here.
+    fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
+
+    /// The first agent whose loop-closure residual exceeds `limit` (or is not finite), if any.
+    fn closure_violation(&self, limit: f64) -> Option<usize>;
+
+    /// Agent i's ground truth at `x_k`.
+    fn truth(&self, i: usize) -> AgentTruth;
+
+    /// The payload's ground truth at `x_k` (`None` without a payload).
+    fn payload(&self) -> Option<PayloadTruth>;
+
+    /// F_i of every agent at `x_k`, world frame (zeros without a payload).
+    fn grasp_forces(&self) -> &[Vec2];
+
+    /// Kinetic energy of everything simulated at `x_k`, J.
+    fn kinetic_energy(&self) -> f64;
+
+    /// Advances the state from `t` to `t + dt` with `tau` held (after [`begin`](Self::begin) with
+    /// the same arguments). On an error the state is left unchanged.
+    fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
+
+    /// The wrist force sensors sample at the new state `x_{k+1}`, with the torques of the period
+    /// that just ended still acting: `F(x_{k+1}, tau_k)`. The next [`sensors`](Self::sensors)
+    /// read this sample.
+    fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()>;
+}
+
+/// Agent i's `q` and `nu` of a flat state (a helper for plants).
+#[inline]
+pub(crate) fn agent_state(layout: &StateLayout, x: &[f64], i: usize) -> (Q, Nu) {
+    (layout.q(x, i), layout.nu(x, i))
+}

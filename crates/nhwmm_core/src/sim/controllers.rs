@@ -1,0 +1,128 @@
+//! The controller side of the loop: one controller per agent, each reading only its own sensors.
+//! [`Cooperative`] is the collective's (each agent runs the payload law of eq. (8) on its own
+//! estimate, keeps its share of eq. (6) and passes it to its low-level law, eqs. (14)-(19));
+//! [`FixedReferences`] is the single agent's (fixed end-effector and base paths, no force).
+
+use crate::control::{
+    AgentCommand, AgentController, ControlOutput, CooperativeAgent, CooperativeOutput, SharedPlan,
+};
+use crate::error::Result;
+use crate::plant::AgentSensors;
+use crate::reference::LineSine;
+use std::sync::Arc;
+
+/// What one agent's controller gave in one period, as the record reads it.
+pub trait AgentOutput: Copy {
+    /// The low-level law's output (torques, filtered wrist force, conditions).
+    fn control(&self) -> &ControlOutput;
+    /// The command it tracked (desired end-effector path and force, desired base path).
+    fn command(&self) -> &AgentCommand;
+    /// The cooperative part (payload estimate, what was sensed), if the agent carries a payload.
+    fn cooperative(&self) -> Option<&CooperativeOutput>;
+}
+
+impl AgentOutput for CooperativeOutput {
+    fn control(&self) -> &ControlOutput {
+        &self.control
+    }
+    fn command(&self) -> &AgentCommand {
+        &self.command
+    }
+    fn cooperative(&self) -> Option<&CooperativeOutput> {
+        Some(self)
+    }
+}
+
+/// The single agent's output: its law's output and the command of that period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingleOutput {
+    pub control: ControlOutput,
+    pub command: AgentCommand,
+}
+
+impl AgentOutput for SingleOutput {
+    fn control(&self) -> &ControlOutput {
+        &self.control
+    }
+    fn command(&self) -> &AgentCommand {
+        &self.command
+    }
+    fn cooperative(&self) -> Option<&CooperativeOutput> {
+        None
+    }
+}
+
+/// The controllers of all agents of a run.
+pub trait Controllers {
+    type Output: AgentOutput;
+
+    /// Number of agents N.
+    fn len(&self) -> usize;
+
+    /// No agents?
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Agent i's output at time `t` from its own sensor reading (and its own filter state).
+    fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<Self::Output>;
+
+    /// The plan the agents share when they carry a payload (its reference and internal-force set
+    /// points are recorded next to the truth); `None` otherwise.
+    fn plan(&self) -> Option<&SharedPlan>;
+}
+
+/// The decentralized controllers of the collective.
+#[derive(Debug, Clone)]
+pub struct Cooperative {
+    pub agents: Vec<CooperativeAgent>,
+    pub plan: Arc<SharedPlan>,
+}
+
+impl Controllers for Cooperative {
+    type Output = CooperativeOutput;
+
+    fn len(&self) -> usize {
+        self.agents.len()
+    }
+
+    fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<CooperativeOutput> {
+        self.agents[i].control(t, sensors)
+    }
+
+    fn plan(&self) -> Option<&SharedPlan> {
+        Some(&self.plan)
+    }
+}
+
+/// One agent tracking fixed paths with zero force command.
+#[derive(Debug, Clone)]
+pub struct FixedReferences {
+    pub controller: AgentController,
+    /// Desired end-effector path.
+    pub ee_reference: LineSine,
+    /// Desired look-ahead point path.
+    pub base_reference: LineSine,
+}
+
+impl Controllers for FixedReferences {
+    type Output = SingleOutput;
+
+    fn len(&self) -> usize {
+        1
+    }
+
+    fn control(&mut self, _i: usize, t: f64, sensors: &AgentSensors) -> Result<SingleOutput> {
+        let command = AgentCommand {
+            ee: self.ee_reference.at(t),
+            ee_force: crate::math::Vec2::zeros(),
+            base: self.base_reference.at(t),
+        };
+        let control = self.controller.control(&sensors.own, &command)?;
+        Ok(SingleOutput { control, command })
+    }
+
+    fn plan(&self) -> Option<&SharedPlan> {
+        None
+    }
+}

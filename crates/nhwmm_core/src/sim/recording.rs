@@ -1,0 +1,180 @@
+//! The one recording path of every run: what the plant's truth and the controllers' outputs give
+//! at each recorded period start, into a columnar [`Record`].
+//!
+//! Every run records `t`, `q` (7), `nu` (4), `tau` (4), `ee`, `ee_desired`, `base`,
+//! `base_desired` (2 each), `kinetic_energy`, `ee_condition`, `base_condition`. A run whose
+//! agents carry a payload gives the per-agent signals an agent axis (`q`: (N, 7)) and records
+//! the payload and force signals too (`payload_pose`, `grasp_force`, `internal_force`, ...:
+//! `docs/scenarios.md`); a single agent's signals have no agent axis.
+
+use super::controllers::{AgentOutput, Controllers};
+use crate::control::SharedPlan;
+use crate::plant::Plant;
+use crate::record::{Record, SignalId};
+
+/// The signals of a run carrying a payload, besides the common ones.
+struct PayloadSignals {
+    payload_pose: SignalId,
+    payload_pose_desired: SignalId,
+    payload_twist: SignalId,
+    payload_pose_estimate: SignalId,
+    shoulder: SignalId,
+    elbow: SignalId,
+    grasp_force: SignalId,
+    grasp_force_desired: SignalId,
+    wrist_force: SignalId,
+    wrist_force_raw: SignalId,
+    grasp_angle: SignalId,
+    grasp_rate: SignalId,
+    ee_inertia_along_grasp: SignalId,
+    internal_force: SignalId,
+    internal_force_desired: SignalId,
+    closure_residual: SignalId,
+}
+
+/// Signal ids of a run.
+pub(crate) struct Signals {
+    t: SignalId,
+    q: SignalId,
+    nu: SignalId,
+    tau: SignalId,
+    ee: SignalId,
+    ee_desired: SignalId,
+    base: SignalId,
+    base_desired: SignalId,
+    kinetic_energy: SignalId,
+    ee_condition: SignalId,
+    base_condition: SignalId,
+    payload: Option<PayloadSignals>,
+}
+
+impl Signals {
+    /// Declares the signals of a run of `n` agents; `internal` is `Some(M)` (the number of
+    /// virtual members) when they carry a payload.
+    pub(crate) fn declare(rec: &mut Record, n: usize, internal: Option<usize>) -> Self {
+        // the agent axis: (N, ...) for a collective, none for one agent alone
+        let axis: &[usize] = if internal.is_some() { &[n] } else { &[] };
+        let sh = |tail: &[usize]| [axis, tail].concat();
+        let t = rec.add("t", &[]);
+        let head = internal.map(|_| {
+            (
+                rec.add("payload_pose", &[3]),
+                rec.add("payload_pose_desired", &[3]),
+                rec.add("payload_twist", &[3]),
+                rec.add("payload_pose_estimate", &sh(&[3])),
+            )
+        });
+        let q = rec.add("q", &sh(&[7]));
+        let nu = rec.add("nu", &sh(&[4]));
+        let tau = rec.add("tau", &sh(&[4]));
+        let ee = rec.add("ee", &sh(&[2]));
+        let ee_desired = rec.add("ee_desired", &sh(&[2]));
+        let arm = internal.map(|_| (rec.add("shoulder", &sh(&[2])), rec.add("elbow", &sh(&[2]))));
+        let base = rec.add("base", &sh(&[2]));
+        let base_desired = rec.add("base_desired", &sh(&[2]));
+        let payload = match (head, arm, internal) {
+            (Some(h), Some(a), Some(m)) => Some(PayloadSignals {
+                payload_pose: h.0,
+                payload_pose_desired: h.1,
+                payload_twist: h.2,
+                payload_pose_estimate: h.3,
+                shoulder: a.0,
+                elbow: a.1,
+                grasp_force: rec.add("grasp_force", &sh(&[2])),
+                grasp_force_desired: rec.add("grasp_force_desired", &sh(&[2])),
+                wrist_force: rec.add("wrist_force", &sh(&[2])),
+                wrist_force_raw: rec.add("wrist_force_raw", &sh(&[2])),
+                grasp_angle: rec.add("grasp_angle", axis),
+                grasp_rate: rec.add("grasp_rate", axis),
+                ee_inertia_along_grasp: rec.add("ee_inertia_along_grasp", axis),
+                internal_force: rec.add("internal_force", &[m]),
+                internal_force_desired: rec.add("internal_force_desired", &[m]),
+                closure_residual: rec.add("closure_residual", axis),
+            }),
+            _ => None,
+        };
+        Signals {
+            t,
+            q,
+            nu,
+            tau,
+            ee,
+            ee_desired,
+            base,
+            base_desired,
+            kinetic_energy: rec.add("kinetic_energy", &[]),
+            ee_condition: rec.add("ee_condition", axis),
+            base_condition: rec.add("base_condition", axis),
+            payload,
+        }
+    }
+
+    /// Declares the signals of a run of this plant and these controllers.
+    pub(crate) fn declare_for<P: Plant, C: Controllers>(
+        rec: &mut Record,
+        plant: &P,
+        controllers: &C,
+    ) -> Self {
+        let internal = controllers.plan().map(|p| p.linkage.n_internal());
+        Signals::declare(rec, plant.layout().agents, internal)
+    }
+
+    /// Records the period start `t`: the plant's truth (after its `begin`), what each agent
+    /// computed, and, with a payload, the plan's set points. `internal` is scratch of M entries.
+    pub(crate) fn sample<P: Plant, O: AgentOutput>(
+        &self,
+        rec: &mut Record,
+        t: f64,
+        plant: &P,
+        outputs: &[O],
+        plan: Option<&SharedPlan>,
+        internal: &mut [f64],
+    ) {
+        rec.push1(self.t, t);
+        let payload = match (&self.payload, plant.payload(), plan) {
+            (Some(sig), Some(truth), Some(plan)) => Some((sig, truth, plan)),
+            _ => None,
+        };
+        if let Some((sig, truth, plan)) = payload {
+            rec.push(sig.payload_pose, truth.pose.as_slice());
+            rec.push(sig.payload_twist, truth.twist.as_slice());
+            rec.push(
+                sig.payload_pose_desired,
+                plan.reference.at(t).pose.as_slice(),
+            );
+        }
+        for (i, o) in outputs.iter().enumerate() {
+            let truth = plant.truth(i);
+            let (control, command) = (o.control(), o.command());
+            if let (Some((sig, ..)), Some(c)) = (payload, o.cooperative()) {
+                rec.push(sig.payload_pose_estimate, c.payload_pose.as_slice());
+                rec.push(sig.shoulder, truth.shoulder.as_slice());
+                rec.push(sig.elbow, truth.elbow.as_slice());
+                rec.push(sig.grasp_force, truth.grasp_force.as_slice());
+                rec.push(sig.grasp_force_desired, command.ee_force.as_slice());
+                rec.push(sig.wrist_force, control.wrist_force_filtered.as_slice());
+                rec.push(sig.wrist_force_raw, c.sensors.own.wrist_force.as_slice());
+                rec.push1(sig.grasp_angle, c.sensors.grasp_angle);
+                rec.push1(sig.grasp_rate, c.sensors.grasp_rate);
+                rec.push1(sig.ee_inertia_along_grasp, truth.inertia_along_grasp);
+                rec.push1(sig.closure_residual, truth.closure_residual);
+            }
+            rec.push(self.q, truth.q.as_slice());
+            rec.push(self.nu, truth.nu.as_slice());
+            rec.push(self.tau, control.tau.as_slice());
+            rec.push(self.ee, truth.ee.as_slice());
+            rec.push(self.ee_desired, command.ee.position.as_slice());
+            rec.push(self.base, truth.lookahead.as_slice());
+            rec.push(self.base_desired, command.base.position.as_slice());
+            rec.push1(self.ee_condition, control.ee_condition);
+            rec.push1(self.base_condition, control.base_condition);
+        }
+        if let Some((sig, truth, plan)) = payload {
+            plan.linkage
+                .internal_forces(truth.pose.z, plant.grasp_forces(), internal);
+            rec.push(sig.internal_force, internal);
+            rec.push(sig.internal_force_desired, &plan.internal_desired);
+        }
+        rec.push1(self.kinetic_energy, plant.kinetic_energy());
+    }
+}
