@@ -1,0 +1,90 @@
+//! Scenarios: everything that defines one simulation of the collective, the paper's two case
+//! studies and N-agent formations, read from and written to a [`Value`](crate::config::Value)
+//! tree (TOML files and Python dicts), and turned into a ready-to-run [`Setup`].
+//!
+//! The data types are here; `presets.rs` holds the paper's cases and the formations,
+//! `validate.rs` the checks, `build.rs` the plant, controllers and initial state, `convert.rs`
+//! the Value tree both ways.
+
+mod build;
+mod convert;
+mod presets;
+mod validate;
+
+pub use convert::agent_gains_from_value;
+pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
+pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
+pub(crate) use validate::prefix;
+
+use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan};
+use crate::math::{Vec2, Vec3};
+use crate::model::WmmParams;
+use crate::payload::PayloadInertia;
+use crate::plant::{Baumgarte, Collective};
+use crate::sim::settings::RunSettings;
+use std::sync::Arc;
+
+/// One agent of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentSpec {
+    /// The agent's physical parameters (the plant).
+    pub params: WmmParams,
+    /// What its controller believes the parameters are (default: the truth).
+    pub model: WmmParams,
+    /// rho_i: grasp point in the payload frame, m.
+    pub grasp: Vec2,
+    /// Desired look-ahead point at t = 0, m.
+    pub base_start: Vec2,
+    /// Desired look-ahead point velocity (a straight line), m/s.
+    pub base_velocity: Vec2,
+    /// Actual minus desired look-ahead point at t = 0, m.
+    pub initial_base_offset: Vec2,
+    /// Base heading at t = 0, rad (default: the direction of `base_velocity`).
+    pub initial_heading: Option<f64>,
+    /// Arm branch at t = 0: +1 or -1 (sign of theta_2).
+    pub elbow: f64,
+}
+
+/// A complete simulation scenario. Defaults: `docs/parameters.md`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `closure_limit`, `record_limit`.
+    pub run: RunSettings,
+    /// The true payload.
+    pub payload: PayloadInertia,
+    /// What the controllers believe (eq. 8's M_o).
+    pub payload_estimate: PayloadInertia,
+    /// Initial payload pose minus the reference pose at t = 0, `[m, m, rad]`.
+    pub initial_payload_offset: Vec3,
+    pub reference: PayloadReference,
+    pub payload_gains: PayloadGains,
+    pub agent_gains: AgentGains,
+    /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes. Used when
+    /// `squeeze` is `None`.
+    pub internal_force: Vec<f64>,
+    /// `control.squeeze`: the force each agent presses toward the grasp centroid, N (positive
+    /// inward), converted to member tensions by [`VirtualLinkage::squeeze_tensions`]. When set,
+    /// `internal_force` is not used. Default: `None` for the paper's cases, 5 for formations.
+    pub squeeze: Option<f64>,
+    pub baumgarte: Baumgarte,
+    pub agents: Vec<AgentSpec>,
+}
+
+impl Scenario {
+    /// Number of simulation steps.
+    pub fn steps(&self) -> usize {
+        self.run.steps()
+    }
+}
+
+/// A scenario made ready to run.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub collective: Collective,
+    pub agents: Vec<CooperativeAgent>,
+    pub plan: Arc<SharedPlan>,
+    /// Initial state (layout: [`crate::plant::collective`]).
+    pub x0: Vec<f64>,
+    pub run: RunSettings,
+}

@@ -1,0 +1,96 @@
+//! Checking a scenario: everything that can be checked without building it.
+
+use super::Scenario;
+use crate::error::{Error, Result};
+
+impl Scenario {
+    /// Checks everything that can be checked without building. (Whether the record fits in
+    /// memory is checked when the run starts, on the settings it runs with.)
+    pub fn validate(&self) -> Result<()> {
+        self.run.validate()?;
+        if self.agents.len() < 2 {
+            return Err(Error::TooFewAgents {
+                got: self.agents.len(),
+            });
+        }
+        self.payload.validate("payload")?;
+        self.payload_estimate
+            .validate("payload")
+            .map_err(|e| match e {
+                Error::InvalidParameter {
+                    name,
+                    value,
+                    requirement,
+                } => Error::InvalidParameter {
+                    name: name.replace("payload.", "payload.estimated_"),
+                    value,
+                    requirement,
+                },
+                other => other,
+            })?;
+        self.payload_gains.validate()?;
+        self.agent_gains.validate()?;
+        self.reference.position.validate("reference")?;
+        crate::error::check_finite(
+            "reference.heading",
+            [self.reference.heading, self.reference.heading_rate].iter(),
+        )?;
+        crate::error::check_finite("payload.initial_offset", self.initial_payload_offset.iter())?;
+        let m = 2 * self.agents.len() - 3;
+        if let Some(sq) = self.squeeze {
+            crate::error::check_finite("control.squeeze", [sq].iter())?;
+        } else if self.internal_force.len() != m {
+            return Err(Error::SizeMismatch {
+                quantity: "control.internal_force".into(),
+                expected: format!("{m} values (2N - 3) or one"),
+                got: format!("{}", self.internal_force.len()),
+            });
+        }
+        if self.squeeze.is_none() {
+            crate::error::check_finite("control.internal_force", self.internal_force.iter())?;
+        }
+        for (i, a) in self.agents.iter().enumerate() {
+            a.params
+                .validate()
+                .map_err(|e| prefix(e, &format!("agents[{i}].params")))?;
+            a.model
+                .validate()
+                .map_err(|e| prefix(e, &format!("agents[{i}].model")))?;
+            let fields = [
+                ("grasp", a.grasp),
+                ("base_start", a.base_start),
+                ("base_velocity", a.base_velocity),
+                ("initial_base_offset", a.initial_base_offset),
+            ];
+            for (name, v) in fields {
+                crate::error::check_finite(&format!("agents[{i}].{name}"), v.iter())?;
+            }
+            if let Some(h) = a.initial_heading {
+                crate::error::check_finite(&format!("agents[{i}].initial_heading"), [h].iter())?;
+            }
+            if a.elbow != 1.0 && a.elbow != -1.0 {
+                return Err(Error::InvalidParameter {
+                    name: format!("agents[{i}].elbow"),
+                    value: a.elbow,
+                    requirement: "+1 or -1",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn prefix(e: Error, path: &str) -> Error {
+    match e {
+        Error::InvalidParameter {
+            name,
+            value,
+            requirement,
+        } => Error::InvalidParameter {
+            name: format!("{path}.{name}"),
+            value,
+            requirement,
+        },
+        other => other,
+    }
+}
