@@ -9,7 +9,7 @@ use nhwmm_core::model::PARAM_NAMES;
 use nhwmm_core::payload::VirtualLinkage;
 use nhwmm_core::record::Record;
 use nhwmm_core::scenario::Scenario;
-use nhwmm_core::sim::{self, Outcome, SingleScenario};
+use nhwmm_core::sim::{self, Outcome, ResultMeta, SingleScenario};
 use nhwmm_core::Error;
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
@@ -65,58 +65,56 @@ fn error_dict<'py>(py: Python<'py>, e: &Error) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// `{"signals": ..., "meta": ...}` of a collective run.
+/// The core's metadata as a dict (members and grasps as numpy arrays).
+fn meta_dict<'py>(py: Python<'py>, m: &ResultMeta) -> PyResult<Bound<'py, PyDict>> {
+    let meta = PyDict::new(py);
+    meta.set_item("name", &m.name)?;
+    if let Some(c) = &m.collective {
+        meta.set_item("n_agents", c.grasps.len())?;
+        meta.set_item("linkage_condition", c.linkage_condition)?;
+        meta.set_item("linkage_min_bracing_sine", c.linkage_min_bracing_sine)?;
+        meta.set_item("n_internal", c.members.len())?;
+        let members = Array2::from_shape_fn((c.members.len(), 2), |(r, k)| {
+            let (a, b) = c.members[r];
+            (if k == 0 { a } else { b }) as i64
+        });
+        meta.set_item("members", members.into_pyarray(py))?;
+        let g = Array2::from_shape_fn((c.grasps.len(), 2), |(r, k)| c.grasps[r][k]);
+        meta.set_item("grasps", g.into_pyarray(py))?;
+    }
+    meta.set_item("dt", m.dt)?;
+    meta.set_item("steps", m.steps)?;
+    meta.set_item("record_every", m.record_every)?;
+    if let Some(c) = &m.collective {
+        meta.set_item("scenario", to_py(py, &c.scenario)?)?;
+    }
+    let params = PyList::empty(py);
+    for p in &m.agent_params {
+        params.append(params_dict(py, p)?)?;
+    }
+    meta.set_item("agent_params", params)?;
+    Ok(meta)
+}
+
+/// `{"signals": ..., "meta": ..., "error": ...}` of a run (no "error" if it ran to its end).
+fn result<'py>(py: Python<'py>, meta: &ResultMeta, o: Outcome) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("signals", signals(py, o.record)?)?;
+    out.set_item("meta", meta_dict(py, meta)?)?;
+    if let Some(e) = &o.error {
+        out.set_item("error", error_dict(py, e)?)?;
+    }
+    Ok(out)
+}
+
+/// The result of a collective run.
 fn collective_result<'py>(
     py: Python<'py>,
     s: &Scenario,
     o: Outcome,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let out = PyDict::new(py);
-    let (steps, error) = (o.steps, o.error);
-    out.set_item("signals", signals(py, o.record)?)?;
-    let meta = PyDict::new(py);
-    let n = s.agents.len();
-    meta.set_item("name", &s.name)?;
-    meta.set_item("n_agents", n)?;
-    let grasps: Vec<_> = s.agents.iter().map(|a| a.grasp).collect();
-    let linkage = VirtualLinkage::new(&grasps).ok();
-    let members: Vec<(usize, usize)> = match &linkage {
-        Some(l) => l.members().iter().map(|m| (m.a, m.b)).collect(),
-        None => Vec::new(),
-    };
-    meta.set_item(
-        "linkage_condition",
-        linkage.as_ref().map(|l| l.condition_number()),
-    )?;
-    meta.set_item(
-        "linkage_min_bracing_sine",
-        linkage.as_ref().map(|l| l.min_bracing_sine()),
-    )?;
-    meta.set_item("n_internal", members.len())?;
-    let m = Array2::from_shape_fn((members.len(), 2), |(r, c)| {
-        if c == 0 {
-            members[r].0 as i64
-        } else {
-            members[r].1 as i64
-        }
-    });
-    meta.set_item("members", m.into_pyarray(py))?;
-    let g = Array2::from_shape_fn((n, 2), |(r, c)| grasps[r][c]);
-    meta.set_item("grasps", g.into_pyarray(py))?;
-    meta.set_item("dt", s.run.dt)?;
-    meta.set_item("steps", steps)?;
-    meta.set_item("record_every", s.run.record_every)?;
-    meta.set_item("scenario", to_py(py, &s.to_value())?)?;
-    let params = PyList::empty(py);
-    for a in &s.agents {
-        params.append(params_dict(py, &a.params)?)?;
-    }
-    meta.set_item("agent_params", params)?;
-    out.set_item("meta", meta)?;
-    if let Some(e) = &error {
-        out.set_item("error", error_dict(py, e)?)?;
-    }
-    Ok(out)
+    let meta = s.result_meta(o.steps);
+    result(py, &meta, o)
 }
 
 /// Raises DivergenceError (or RunInterrupted, or the exception a signal handler raised)
@@ -290,17 +288,7 @@ pub fn resolve_scenario<'py>(
 #[pyfunction]
 #[pyo3(signature = (name, n_agents = 2))]
 pub fn preset<'py>(py: Python<'py>, name: &str, n_agents: usize) -> PyResult<Bound<'py, PyAny>> {
-    let s = match name {
-        "case1" => Scenario::paper_case1(),
-        "case2" => Scenario::paper_case2(),
-        "formation" => Scenario::formation(n_agents).py_err()?,
-        other => {
-            return Err(to_pyerr(Error::Config {
-                key: "preset".into(),
-                message: format!("unknown preset `{other}`; known: case1, case2, formation"),
-            }))
-        }
-    };
+    let s = Scenario::preset(name, n_agents).py_err()?;
     to_py(py, &s.to_value())
 }
 
@@ -320,22 +308,8 @@ pub fn simulate_single<'py>(
     let o = py
         .detach(|| sim::simulate_single_monitored(&s, &mut monitor))
         .py_err()?;
-    let out = PyDict::new(py);
-    let (steps, error) = (o.steps, o.error);
-    out.set_item("signals", signals(py, o.record)?)?;
-    let meta = PyDict::new(py);
-    meta.set_item("name", "single")?;
-    meta.set_item("dt", s.run.dt)?;
-    meta.set_item("steps", steps)?;
-    meta.set_item("record_every", s.run.record_every)?;
-    meta.set_item(
-        "agent_params",
-        PyList::new(py, [params_dict(py, &s.params)?])?,
-    )?;
-    out.set_item("meta", meta)?;
-    if let Some(e) = &error {
-        out.set_item("error", error_dict(py, e)?)?;
-    }
+    let error = o.error.clone();
+    let out = result(py, &s.result_meta(o.steps), o)?;
     finish(py, out, &error, monitor.take_signal())
 }
 

@@ -7,16 +7,42 @@
 //! plant evaluated once more at the end of each step), through the sensor's low-pass filter.
 
 use super::controllers::Cooperative;
+use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
 use super::recording::Signals;
 use super::simulation::{Simulation, RECORD_REMEDY};
 use super::Outcome;
 use crate::error::Result;
+use crate::payload::VirtualLinkage;
 use crate::plant::ClosedChain;
 use crate::record::Record;
 use crate::scenario::{Scenario, Setup};
 use rayon::prelude::*;
 use std::sync::atomic::AtomicBool;
+
+impl Scenario {
+    /// The metadata of a result of this scenario after `steps` steps.
+    pub fn result_meta(&self, steps: usize) -> ResultMeta {
+        let grasps: Vec<_> = self.agents.iter().map(|a| a.grasp).collect();
+        let linkage = VirtualLinkage::new(&grasps).ok();
+        ResultMeta {
+            name: self.name.clone(),
+            dt: self.run.dt,
+            steps,
+            record_every: self.run.record_every,
+            agent_params: self.agents.iter().map(|a| a.params).collect(),
+            collective: Some(CollectiveMeta {
+                members: linkage.as_ref().map_or_else(Vec::new, |l| {
+                    l.members().iter().map(|m| (m.a, m.b)).collect()
+                }),
+                linkage_condition: linkage.as_ref().map(|l| l.condition_number()),
+                linkage_min_bracing_sine: linkage.as_ref().map(|l| l.min_bracing_sine()),
+                grasps,
+                scenario: self.to_value(),
+            }),
+        }
+    }
+}
 
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.

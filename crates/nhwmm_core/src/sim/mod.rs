@@ -6,6 +6,7 @@
 
 pub mod collective;
 pub mod controllers;
+pub mod meta;
 pub mod monitor;
 mod recording;
 pub mod settings;
@@ -16,6 +17,7 @@ pub use collective::{
     record_bytes, simulate, simulate_many, simulate_many_until, simulate_monitored,
 };
 pub use controllers::{AgentOutput, Controllers, Cooperative, FixedReferences, SingleOutput};
+pub use meta::{CollectiveMeta, ResultMeta};
 pub use monitor::{Monitor, Progress, StopFlag, Throttle, Unmonitored};
 pub use settings::RunSettings;
 pub use simulation::{Simulation, RECORD_REMEDY};

@@ -3,6 +3,7 @@
 //! [`FreeAgent`] plant under [`FixedReferences`], driven by the one loop ([`Simulation`]).
 
 use super::controllers::FixedReferences;
+use super::meta::ResultMeta;
 use super::monitor::{Monitor, Unmonitored};
 use super::settings::{RunSettings, SettingsKeys};
 use super::simulation::Simulation;
@@ -143,6 +144,18 @@ impl SingleScenario {
             Q::from_column_slice(&[cm.x, cm.y, self.initial_heading, 0.0, 0.0, t1, t2]),
             Nu::zeros(),
         ))
+    }
+
+    /// The metadata of a result of this scenario after `steps` steps.
+    pub fn result_meta(&self, steps: usize) -> ResultMeta {
+        ResultMeta {
+            name: "single".into(),
+            dt: self.run.dt,
+            steps,
+            record_every: self.run.record_every,
+            agent_params: vec![self.params],
+            collective: None,
+        }
     }
 
     /// The plant, the controller and the settings of the run.
