@@ -212,3 +212,35 @@ fn controllers_must_match_the_plants_agents() {
         .unwrap();
     assert!(e.to_string().contains("controllers"), "{e}");
 }
+
+#[test]
+fn the_single_agent_scenario_reads_the_shared_run_settings() {
+    use crate::config::Value;
+    use crate::sim::{simulate_single, SingleScenario};
+    // the base's centre starts 5 cm plus the look-ahead distance behind x = 0: |q[0]| > 1e-3 m
+    // already, so the first state check (after step 1) stops the run
+    let v = Value::table()
+        .with("duration", 1.0)
+        .with("divergence_limit", 1e-3);
+    let s = SingleScenario::from_value(&v).unwrap();
+    assert_eq!((s.run.duration, s.run.divergence_limit), (1.0, 1e-3));
+    let o = simulate_single(&s).unwrap();
+    assert!(
+        matches!(
+            o.error,
+            Some(Error::Diverged {
+                step: 1,
+                agent: Some(0),
+                ..
+            })
+        ),
+        "{:?}",
+        o.error
+    );
+    let bad = Value::table().with("closure_limit", 1e-3);
+    let m = SingleScenario::from_value(&bad).unwrap_err().to_string();
+    assert!(
+        m.contains("closure_limit") && m.contains("unknown key"),
+        "{m}"
+    );
+}
