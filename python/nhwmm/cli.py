@@ -35,7 +35,7 @@ from .animation import animate
 from .errors import DivergenceError, NhwmmError
 from .plotting import plot_single, save_case_comparison, save_overview_figures, save_paper_figures
 from .results import Result
-from .scenarios import Scenario
+from .scenarios import Scenario, _set_path
 from .simulate import scenario_config, simulate, simulate_many, simulate_single
 
 __all__ = [
@@ -293,16 +293,11 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _nested(changes: dict[str, Any]) -> dict[str, Any]:
-    """Dotted paths to nested dicts: ``{"control.ee_kp": 1}`` -> ``{"control": {"ee_kp": 1}}``."""
+    """Dotted paths to nested dicts: ``{"control.ee_kp": 1}`` -> ``{"control": {"ee_kp": 1}}``
+    (by the scenarios' dotted-path helper; errors name the ``--set`` key)."""
     out: dict[str, Any] = {}
     for key, value in changes.items():
-        *parents, leaf = key.split(".")
-        node = out
-        for p in parents:
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise ValueError(f"--set {key}: `{p}` is set to a value, not a table")
-        node[leaf] = value
+        _set_path(out, key, value, label=f"--set {key}")
     return out
 
 

@@ -388,15 +388,23 @@ def _short(value: Any, width: int = 40) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
-def _set_path(config: dict[str, Any], path: str, value: Any) -> None:
-    """Sets ``config[a][b][...] = value`` for the dotted ``path`` ``"a.b...."``.
+def _set_path(
+    config: dict[str, Any], path: str, value: Any, label: str | None = None
+) -> None:
+    """Sets ``config[a][b][...] = value`` for the dotted ``path`` ``"a.b...."``: the one
+    dotted-path helper (``Scenario.replace`` and the command line's ``--set``).
 
     Missing tables on the way are created (the core then judges their keys); integers address
-    list entries.
+    list entries. Errors are ConfigErrors starting with ``label`` (default: "config key
+    `<path so far>`").
     """
     parts = path.split(".")
+
+    def name(where: str) -> str:
+        return label if label is not None else f"config key `{where}`"
+
     if not all(parts):
-        raise ConfigError(f"config key `{path}`: empty path component")
+        raise ConfigError(f"{name(path)}: empty path component")
     node: Any = config
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
@@ -405,12 +413,10 @@ def _set_path(config: dict[str, Any], path: str, value: Any) -> None:
             try:
                 index = int(part)
             except ValueError:
-                raise ConfigError(
-                    f"config key `{where}`: `{part}` is not a list index"
-                ) from None
+                raise ConfigError(f"{name(where)}: `{part}` is not a list index") from None
             if not -len(node) <= index < len(node):
                 raise ConfigError(
-                    f"config key `{where}`: index {index} out of range (the list has "
+                    f"{name(where)}: index {index} out of range (the list has "
                     f"{len(node)} entries)"
                 )
             if last:
@@ -425,5 +431,6 @@ def _set_path(config: dict[str, Any], path: str, value: Any) -> None:
         else:
             parent = ".".join(parts[:depth])
             raise ConfigError(
-                f"config key `{where}`: `{parent}` is a {type(node).__name__}, not a table or list"
+                f"{name(where)}: `{parent}` is set to a value (a {type(node).__name__}), not a "
+                "table or list"
             )
