@@ -36,7 +36,7 @@ from .errors import DivergenceError, NhwmmError
 from .plotting import plot_single, save_case_comparison, save_overview_figures, save_paper_figures
 from .results import Result
 from .scenarios import Scenario, _set_path
-from .simulate import scenario_config, simulate, simulate_many, simulate_single
+from .simulate import _preset_or_file, simulate, simulate_many, simulate_single
 
 __all__ = [
     "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
@@ -259,15 +259,9 @@ def _single(args: argparse.Namespace) -> int:
 def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
     """The scenario named by ``args.target`` with the command line's overrides, and the paper
     case whose figures to draw (``None``: the overview figures)."""
-    target = args.target
-    case = None
-    if target in _PAPER_CASES and not Path(target).is_file():
-        scenario = Scenario.from_preset(target)
-        case = target
-    elif target == "formation" and not Path(target).is_file():
-        scenario = Scenario.from_preset("formation", args.agents)
-    else:
-        scenario = Scenario(scenario_config(target))  # a TOML file; names a missing one
+    config, preset = _preset_or_file(args.target, n_agents=args.agents)
+    scenario = Scenario(config)
+    case = preset if preset in _PAPER_CASES else None
     changes = _overrides(args)
     return (scenario.replace(changes) if changes else scenario), case
 

@@ -173,20 +173,32 @@ def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
         return scenario.to_dict()
     if isinstance(scenario, Mapping):
         return _plain(scenario)
-    if isinstance(scenario, str):
-        exists = _exists(scenario)
-        if scenario in PRESETS and not exists:
-            return Scenario.from_preset(scenario).to_dict()
-        if not exists:
-            raise ConfigError(
-                f"{_short(scenario)}: neither a preset name ({', '.join(PRESETS)}) nor a file"
-            )
     if isinstance(scenario, (str, os.PathLike)):
-        return Scenario.from_toml(scenario).to_dict()
+        return _preset_or_file(scenario)[0]
     raise TypeError(
         "expected a Scenario, a scenario dict, a preset name or a TOML path, got "
         f"{type(scenario).__name__}"
     )
+
+
+def _preset_or_file(
+    target: str | os.PathLike[str], n_agents: int = 2
+) -> tuple[dict[str, Any], str | None]:
+    """The scenario dict a preset name or a TOML path gives, and the preset's name (``None`` for a
+    file): the one preset-or-file dispatch (:func:`scenario_config`, the command line).
+
+    A string that names an existing file is read as TOML, even if it equals a preset name;
+    otherwise a preset name gives that preset (``formation`` of ``n_agents`` agents).
+    """
+    if isinstance(target, str):
+        exists = _exists(target)
+        if target in PRESETS and not exists:
+            return Scenario.from_preset(target, n_agents).to_dict(), target
+        if not exists:
+            raise ConfigError(
+                f"{_short(target)}: neither a preset name ({', '.join(PRESETS)}) nor a file"
+            )
+    return Scenario.from_toml(target).to_dict(), None
 
 
 def _thread_count(threads: Any) -> int:
