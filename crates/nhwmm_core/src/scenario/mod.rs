@@ -64,7 +64,7 @@ pub struct Scenario {
     /// `squeeze` is `None`.
     pub internal_force: Vec<f64>,
     /// `control.squeeze`: the force each agent presses toward the grasp centroid, N (positive
-    /// inward), converted to member tensions by [`VirtualLinkage::squeeze_tensions`]. When set,
+    /// inward), converted to member tensions by [`crate::payload::VirtualLinkage::squeeze_tensions`]. When set,
     /// `internal_force` is not used. Default: `None` for the paper's cases, 5 for formations.
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
@@ -78,13 +78,18 @@ impl Scenario {
     }
 }
 
-/// A scenario made ready to run.
+/// A scenario made ready to run: what [`crate::sim::Simulation::new`] turns into the
+/// closed-chain plant and the cooperative controllers.
 #[derive(Debug, Clone)]
 pub struct Setup {
+    /// The physical collective (the plant's description).
     pub collective: Collective,
+    /// Each agent's decentralized controller.
     pub agents: Vec<CooperativeAgent>,
+    /// What every agent knows before the run.
     pub plan: Arc<SharedPlan>,
-    /// Initial state (layout: [`crate::plant::collective`]).
+    /// Initial state (layout: [`crate::plant::StateLayout`]).
     pub x0: Vec<f64>,
+    /// The run settings, validated.
     pub run: RunSettings,
 }

@@ -71,7 +71,7 @@ pub fn simulate_many(scenarios: &[Scenario]) -> Result<Vec<Result<Outcome>>> {
     simulate_many_until(scenarios, &AtomicBool::new(false))
 }
 
-/// [`simulate_many`], stopping every run (each with [`Error::Interrupted`] and its record so far)
+/// [`simulate_many`], stopping every run (each with [`Error::Interrupted`](crate::Error::Interrupted) and its record so far)
 /// once `stop` is set. The records of all runs together must fit in the record limit (the
 /// smallest of the scenarios' `record_limit`s, or the default): checked before any run starts.
 pub fn simulate_many_until(
