@@ -34,6 +34,7 @@ pub mod plant;
 pub mod record;
 pub mod reference;
 pub mod scenario;
+pub mod signals;
 pub mod sim;
 
 #[cfg(test)]

@@ -4,9 +4,9 @@
 //! `r_d = [0.5 + 0.1 t, 0.25 sin(0.2 pi t)]` is `origin = (0.5, 0)`, `velocity = (0.1, 0)`,
 //! `amplitude = (0, 0.25)`, `omega = 0.2 pi`.
 
-use crate::control::PointReference;
 use crate::error::{check_finite, Result};
 use crate::math::Vec2;
+use crate::signals::PointReference;
 
 /// `origin + velocity t + amplitude sin(omega t + phase)`.
 #[derive(Debug, Clone, Copy, PartialEq)]

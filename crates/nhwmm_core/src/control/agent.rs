@@ -19,11 +19,12 @@
 //! three forms ([`NullSpaceMode`]).
 
 use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
-use super::impedance::{hybrid_impedance, ImpedanceGains, PointReference};
+use super::impedance::{hybrid_impedance, ImpedanceGains};
 use super::operational_space::{damped_inverse, OperationalSpace};
 use crate::error::{Error, Result};
-use crate::math::{Chol4, Mat2, Nu, Vec2, Q};
+use crate::math::{Chol4, Mat2, Nu, Vec2};
 use crate::model::{reduced_terms, ReducedTerms, WmmParams};
+use crate::signals::{AgentCommand, Sensors};
 
 /// Which force eq. (14)'s `J^T tau_E` feeds forward.
 ///
@@ -106,28 +107,6 @@ impl AgentGains {
         }
         Ok(())
     }
-}
-
-/// What one agent measures.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sensors {
-    /// Joint, wheel and base pose coordinates (odometry / localization).
-    pub q: Q,
-    /// Wheel and joint rates.
-    pub nu: Nu,
-    /// Wrist force sensor: the force the end-effector applies to the payload, world frame, N.
-    pub wrist_force: Vec2,
-}
-
-/// What one agent is asked to do.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct AgentCommand {
-    /// Desired end-effector path.
-    pub ee: PointReference,
-    /// Desired force of the end-effector on the payload, F_d of eq. (15).
-    pub ee_force: Vec2,
-    /// Desired path of the look-ahead point P_a.
-    pub base: PointReference,
 }
 
 /// The controller's output and diagnostics.
@@ -320,7 +299,8 @@ impl AgentController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::Sensors;
+    use crate::math::Q;
+    use crate::signals::PointReference;
     use crate::testutil::Rng;
 
     /// The prioritized law written with the textbook objects: Lambda, Jbar, the projector N and

@@ -10,6 +10,7 @@
 //! and eq. (17) turns that into wheel accelerations `zdd_a = Phi^-1 (xdd_a* - Phidot z_a)`.
 
 use crate::math::Vec2;
+use crate::signals::PointReference;
 
 /// Gains of eq. (19).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,7 +42,7 @@ pub enum NullSpaceMode {
 #[inline]
 pub fn lookahead_acceleration(
     g: &BaseGains,
-    reference: &super::impedance::PointReference,
+    reference: &PointReference,
     position: &Vec2,
     velocity: &Vec2,
 ) -> Vec2 {

@@ -3,14 +3,14 @@
 //! share of eq. (6), and passes that to its low-level controller (eqs. 14-19). Nothing here reads
 //! another agent's state.
 
-use super::agent::{AgentCommand, AgentController, ControlOutput};
+use super::agent::{AgentController, ControlOutput};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::plant::AgentSensors;
 use crate::reference::LineSine;
+use crate::signals::{AgentCommand, AgentSensors};
 use std::sync::Arc;
 
 /// What every agent knows before the run: the payload's geometry, its estimated inertia, the

@@ -7,6 +7,7 @@
 //! applies to the environment (the payload) and `F_E` the measured one.
 
 use crate::math::Vec2;
+use crate::signals::PointReference;
 
 /// Gains of eq. (15).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -17,14 +18,6 @@ pub struct ImpedanceGains {
     pub kv: f64,
     /// k_f, 1/kg (m/s^2 per N of force error).
     pub kf: f64,
-}
-
-/// A point of a planar reference: position, velocity, acceleration.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PointReference {
-    pub position: Vec2,
-    pub velocity: Vec2,
-    pub acceleration: Vec2,
 }
 
 /// The tracking acceleration `xdd_d + k_v (xd_d - xd) + k_p (x_d - x)`, shared by eqs. (15) and (19).

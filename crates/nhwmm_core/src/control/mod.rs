@@ -1,4 +1,5 @@
-//! Controllers. They read sensors and commands only, never the plant.
+//! Controllers. They read sensors and commands only ([`crate::signals`]), never the plant: nothing
+//! here imports `crate::plant`.
 
 pub mod agent;
 pub mod base_tracking;
@@ -7,11 +8,11 @@ pub mod impedance;
 pub mod operational_space;
 pub mod payload;
 
-pub use agent::{
-    AgentCommand, AgentController, AgentGains, ControlOutput, ForceFeedforward, Sensors,
-};
+pub use agent::{AgentController, AgentGains, ControlOutput, ForceFeedforward};
 pub use base_tracking::{BaseGains, NullSpaceMode};
 pub use cooperative::{CooperativeAgent, CooperativeOutput, SharedPlan};
-pub use impedance::{ImpedanceGains, PointReference};
+pub use impedance::ImpedanceGains;
 pub use operational_space::{damped_inverse, OperationalSpace};
 pub use payload::{PayloadGains, PayloadReference, PoseReference};
+/// Defined in [`crate::signals`]; re-exported here for compatibility.
+pub use crate::signals::{AgentCommand, PointReference, Sensors};

@@ -8,11 +8,11 @@
 //! `M^_o` is the ESTIMATED payload inertia (case II of the paper underestimates the mass);
 //! `C_o = 0` in the plane.
 
-use super::impedance::PointReference;
 use crate::error::{Error, Result};
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::payload::PayloadInertia;
 use crate::reference::LineSine;
+use crate::signals::PointReference;
 
 /// Gains of eq. (8), per axis `[x, y, psi]`.
 #[derive(Debug, Clone, Copy, PartialEq)]

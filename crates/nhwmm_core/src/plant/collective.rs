@@ -15,13 +15,13 @@
 //! `(M_o + sum W_i Lambda_i W_i^T) xdd_o = sum W_i Lambda_i b_i`: the solve is O(N), exact, and
 //! yields the grasp forces (what the wrist force sensors read).
 
-use crate::control::Sensors;
 use crate::error::{Error, Result};
 use crate::math::{
     inverse2, perp, rotate, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
 };
 use crate::model::{kinematics::wrap_angle, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
+use crate::signals::{AgentSensors, Sensors};
 
 /// State entries of the payload (pose and twist).
 pub const PAYLOAD_STATE: usize = 6;
@@ -311,15 +311,6 @@ impl Collective {
             grasp_rate: twist.z - link2_rate,
         }
     }
-}
-
-/// What one agent of the collective senses: its own state and wrist force, and the passive grasp
-/// joint's angle and rate (payload heading relative to link 2).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AgentSensors {
-    pub own: Sensors,
-    pub grasp_angle: f64,
-    pub grasp_rate: f64,
 }
 
 /// Solves a symmetric positive definite 3 x 3 system by Cholesky.
