@@ -9,9 +9,52 @@
 //! ```
 //! S(q) (7 x 4) spans the feasible velocities: `qdot = S(q) nu`, `A S = 0`, and the rows of the
 //! four actuated coordinates form the identity, so `S^T E = I_4`.
+//!
+//! The two rolling rows give `r thetadot_R = v + b omega` and `r thetadot_L = v - b omega`, with
+//! `v` the axle-centre speed along the heading and `omega = phidot`: the wheel-to-unicycle map
+//! [`UnicycleMap`], which S(q), the kinematics and the plant's sensors all use.
 
-use crate::math::{unit, Basis, Pfaffian, Q};
+use crate::math::{unit, Basis, Nu, Pfaffian, Q};
 use crate::model::WmmParams;
+
+/// The wheel-to-unicycle map of the rolling constraints (eq. 10, rows 2 and 3):
+///
+/// ```text
+/// v     = (r/2)    (thetadot_R + thetadot_L)    (axle-centre speed, m/s)
+/// omega = (r/(2b)) (thetadot_R - thetadot_L)    (yaw rate phidot, rad/s)
+/// ```
+/// Its two coefficients, computed once as `r/2` and then `(r/2) / b`: every user (S(q), the
+/// kinematics, the plant) shares these exact floating-point operations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnicycleMap {
+    /// r / 2, m.
+    pub half_radius: f64,
+    /// r / (2 b), dimensionless (rad per rad of wheel rate difference).
+    pub yaw_gain: f64,
+}
+
+impl UnicycleMap {
+    #[inline]
+    pub fn new(p: &WmmParams) -> Self {
+        let half_radius = 0.5 * p.wheel_radius;
+        UnicycleMap {
+            half_radius,
+            yaw_gain: half_radius / p.half_track,
+        }
+    }
+
+    /// `v = (r/2) (thetadot_R + thetadot_L)`, m/s.
+    #[inline]
+    pub fn forward_speed(&self, nu: &Nu) -> f64 {
+        self.half_radius * (nu[0] + nu[1])
+    }
+
+    /// `omega = (r/(2b)) (thetadot_R - thetadot_L)`, rad/s.
+    #[inline]
+    pub fn yaw_rate(&self, nu: &Nu) -> f64 {
+        self.yaw_gain * (nu[0] - nu[1])
+    }
+}
 
 /// A(q) of eq. (10), 3 x 7.
 pub fn pfaffian(p: &WmmParams, q: &Q) -> Pfaffian {
@@ -42,8 +85,10 @@ pub fn null_space_basis_dot(p: &WmmParams, q: &Q, phidot: f64) -> Basis {
 }
 
 fn basis_columns(p: &WmmParams, hx: f64, hy: f64) -> Basis {
-    let half_r = 0.5 * p.wheel_radius;
-    let k = half_r / p.half_track;
+    let UnicycleMap {
+        half_radius: half_r,
+        yaw_gain: k,
+    } = UnicycleMap::new(p);
     let d = p.cm_offset;
     // n = (-hy, hx)
     let (nx, ny) = (-hy, hx);

@@ -9,8 +9,8 @@
 //! omega = r (thetadot_R - thetadot_L) / (2 b)    (yaw rate, phidot)
 //! pdot  = R(phi) [ v (1, 0) + omega g_omega + thetadot_1 g_1 + thetadot_2 g_2 ]
 //! ```
-//! with the columns `g` in the base frame, where they depend on `theta_1` and `theta_1 + theta_2`
-//! only. The 2 x 4 Jacobian's columns are `R ((r/2)(1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`,
+//! (`v` and `omega`: [`UnicycleMap`](crate::model::UnicycleMap)), with the columns `g` in the
+//! base frame, where they depend on `theta_1` and `theta_1 + theta_2` only. The 2 x 4 Jacobian's columns are `R ((r/2)(1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`,
 //! and the acceleration with `nudot = 0` is the bias term `Jdot nu`. [`reduced_terms`] builds the
 //! reduced dynamics from the same points.
 //!
@@ -18,6 +18,7 @@
 
 use crate::error::{Error, Result};
 use crate::math::{perp, unit, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
+use crate::model::constraints::UnicycleMap;
 use crate::model::WmmParams;
 
 /// A point of the mechanism: position, Jacobian in `nu` (`pdot = J nu`) and `Jdot nu`.
@@ -76,16 +77,16 @@ impl BaseFrameKinematics {
     pub fn new(p: &WmmParams, q: &Q, nu: &Nu) -> Self {
         let (s1, c1) = q[5].sin_cos();
         let (s12, c12) = (q[5] + q[6]).sin_cos();
-        let hr = 0.5 * p.wheel_radius;
-        let k = hr / p.half_track;
-        let w = k * (nu[0] - nu[1]);
+        let map = UnicycleMap::new(p);
+        let (hr, k) = (map.half_radius, map.yaw_gain);
+        let w = map.yaw_rate(nu);
         let (e1, e12) = (Vec2::new(c1, s1), Vec2::new(c12, s12));
         BaseFrameKinematics {
             rot: Rot2::new(q[2]),
             base: Vec2::new(q[0], q[1]),
             hr,
             k,
-            v: hr * (nu[0] + nu[1]),
+            v: map.forward_speed(nu),
             w,
             w1: w + nu[2],
             w12: w + nu[2] + nu[3],

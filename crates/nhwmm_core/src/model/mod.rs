@@ -5,7 +5,7 @@ pub mod dynamics;
 pub mod kinematics;
 pub mod params;
 
-pub use constraints::{null_space_basis, null_space_basis_dot, pfaffian};
+pub use constraints::{null_space_basis, null_space_basis_dot, pfaffian, UnicycleMap};
 pub use dynamics::{
     bias_forces, ee_jacobian, forward_dynamics, kinetic_energy, mass_matrix, reduced_bias,
     reduced_mass_matrix, reduced_terms, ReducedTerms,

@@ -285,3 +285,38 @@ fn invalid_parameters_are_named() {
     assert_eq!(p.half_track, 0.2);
     assert!(WmmParams::default().validate().is_ok());
 }
+
+#[test]
+fn unicycle_map_satisfies_the_rolling_constraints() {
+    // r thetadot_R = v + b omega, r thetadot_L = v - b omega (rows 2-3 of eq. 10), and S(q) moves
+    // the base CM with speed v along the heading and turns it at omega
+    let mut rng = Rng::new(17);
+    let mut worst: f64 = 0.0;
+    for p in both_cm_signs() {
+        for scale in [0.5, 1.0, 3.0] {
+            let p = WmmParams {
+                wheel_radius: p.wheel_radius * scale,
+                half_track: p.half_track / scale,
+                ..p
+            };
+            let map = UnicycleMap::new(&p);
+            for _ in 0..200 {
+                let (q, nu) = (rng.q(), rng.nu());
+                let (v, w) = (map.forward_speed(&nu), map.yaw_rate(&nu));
+                let qd = qdot_of(&p, &q, &nu);
+                let h = crate::math::unit(q[2]);
+                let errs = [
+                    p.wheel_radius * nu[0] - (v + p.half_track * w),
+                    p.wheel_radius * nu[1] - (v - p.half_track * w),
+                    h.dot(&Vec2::new(qd[0], qd[1])) - v,
+                    qd[2] - w,
+                ];
+                for e in errs {
+                    worst = worst.max(e.abs() / (1.0 + nu.norm()));
+                    assert!(e.abs() < 3e-15 * (1.0 + nu.norm()), "{errs:?}"); // measured: 2.8e-16
+                }
+            }
+        }
+    }
+    eprintln!("worst relative residual {worst:e}");
+}

@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::math::{
     inverse2, perp, rotate, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
 };
-use crate::model::{kinematics::wrap_angle, reduced_terms, WmmParams};
+use crate::model::{kinematics::wrap_angle, reduced_terms, UnicycleMap, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
 
@@ -302,8 +302,7 @@ impl Collective {
         let twist = payload_twist(x);
         // passive grasp joint: payload heading relative to link 2
         let link2_angle = q[2] + q[5] + q[6];
-        let p = &self.agents[i];
-        let yaw_rate = 0.5 * p.wheel_radius / p.half_track * (nu[0] - nu[1]);
+        let yaw_rate = UnicycleMap::new(&self.agents[i]).yaw_rate(&nu);
         let link2_rate = yaw_rate + nu[2] + nu[3];
         AgentSensors {
             own: Sensors { q, nu, wrist_force },

@@ -4,9 +4,9 @@
 pub mod collective;
 pub mod integrator;
 
-pub use collective::{Baumgarte, Collective, Workspace, AGENT_STATE, PAYLOAD_STATE};
 /// Defined in [`crate::signals`]; re-exported here for compatibility.
 pub use crate::signals::AgentSensors;
+pub use collective::{Baumgarte, Collective, Workspace, AGENT_STATE, PAYLOAD_STATE};
 pub use integrator::Rk4;
 
 #[cfg(test)]
