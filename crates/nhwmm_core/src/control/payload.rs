@@ -9,7 +9,7 @@
 //! `C_o = 0` in the plane.
 
 use crate::error::{Error, Result};
-use crate::math::{perp, Rot2, Vec2, Vec3};
+use crate::math::{perp, wrap_angle, Rot2, Vec2, Vec3};
 use crate::payload::PayloadInertia;
 use crate::reference::LineSine;
 use crate::signals::PointReference;
@@ -124,7 +124,7 @@ pub fn resultant_wrench(
     twist: &Vec3,
 ) -> Vec3 {
     let mut e = reference.pose - pose;
-    e.z = crate::model::wrap_angle(e.z);
+    e.z = wrap_angle(e.z);
     let ed = reference.twist - twist;
     let a = reference.acceleration + gains.kv.component_mul(&ed) + gains.kp.component_mul(&e);
     model.mass_matrix() * a

@@ -12,7 +12,7 @@
 //! ([`reduced_terms`]); [`mass_matrix`] and [`bias_forces`] are the 7-coordinate forms, kept
 //! for users and as an independent check (`S^T M S` equals `M~` in the tests).
 
-use crate::math::{perp, unit, Jac2x4, Jac2x7, Mat4, Mat7, Nu, Vec2, Q};
+use crate::math::{perp, unit, Jac2x7, Mat4, Mat7, Nu, Vec2, Q};
 use crate::model::kinematics::{BaseFrameKinematics, PointKinematics};
 use crate::model::WmmParams;
 
@@ -214,10 +214,4 @@ fn full_terms(p: &WmmParams, q: &Q, qd: &Q) -> (Mat7, Q) {
     add_rot(p.link1_inertia, &[2, 5]);
     add_rot(p.link2_inertia, &[2, 5, 6]);
     (m, v)
-}
-
-/// The end-effector Jacobian in the 7 coordinates would be `J S^+`; the reduced one is what the
-/// controller uses. This helper returns J (2 x 4) alone.
-pub fn ee_jacobian(p: &WmmParams, q: &Q) -> Jac2x4 {
-    crate::model::kinematics::end_effector(p, q, &Nu::zeros()).jacobian
 }

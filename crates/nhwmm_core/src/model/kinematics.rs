@@ -17,7 +17,7 @@
 //! [`reduced_terms`]: crate::model::reduced_terms
 
 use crate::error::{Error, Result};
-use crate::math::{perp, unit, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
+use crate::math::{perp, unit, wrap_angle, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
 use crate::model::constraints::UnicycleMap;
 use crate::model::WmmParams;
 
@@ -163,6 +163,12 @@ pub fn end_effector(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     k.point_in_world(&k.link2_point(p.link2_length))
 }
 
+/// J (2 x 4) of the end-effector in the reduced velocities `nu` (`xdot_E = J nu`; it does not
+/// depend on `nu`). The 7-coordinate form would be `J S^+`.
+pub fn ee_jacobian(p: &WmmParams, q: &Q) -> Jac2x4 {
+    end_effector(p, q, &Nu::zeros()).jacobian
+}
+
 /// The look-ahead point P_a (`lookahead` ahead of the base CM): position, `[Phi, 0]` and `Phidot z_a`.
 pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     let k = BaseFrameKinematics::new(p, q, nu);
@@ -221,15 +227,4 @@ pub fn arm_inverse_kinematics(
     let alpha = rel.y.atan2(rel.x);
     let beta = (l2 * theta2.sin()).atan2(l1 + l2 * theta2.cos());
     Ok((wrap_angle(alpha - beta - phi), theta2))
-}
-
-/// Wraps an angle to (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let w = a - tau * (a / tau).round();
-    if w <= -std::f64::consts::PI {
-        w + tau
-    } else {
-        w
-    }
 }

@@ -5,14 +5,16 @@ pub mod dynamics;
 pub mod kinematics;
 pub mod params;
 
+/// Defined in [`crate::math`]; re-exported here for compatibility.
+pub use crate::math::wrap_angle;
 pub use constraints::{null_space_basis, null_space_basis_dot, pfaffian, UnicycleMap};
 pub use dynamics::{
-    bias_forces, ee_jacobian, forward_dynamics, kinetic_energy, mass_matrix, reduced_bias,
-    reduced_mass_matrix, reduced_terms, ReducedTerms,
+    bias_forces, forward_dynamics, kinetic_energy, mass_matrix, reduced_bias, reduced_mass_matrix,
+    reduced_terms, ReducedTerms,
 };
 pub use kinematics::{
-    arm_inverse_kinematics, arm_joints, end_effector, lookahead_jacobian, lookahead_point,
-    wrap_angle, PointKinematics,
+    arm_inverse_kinematics, arm_joints, ee_jacobian, end_effector, lookahead_jacobian,
+    lookahead_point, PointKinematics,
 };
 pub use params::{WmmParams, PARAM_NAMES};
 

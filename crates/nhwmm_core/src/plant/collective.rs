@@ -17,9 +17,9 @@
 
 use crate::error::{Error, Result};
 use crate::math::{
-    inverse2, perp, rotate, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
+    inverse2, perp, rotate, wrap_angle, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
 };
-use crate::model::{kinematics::wrap_angle, reduced_terms, UnicycleMap, WmmParams};
+use crate::model::{reduced_terms, UnicycleMap, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
 
