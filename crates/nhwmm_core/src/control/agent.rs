@@ -17,12 +17,23 @@
 //! (`"measured"`) feeds the wrist reading `F_E` forward instead, so that `xdd = u` whatever the
 //! contact force. The base command is added in the null space, `tau = tau_1 + N^T tau_0`, in one of
 //! three forms ([`NullSpaceMode`]).
+//!
+//! This file only composes; each equation lives with its concept:
+//!
+//! | step | equations | where |
+//! |---|---|---|
+//! | filter the wrist reading `F_E` | first-order low-pass | [`AgentController::control_with_terms`] |
+//! | end-effector command `u` | eq. (15) | [`hybrid_impedance`] |
+//! | look-ahead command `xdd_a*` | eq. (19) | [`lookahead_acceleration`] |
+//! | torques, strictly prioritized | eqs. (14), (19) through `J_a N` | [`prioritized_torques`] |
+//! | torques, the paper's projected forms | eqs. (14), (16), (17) | [`projected_torques`], [`base_tracking`](super::base_tracking) |
 
 use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
 use super::impedance::{hybrid_impedance, ImpedanceGains};
-use super::operational_space::{damped_inverse, OperationalSpace};
+use super::prioritized::prioritized_torques;
+use super::projected::projected_torques;
 use crate::error::{Error, Result};
-use crate::math::{Chol4, Mat2, Nu, Vec2};
+use crate::math::{Chol4, Nu, Vec2};
 use crate::model::{reduced_terms, ReducedTerms, WmmParams};
 use crate::signals::{AgentCommand, Sensors};
 
@@ -124,44 +135,6 @@ pub struct ControlOutput {
     pub wrist_force_filtered: Vec2,
 }
 
-/// The strictly prioritized law (primary eqs. 14-15, the base task through `J_a N`), computed with
-/// the forward halves `Y = L^-1 X^T` of `M~ = L D L^T` so that every `X M~^-1 Z^T` is a weighted
-/// product `Y_x^T D^-1 Y_z` and no projector is formed:
-///
-/// ```text
-/// F_1 = Lambda (u - Jdot nu + J M~^-1 h~) + F_ff,  tau_1 = J^T F_1   (F_ff: F_d or F_E)
-/// J_a|1 = J_a N = J_a - (J_a M~^-1 J^T) Lambda J
-/// F_2 = Lambda_a|1 (u_a - Jdot_a nu - J_a nudot_1),   nudot_1 = M~^-1 (J^T (F_1 - F_E) - h~)
-/// tau = tau_1 + J_a|1^T F_2
-/// ```
-/// Returns the torques and both tasks' condition numbers.
-fn prioritized(
-    chol: &Chol4,
-    t: &ReducedTerms,
-    u: &Vec2,
-    ua: &Vec2,
-    force_feedforward: &Vec2,
-    force_measured: &Vec2,
-    threshold: f64,
-) -> (Nu, f64, f64) {
-    let (j, ja) = (&t.ee.jacobian, &t.lookahead.jacobian);
-    let yj = chol.forward_mat(&j.transpose());
-    let ya = chol.forward_mat(&ja.transpose());
-    let yh = chol.forward(&t.bias);
-    let (lambda, ee_condition) = damped_inverse(&chol.weighted(&yj, &yj), threshold);
-    let f1 = lambda * (u - t.ee.bias + chol.weighted(&yj, &yh)) + force_feedforward;
-    let tau1 = j.transpose() * f1;
-    // J_a nudot_1 with L^-1 (J^T (F_1 - F_E) - h~) = Y_J (F_1 - F_E) - y_h
-    let y1 = yj * (f1 - force_measured) - yh;
-    let ja_nudot1 = chol.weighted(&ya, &y1);
-    let coupling = chol.weighted(&ya, &yj) * lambda; // (J_a M~^-1 J^T) Lambda
-    let ja1 = ja - coupling * j;
-    let y_ja1 = ya - yj * coupling.transpose();
-    let (lambda_a, base_condition) = damped_inverse(&chol.weighted(&y_ja1, &y_ja1), threshold);
-    let f2 = lambda_a * (ua - t.lookahead.bias - Vec2::new(ja_nudot1[0], ja_nudot1[1]));
-    (tau1 + ja1.transpose() * f2, ee_condition, base_condition)
-}
-
 /// One agent's controller.
 #[derive(Debug, Clone)]
 pub struct AgentController {
@@ -252,33 +225,11 @@ impl AgentController {
             ForceFeedforward::Measured => f_meas,
         };
         let (tau, ee_condition, base_condition) = match g.null_space {
-            NullSpaceMode::Prioritized => prioritized(&chol, t, &u, &ua, &f_ff, &f_meas, thr),
+            NullSpaceMode::Prioritized => {
+                prioritized_torques(&chol, t, &u, &ua, &f_ff, &f_meas, thr)
+            }
             NullSpaceMode::Paper | NullSpaceMode::PaperInertial => {
-                // the paper's forms, eqs. (14)-(17), with the explicit projector N^T
-                let os = OperationalSpace::new(&chol, j, thr);
-                let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + f_ff;
-                let tau1 = j.transpose() * f1;
-                let nudot1 = chol.solve(&(tau1 - t.bias - j.transpose() * f_meas));
-                let phi: Mat2 = ja.fixed_view::<2, 2>(0, 0).into_owned();
-                let phi_inv = phi.try_inverse().ok_or_else(|| Error::Singular {
-                    what: "Phi of eq. (17)".into(),
-                })?;
-                let zdd = phi_inv * (ua - t.lookahead.bias);
-                // v = [zdd_a; qdd_b]: eq. (17)'s wheels, the arm as the primary task moves it
-                let acc = Nu::new(zdd[0], zdd[1], nudot1[2], nudot1[3]);
-                let tau0 = if g.null_space == NullSpaceMode::Paper {
-                    // tau_a of eq. (16): the base rows of the reduced inverse dynamics
-                    let rows = t.mass * acc + t.bias + j.transpose() * f_meas;
-                    Nu::new(rows[0], rows[1], 0.0, 0.0)
-                } else {
-                    t.mass * acc // M~ v
-                };
-                let cond_a = damped_inverse(&(ja * chol.solve_mat(&ja.transpose())), thr).1;
-                (
-                    tau1 + os.null_space_projector(j).transpose() * tau0,
-                    os.condition,
-                    cond_a,
-                )
+                projected_torques(&chol, t, g.null_space, &u, &ua, &f_ff, &f_meas, thr)?
             }
         };
         if !tau.iter().all(|v| v.is_finite()) {
@@ -302,47 +253,6 @@ mod tests {
     use crate::math::Q;
     use crate::signals::PointReference;
     use crate::testutil::Rng;
-
-    /// The prioritized law written with the textbook objects: Lambda, Jbar, the projector N and
-    /// the projected Jacobian's own operational-space inertia.
-    fn textbook(chol: &Chol4, t: &ReducedTerms, u: &Vec2, ua: &Vec2, fd: &Vec2, fm: &Vec2) -> Nu {
-        let (j, ja) = (&t.ee.jacobian, &t.lookahead.jacobian);
-        let os = OperationalSpace::new(chol, j, 1e-3);
-        let f1 = os.lambda * (u - t.ee.bias) + os.jbar.transpose() * t.bias + fd;
-        let tau1 = j.transpose() * f1;
-        let nudot1 = chol.solve(&(tau1 - t.bias - j.transpose() * fm));
-        let ja1 = ja * os.null_space_projector(j);
-        let os2 = OperationalSpace::new(chol, &ja1, 1e-3);
-        tau1 + ja1.transpose() * (os2.lambda * (ua - t.lookahead.bias - ja * nudot1))
-    }
-
-    #[test]
-    fn prioritized_law_equals_the_textbook_form() {
-        let p = WmmParams::default();
-        let mut rng = Rng::new(41);
-        let mut compared = 0;
-        let mut worst: f64 = 0.0;
-        for _ in 0..300 {
-            let (q, nu) = (rng.q(), rng.nu());
-            let t = reduced_terms(&p, &q, &nu);
-            let chol = Chol4::new(&t.mass).unwrap();
-            let mut v2 = || Vec2::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
-            let (u, ua, fd, fm) = (v2(), v2(), v2(), v2());
-            let (fast, _, cond) = prioritized(&chol, &t, &u, &ua, &fd, &fm, 1e-3);
-            if cond > 1e3 {
-                continue; // damped region: both forms damp the same compliance, compared elsewhere
-            }
-            let slow = textbook(&chol, &t, &u, &ua, &fd, &fm);
-            worst = worst.max((fast - slow).norm() / (1.0 + slow.norm()));
-            assert!(
-                (fast - slow).norm() < 1e-12 * (1.0 + slow.norm()), // measured: 5.0e-14
-                "{fast} vs {slow}"
-            );
-            compared += 1;
-        }
-        eprintln!("{compared} of 300 states compared, worst relative difference {worst:e}");
-        assert!(compared >= 280, "only {compared} of 300 states compared");
-    }
 
     /// Applies the controller's torques to its own model with the contact force `F_E` acting:
     /// returns `(xdd, xdd_a, u, u_a, condition of the base task)`.

@@ -7,9 +7,15 @@
 //! ```text
 //! xdd_a* = xdd_a^d + k_av (xd_a^d - xd_a) + k_ap (x_a^d - x_a)
 //! ```
-//! and eq. (17) turns that into wheel accelerations `zdd_a = Phi^-1 (xdd_a* - Phidot z_a)`.
+//! and eq. (17) turns that into wheel accelerations `zdd_a = Phi^-1 (xdd_a* - Phidot z_a)`
+//! ([`wheel_accelerations`]). Eq. (16), the base's inverse dynamics, gives the wheel torques
+//! `tau_a` that produce them ([`base_torques`]). How that command enters the end-effector task's
+//! null space is [`NullSpaceMode`]: strictly prioritized (`control/prioritized.rs`) or the paper's
+//! projected forms (`control/projected.rs`).
 
-use crate::math::Vec2;
+use crate::error::{Error, Result};
+use crate::math::{Mat2, Nu, Vec2};
+use crate::model::{PointKinematics, ReducedTerms};
 use crate::signals::PointReference;
 
 /// Gains of eq. (19).
@@ -47,4 +53,25 @@ pub fn lookahead_acceleration(
     velocity: &Vec2,
 ) -> Vec2 {
     super::impedance::pd_acceleration(g.kp, g.kv, reference, position, velocity)
+}
+
+/// zdd_a of eq. (17): the wheel accelerations `Phi^-1 (xdd_a* - Phidot z_a)` that give the
+/// look-ahead point the acceleration `xdd_a* = ua`. `lookahead` is P_a's kinematics, whose
+/// Jacobian is `[Phi 0]` and whose bias is `Phidot z_a`. Errors if Phi is singular
+/// (`det Phi = -r^2 (L + d) / (2 b)`: only for `L + d = 0`).
+#[inline]
+pub fn wheel_accelerations(lookahead: &PointKinematics, ua: &Vec2) -> Result<Vec2> {
+    let phi: Mat2 = lookahead.jacobian.fixed_view::<2, 2>(0, 0).into_owned();
+    let phi_inv = phi.try_inverse().ok_or_else(|| Error::Singular {
+        what: "Phi of eq. (17)".into(),
+    })?;
+    Ok(phi_inv * (ua - lookahead.bias))
+}
+
+/// tau_a of eq. (16): the wheel rows of the reduced inverse dynamics
+/// `M~ v + h~ + J^T F_E` for the accelerations `v` and the end-effector's contact force `F_E`.
+#[inline]
+pub fn base_torques(t: &ReducedTerms, v: &Nu, contact_force: &Vec2) -> Vec2 {
+    let rows = t.mass * v + t.bias + t.ee.jacobian.transpose() * contact_force;
+    Vec2::new(rows[0], rows[1])
 }

@@ -7,6 +7,8 @@ pub mod cooperative;
 pub mod impedance;
 pub mod operational_space;
 pub mod payload;
+pub mod prioritized;
+pub mod projected;
 
 /// Defined in [`crate::signals`]; re-exported here for compatibility.
 pub use crate::signals::{AgentCommand, PointReference, Sensors};

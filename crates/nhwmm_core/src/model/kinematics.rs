@@ -9,7 +9,7 @@
 //! omega = r (thetadot_R - thetadot_L) / (2 b)    (yaw rate, phidot)
 //! pdot  = R(phi) [ v (1, 0) + omega g_omega + thetadot_1 g_1 + thetadot_2 g_2 ]
 //! ```
-//! (`v` and `omega`: [`UnicycleMap`](crate::model::UnicycleMap)), with the columns `g` in the
+//! (`v` and `omega`: [`UnicycleMap`]), with the columns `g` in the
 //! base frame, where they depend on `theta_1` and `theta_1 + theta_2` only. The 2 x 4 Jacobian's columns are `R ((r/2)(1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`,
 //! and the acceleration with `nudot = 0` is the bias term `Jdot nu`. [`reduced_terms`] builds the
 //! reduced dynamics from the same points.
