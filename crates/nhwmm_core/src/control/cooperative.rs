@@ -7,7 +7,7 @@ use super::agent::{AgentController, ControlOutput};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
-use crate::model::{reduced_terms, ReducedTerms};
+use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
 use crate::reference::LineSine;
 use crate::signals::{AgentCommand, AgentSensors};
@@ -62,9 +62,9 @@ impl CooperativeAgent {
     }
 
     fn estimate_from_terms(&self, s: &AgentSensors, t: &ReducedTerms) -> (Vec3, Vec3, Rot2) {
-        let q = &s.own.q;
-        let psi = q[2] + q[5] + q[6] + s.grasp_angle;
-        let psid = t.qdot[2] + s.own.nu[2] + s.own.nu[3] + s.grasp_rate;
+        // the payload heading is link 2's plus the passive grasp joint's angle
+        let psi = link2_heading(&s.own.q) + s.grasp_angle;
+        let psid = link2_yaw_rate(self.low_level.model(), &s.own.nu) + s.grasp_rate;
         let rot = Rot2::new(psi);
         let r = rot.apply(self.plan.linkage.grasps()[self.index]);
         let pos = t.ee.position - r;

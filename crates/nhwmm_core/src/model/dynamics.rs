@@ -13,7 +13,7 @@
 //! for users and as an independent check (`S^T M S` equals `M~` in the tests).
 
 use crate::math::{perp, unit, Jac2x7, Mat4, Mat7, Nu, Vec2, Q};
-use crate::model::kinematics::{BaseFrameKinematics, PointKinematics};
+use crate::model::kinematics::{link2_heading, BaseFrameKinematics, PointKinematics};
 use crate::model::WmmParams;
 
 /// Everything the plant and the controller need of one agent at one state, computed in one pass.
@@ -160,7 +160,7 @@ fn full_terms(p: &WmmParams, q: &Q, qd: &Q) -> (Mat7, Q) {
     let h = unit(q[2]);
     let phid = qd[2];
     let e1 = unit(q[2] + q[5]);
-    let e12 = unit(q[2] + q[5] + q[6]);
+    let e12 = unit(link2_heading(q));
     let w1 = phid + qd[5];
     let w12 = w1 + qd[6];
     let a = p.mount_offset;

@@ -175,6 +175,19 @@ pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     k.point_in_world(&k.base_point(p.lookahead, 0.0))
 }
 
+/// The absolute heading of link 2, the end-effector's link: `phi + theta_1 + theta_2`, rad. The
+/// passive grasp joint's angle is the payload heading `psi` relative to it.
+#[inline]
+pub fn link2_heading(q: &Q) -> f64 {
+    q[2] + q[5] + q[6]
+}
+
+/// The yaw rate of link 2, `omega + thetadot_1 + thetadot_2`, rad/s (`omega` by [`UnicycleMap`]).
+#[inline]
+pub fn link2_yaw_rate(p: &WmmParams, nu: &Nu) -> f64 {
+    UnicycleMap::new(p).yaw_rate(nu) + nu[2] + nu[3]
+}
+
 /// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.
 pub fn arm_joints(p: &WmmParams, q: &Q) -> (Vec2, Vec2) {
     let shoulder = Vec2::new(q[0], q[1]) + unit(q[2]) * p.mount_offset;

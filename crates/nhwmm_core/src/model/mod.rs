@@ -13,8 +13,8 @@ pub use dynamics::{
     reduced_terms, ReducedTerms,
 };
 pub use kinematics::{
-    arm_inverse_kinematics, arm_joints, ee_jacobian, end_effector, lookahead_jacobian,
-    lookahead_point, PointKinematics,
+    arm_inverse_kinematics, arm_joints, ee_jacobian, end_effector, link2_heading, link2_yaw_rate,
+    lookahead_jacobian, lookahead_point, PointKinematics,
 };
 pub use params::{WmmParams, PARAM_NAMES};
 

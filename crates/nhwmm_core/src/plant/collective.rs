@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::math::{
     inverse2, perp, rotate, wrap_angle, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
 };
-use crate::model::{reduced_terms, UnicycleMap, WmmParams};
+use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
 
@@ -301,9 +301,8 @@ impl Collective {
         let pose = payload_pose(x);
         let twist = payload_twist(x);
         // passive grasp joint: payload heading relative to link 2
-        let link2_angle = q[2] + q[5] + q[6];
-        let yaw_rate = UnicycleMap::new(&self.agents[i]).yaw_rate(&nu);
-        let link2_rate = yaw_rate + nu[2] + nu[3];
+        let link2_angle = link2_heading(&q);
+        let link2_rate = link2_yaw_rate(&self.agents[i], &nu);
         AgentSensors {
             own: Sensors { q, nu, wrist_force },
             grasp_angle: wrap_angle(pose.z - link2_angle),
