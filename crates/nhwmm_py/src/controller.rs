@@ -4,9 +4,10 @@ use crate::conv::{matrix, vector_out};
 use crate::errors::IntoPy;
 use crate::value::from_py;
 use crate::wmm::PyWmmParams;
-use nhwmm_core::control::{AgentCommand, AgentController, PointReference, Sensors};
+use nhwmm_core::control::AgentController;
 use nhwmm_core::math::Vec2;
 use nhwmm_core::scenario::agent_gains_from_value;
+use nhwmm_core::signals::{AgentCommand, PointReference, Sensors};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
