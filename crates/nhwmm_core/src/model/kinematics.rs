@@ -9,15 +9,16 @@
 //! omega = r (thetadot_R - thetadot_L) / (2 b)    (yaw rate, phidot)
 //! pdot  = R(phi) [ v (1, 0) + omega g_omega + thetadot_1 g_1 + thetadot_2 g_2 ]
 //! ```
-//! with the columns `g` in the base frame, where they depend on `theta_1` and `theta_1 + theta_2`
-//! only. The 2 x 4 Jacobian's columns are `R ((r/2)(1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`,
+//! (`v` and `omega`: [`UnicycleMap`]), with the columns `g` in the
+//! base frame, where they depend on `theta_1` and `theta_1 + theta_2` only. The 2 x 4 Jacobian's columns are `R ((r/2)(1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`,
 //! and the acceleration with `nudot = 0` is the bias term `Jdot nu`. [`reduced_terms`] builds the
 //! reduced dynamics from the same points.
 //!
 //! [`reduced_terms`]: crate::model::reduced_terms
 
 use crate::error::{Error, Result};
-use crate::math::{perp, unit, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
+use crate::math::{perp, unit, wrap_angle, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
+use crate::model::constraints::UnicycleMap;
 use crate::model::WmmParams;
 
 /// A point of the mechanism: position, Jacobian in `nu` (`pdot = J nu`) and `Jdot nu`.
@@ -76,16 +77,16 @@ impl BaseFrameKinematics {
     pub fn new(p: &WmmParams, q: &Q, nu: &Nu) -> Self {
         let (s1, c1) = q[5].sin_cos();
         let (s12, c12) = (q[5] + q[6]).sin_cos();
-        let hr = 0.5 * p.wheel_radius;
-        let k = hr / p.half_track;
-        let w = k * (nu[0] - nu[1]);
+        let map = UnicycleMap::new(p);
+        let (hr, k) = (map.half_radius, map.yaw_gain);
+        let w = map.yaw_rate(nu);
         let (e1, e12) = (Vec2::new(c1, s1), Vec2::new(c12, s12));
         BaseFrameKinematics {
             rot: Rot2::new(q[2]),
             base: Vec2::new(q[0], q[1]),
             hr,
             k,
-            v: hr * (nu[0] + nu[1]),
+            v: map.forward_speed(nu),
             w,
             w1: w + nu[2],
             w12: w + nu[2] + nu[3],
@@ -162,10 +163,29 @@ pub fn end_effector(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     k.point_in_world(&k.link2_point(p.link2_length))
 }
 
+/// J (2 x 4) of the end-effector in the reduced velocities `nu` (`xdot_E = J nu`; it does not
+/// depend on `nu`). The 7-coordinate form would be `J S^+`.
+pub fn ee_jacobian(p: &WmmParams, q: &Q) -> Jac2x4 {
+    end_effector(p, q, &Nu::zeros()).jacobian
+}
+
 /// The look-ahead point P_a (`lookahead` ahead of the base CM): position, `[Phi, 0]` and `Phidot z_a`.
 pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
     let k = BaseFrameKinematics::new(p, q, nu);
     k.point_in_world(&k.base_point(p.lookahead, 0.0))
+}
+
+/// The absolute heading of link 2, the end-effector's link: `phi + theta_1 + theta_2`, rad. The
+/// passive grasp joint's angle is the payload heading `psi` relative to it.
+#[inline]
+pub fn link2_heading(q: &Q) -> f64 {
+    q[2] + q[5] + q[6]
+}
+
+/// The yaw rate of link 2, `omega + thetadot_1 + thetadot_2`, rad/s (`omega` by [`UnicycleMap`]).
+#[inline]
+pub fn link2_yaw_rate(p: &WmmParams, nu: &Nu) -> f64 {
+    UnicycleMap::new(p).yaw_rate(nu) + nu[2] + nu[3]
 }
 
 /// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.
@@ -220,15 +240,4 @@ pub fn arm_inverse_kinematics(
     let alpha = rel.y.atan2(rel.x);
     let beta = (l2 * theta2.sin()).atan2(l1 + l2 * theta2.cos());
     Ok((wrap_angle(alpha - beta - phi), theta2))
-}
-
-/// Wraps an angle to (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let w = a - tau * (a / tau).round();
-    if w <= -std::f64::consts::PI {
-        w + tau
-    } else {
-        w
-    }
 }

@@ -15,13 +15,13 @@
 //! `(M_o + sum W_i Lambda_i W_i^T) xdd_o = sum W_i Lambda_i b_i`: the solve is O(N), exact, and
 //! yields the grasp forces (what the wrist force sensors read).
 
-use crate::control::Sensors;
 use crate::error::{Error, Result};
 use crate::math::{
-    inverse2, perp, rotate, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
+    inverse2, perp, rotate, wrap_angle, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
 };
-use crate::model::{kinematics::wrap_angle, reduced_terms, WmmParams};
+use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
+use crate::signals::{AgentSensors, Sensors};
 
 /// State entries of the payload (pose and twist).
 pub const PAYLOAD_STATE: usize = 6;
@@ -301,25 +301,14 @@ impl Collective {
         let pose = payload_pose(x);
         let twist = payload_twist(x);
         // passive grasp joint: payload heading relative to link 2
-        let link2_angle = q[2] + q[5] + q[6];
-        let p = &self.agents[i];
-        let yaw_rate = 0.5 * p.wheel_radius / p.half_track * (nu[0] - nu[1]);
-        let link2_rate = yaw_rate + nu[2] + nu[3];
+        let link2_angle = link2_heading(&q);
+        let link2_rate = link2_yaw_rate(&self.agents[i], &nu);
         AgentSensors {
             own: Sensors { q, nu, wrist_force },
             grasp_angle: wrap_angle(pose.z - link2_angle),
             grasp_rate: twist.z - link2_rate,
         }
     }
-}
-
-/// What one agent of the collective senses: its own state and wrist force, and the passive grasp
-/// joint's angle and rate (payload heading relative to link 2).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AgentSensors {
-    pub own: Sensors,
-    pub grasp_angle: f64,
-    pub grasp_rate: f64,
 }
 
 /// Solves a symmetric positive definite 3 x 3 system by Cholesky.
