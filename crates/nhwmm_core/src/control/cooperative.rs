@@ -3,14 +3,14 @@
 //! share of eq. (6), and passes that to its low-level controller (eqs. 14-19). Nothing here reads
 //! another agent's state.
 
-use super::agent::{AgentCommand, AgentController, ControlOutput};
+use super::agent::{AgentController, ControlOutput};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
-use crate::model::{reduced_terms, ReducedTerms};
+use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::plant::AgentSensors;
 use crate::reference::LineSine;
+use crate::signals::{AgentCommand, AgentSensors};
 use std::sync::Arc;
 
 /// What every agent knows before the run: the payload's geometry, its estimated inertia, the
@@ -62,9 +62,9 @@ impl CooperativeAgent {
     }
 
     fn estimate_from_terms(&self, s: &AgentSensors, t: &ReducedTerms) -> (Vec3, Vec3, Rot2) {
-        let q = &s.own.q;
-        let psi = q[2] + q[5] + q[6] + s.grasp_angle;
-        let psid = t.qdot[2] + s.own.nu[2] + s.own.nu[3] + s.grasp_rate;
+        // the payload heading is link 2's plus the passive grasp joint's angle
+        let psi = link2_heading(&s.own.q) + s.grasp_angle;
+        let psid = link2_yaw_rate(self.low_level.model(), &s.own.nu) + s.grasp_rate;
         let rot = Rot2::new(psi);
         let r = rot.apply(self.plan.linkage.grasps()[self.index]);
         let pos = t.ee.position - r;

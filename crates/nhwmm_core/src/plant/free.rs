@@ -3,7 +3,7 @@
 
 use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
 use super::{AgentSensors, Rk4, StateLayout, AGENT_STATE};
-use crate::control::Sensors;
+use crate::signals::Sensors;
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2, Q};
 use crate::model::{

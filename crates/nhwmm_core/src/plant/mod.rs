@@ -1,6 +1,7 @@
 //! Plants: the simulated physics, behind one interface ([`Plant`]) that the simulation loop
 //! drives. `collective.rs` holds the closed chain's equations, `closed_chain.rs` makes them a
-//! plant, `free.rs` is one agent without payload, `layout.rs` the flat state of both.
+//! plant, `free.rs` is one agent without payload, `layout.rs` the flat state of both. They fill
+//! the sensor readings of [`crate::signals`] and never import the controllers (`crate::control`).
 
 pub mod closed_chain;
 pub mod collective;
@@ -9,8 +10,10 @@ pub mod integrator;
 pub mod interface;
 pub mod layout;
 
+/// Defined in [`crate::signals`]; re-exported here for compatibility.
+pub use crate::signals::AgentSensors;
 pub use closed_chain::ClosedChain;
-pub use collective::{AgentSensors, Baumgarte, Collective, Workspace};
+pub use collective::{Baumgarte, Collective, Workspace};
 pub use free::FreeAgent;
 pub use integrator::Rk4;
 pub use interface::{AgentTruth, PayloadTruth, Plant};
