@@ -85,18 +85,20 @@ impl Plant for ClosedChain {
     fn truth(&self, i: usize) -> AgentTruth {
         let (q, nu) = agent_state(&self.layout(), &self.x, i);
         let ev = &self.ws.agents[i];
-        let (shoulder, elbow) = crate::model::arm_joints(&self.collective.agents[i], &q);
         AgentTruth {
             q,
             nu,
             ee: ev.ee,
             lookahead: ev.lookahead,
-            shoulder,
-            elbow,
             closure_residual: ev.closure.norm(),
             grasp_force: self.ws.grasp_forces[i],
             inertia_along_grasp: ev.inertia_along_grasp,
         }
+    }
+
+    fn arm_joints(&self, i: usize) -> (Vec2, Vec2) {
+        let q = self.layout().q(&self.x, i);
+        crate::model::arm_joints(&self.collective.agents[i], &q)
     }
 
     fn payload(&self) -> Option<PayloadTruth> {

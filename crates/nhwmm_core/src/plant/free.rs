@@ -3,13 +3,13 @@
 
 use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
 use super::{AgentSensors, Rk4, StateLayout, AGENT_STATE};
-use crate::signals::Sensors;
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2, Q};
 use crate::model::{
     arm_joints, end_effector, forward_dynamics, kinetic_energy, lookahead_point, null_space_basis,
     WmmParams,
 };
+use crate::signals::Sensors;
 
 /// A free agent: its parameters, its state `[q, nu]` and the integrator's scratch.
 #[derive(Debug, Clone)]
@@ -76,18 +76,19 @@ impl Plant for FreeAgent {
     fn truth(&self, _i: usize) -> AgentTruth {
         let (q, nu) = self.q_nu();
         let p = &self.params;
-        let (shoulder, elbow) = arm_joints(p, &q);
         AgentTruth {
             q,
             nu,
             ee: end_effector(p, &q, &nu).position,
             lookahead: lookahead_point(p, &q, &nu).position,
-            shoulder,
-            elbow,
             closure_residual: 0.0,
             grasp_force: Vec2::zeros(),
             inertia_along_grasp: 0.0,
         }
+    }
+
+    fn arm_joints(&self, _i: usize) -> (Vec2, Vec2) {
+        arm_joints(&self.params, &self.q_nu().0)
     }
 
     fn payload(&self) -> Option<PayloadTruth> {

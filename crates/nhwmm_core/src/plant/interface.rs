@@ -10,7 +10,7 @@
 //! sensors(i)              each agent's reading at x_k (its wrist force: the latest sample)
 //! begin(t_k, dt, tau)     evaluate at x_k with the new torques (truth and checks read this)
 //! closure_violation(lim)  the first agent whose loop no longer closes, if any
-//! truth(i), payload(), grasp_forces(), kinetic_energy()     what the record stores at t_k
+//! truth(i), arm_joints(i), payload(), grasp_forces(), kinetic_energy()   recorded at t_k
 //! advance(t_k, dt, tau)   x_k -> x_{k+1}, the torques held over dt
 //! state()                 checked for non-finite and huge entries (named by layout())
 //! sample_sensors(tau)     the wrist sensors sample at t_{k+1}, before the next torques
@@ -31,9 +31,6 @@ pub struct AgentTruth {
     pub ee: Vec2,
     /// Look-ahead point P_a, m.
     pub lookahead: Vec2,
-    /// Shoulder (joint 1) and elbow (joint 2) positions, m.
-    pub shoulder: Vec2,
-    pub elbow: Vec2,
     /// `|ee_i - (x_o + R(psi) rho_i)|`, m (0 without a payload).
     pub closure_residual: f64,
     /// F_i, the force the end-effector applies to the payload, N (0 without a payload).
@@ -78,6 +75,10 @@ pub trait Plant {
 
     /// Agent i's ground truth at `x_k`.
     fn truth(&self, i: usize) -> AgentTruth;
+
+    /// Agent i's shoulder (joint 1) and elbow (joint 2) positions at `x_k`, m (recorded with a
+    /// payload, for the figures and the animation).
+    fn arm_joints(&self, i: usize) -> (Vec2, Vec2);
 
     /// The payload's ground truth at `x_k` (`None` without a payload).
     fn payload(&self) -> Option<PayloadTruth>;

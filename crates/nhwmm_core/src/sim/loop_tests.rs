@@ -65,6 +65,9 @@ impl Plant for Toy {
             ..Default::default()
         }
     }
+    fn arm_joints(&self, _i: usize) -> (Vec2, Vec2) {
+        (Vec2::zeros(), Vec2::zeros())
+    }
     fn payload(&self) -> Option<PayloadTruth> {
         None
     }

@@ -148,8 +148,9 @@ impl Signals {
             let (control, command) = (o.control(), o.command());
             if let (Some((sig, ..)), Some(c)) = (payload, o.cooperative()) {
                 rec.push(sig.payload_pose_estimate, c.payload_pose.as_slice());
-                rec.push(sig.shoulder, truth.shoulder.as_slice());
-                rec.push(sig.elbow, truth.elbow.as_slice());
+                let (shoulder, elbow) = plant.arm_joints(i);
+                rec.push(sig.shoulder, shoulder.as_slice());
+                rec.push(sig.elbow, elbow.as_slice());
                 rec.push(sig.grasp_force, truth.grasp_force.as_slice());
                 rec.push(sig.grasp_force_desired, command.ee_force.as_slice());
                 rec.push(sig.wrist_force, control.wrist_force_filtered.as_slice());
