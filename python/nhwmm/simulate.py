@@ -127,7 +127,7 @@ def simulate_single(**config: Any) -> Result:
         ``null_space``, ``force_filter_time``, ``singularity_threshold``), ``ee_reference``,
         ``base_reference`` (``origin``, ``velocity``, ``amplitude``, ``omega``, ``phase``),
         ``initial_ee_offset``, ``initial_base_offset``, ``initial_heading``, ``elbow``, ``dt``,
-        ``duration``, ``record_every``, ``record_limit``.
+        ``duration``, ``record_every``, ``divergence_limit``, ``record_limit``.
 
     Returns
     -------

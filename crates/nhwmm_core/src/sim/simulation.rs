@@ -14,7 +14,7 @@
 //! ```
 //! After setup a period allocates nothing.
 
-use super::controllers::Controllers;
+use super::controllers::{AgentOutput, Controllers};
 use super::monitor::{Monitor, Progress, Unmonitored};
 use super::recording::Signals;
 use super::settings::RunSettings;
@@ -85,7 +85,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 .controllers
                 .control(i, t, &s)
                 .map_err(|e| diverged(t, step, e, Some(i)))?;
-            self.tau[i] = crate::sim::controllers::AgentOutput::control(&out).tau;
+            self.tau[i] = out.control().tau;
             self.outputs.push(out);
         }
         Ok(())
