@@ -319,3 +319,27 @@ fn soak_one_hour_of_case1_stays_closed_and_does_not_drift() {
         "payload error drifts: {early:e} -> {late:e} m"
     );
 }
+
+#[test]
+fn gains_beyond_their_bound_are_refused_by_name_not_reported_as_a_divergence() {
+    use nhwmm_core::control::MAX_GAIN_MAGNITUDE;
+    let keys = ["ee_kp", "ee_kv", "ee_kf", "base_kp", "base_kv"];
+    for key in keys {
+        for bad in [1e300, MAX_GAIN_MAGNITUDE * 1.01] {
+            let control = Value::table().with("control", Value::table().with(key, bad));
+            let m = message(scenario(control.clone()));
+            assert!(m.contains(&format!("`{key}`")) && m.contains("at most 1e12"), "{m}");
+            let m = message(SingleScenario::from_value(&control));
+            assert!(m.contains(&format!("`{key}`")), "{m}");
+        }
+        // the bound itself is accepted
+        let control = Value::table().with("control", Value::table().with(key, MAX_GAIN_MAGNITUDE));
+        assert!(scenario(control).is_ok(), "{key} = 1e12 must be accepted");
+    }
+    for key in ["payload_kp", "payload_kv"] {
+        let control =
+            Value::table().with("control", Value::table().with(key, [25.0, 1e300, 25.0]));
+        let m = message(scenario(control));
+        assert!(m.contains(&format!("`{key}`")) && m.contains("got 1e300"), "{m}");
+    }
+}

@@ -88,8 +88,13 @@ impl Default for AgentGains {
     }
 }
 
+/// The requirement a gain above [`MAX_GAIN_MAGNITUDE`](super::MAX_GAIN_MAGNITUDE) is told.
+pub(crate) const GAIN_BOUND_TEXT: &str =
+    "at most 1e12 (a controller gain's bound; the defaults are at most 100)";
+
 impl AgentGains {
-    /// Checks gains are finite and non-negative.
+    /// Checks gains are finite, non-negative and at most [`MAX_GAIN_MAGNITUDE`](super::MAX_GAIN_MAGNITUDE)
+    /// (the five gains); the error names the key.
     pub fn validate(&self) -> Result<()> {
         let vals = [
             ("ee_kp", self.ee.kp),
@@ -106,6 +111,13 @@ impl AgentGains {
                     name: name.into(),
                     value: v,
                     requirement: "finite and non-negative",
+                });
+            }
+            if name.contains("_k") && v > super::MAX_GAIN_MAGNITUDE {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: GAIN_BOUND_TEXT,
                 });
             }
         }

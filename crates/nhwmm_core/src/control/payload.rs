@@ -35,15 +35,18 @@ impl Default for PayloadGains {
 impl PayloadGains {
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [("payload_kp", &self.kp), ("payload_kv", &self.kv)] {
-            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            if let Some(x) = v.iter().copied().find(|x| !(x.is_finite() && *x >= 0.0)) {
                 return Err(Error::InvalidParameter {
                     name: name.into(),
-                    value: v
-                        .iter()
-                        .copied()
-                        .find(|x| !(x.is_finite() && *x >= 0.0))
-                        .unwrap_or(f64::NAN),
+                    value: x,
                     requirement: "finite and non-negative",
+                });
+            }
+            if let Some(x) = v.iter().copied().find(|x| *x > super::MAX_GAIN_MAGNITUDE) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: x,
+                    requirement: super::agent::GAIN_BOUND_TEXT,
                 });
             }
         }
