@@ -63,7 +63,7 @@ impl fmt::Display for Error {
                 value,
                 requirement,
             } => {
-                write!(f, "parameter `{name}` must be {requirement}, got {value}")
+                write!(f, "parameter `{name}` must be {requirement}, got {}", float(*value))
             }
             Error::NonFinite { quantity } => write!(f, "`{quantity}` contains NaN or infinity"),
             Error::SizeMismatch {
@@ -86,8 +86,11 @@ impl fmt::Display for Error {
                 max,
             } => write!(
                 f,
-                "agent {agent}: grasp point is {distance:.4} m from the arm's shoulder, \
-                 outside the reachable annulus [{min:.4}, {max:.4}] m"
+                "agent {agent}: grasp point is {} m from the arm's shoulder, \
+                 outside the reachable annulus [{}, {}] m",
+                float4(*distance),
+                float4(*min),
+                float4(*max)
             ),
             Error::Singular { what } => write!(f, "singular matrix: {what}"),
             Error::Diverged {
@@ -141,6 +144,29 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// `x` as Rust prints it, or in `{:e}` form (`1e300`, `2.5e-7`) when `|x| >= 1e6` or
+/// `0 < |x| < 1e-3`, so a message never holds a 300-digit decimal.
+pub fn float(x: f64) -> String {
+    if needs_exponent(x) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// As [`float`], with 4 decimals in the plain range (lengths in metres).
+fn float4(x: f64) -> String {
+    if needs_exponent(x) {
+        format!("{x:.4e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+fn needs_exponent(x: f64) -> bool {
+    x.is_finite() && x != 0.0 && (x.abs() >= 1e6 || x.abs() < 1e-3)
+}
+
 /// `bytes` for people: "512 bytes", "15.3 MB", "21.60 GB".
 fn human_bytes(bytes: u64) -> String {
     let b = bytes as f64;
@@ -164,5 +190,37 @@ pub fn check_finite<'a>(quantity: &str, values: impl IntoIterator<Item = &'a f64
         Err(Error::NonFinite {
             quantity: quantity.to_string(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn large_and_small_values_print_in_exponent_form() {
+        let e = |v: f64| {
+            Error::InvalidParameter {
+                name: "ee_kp".into(),
+                value: v,
+                requirement: "finite",
+            }
+            .to_string()
+        };
+        assert_eq!(e(1e300), "parameter `ee_kp` must be finite, got 1e300");
+        assert_eq!(e(-2.5e-7), "parameter `ee_kp` must be finite, got -2.5e-7");
+        assert_eq!(e(100.0), "parameter `ee_kp` must be finite, got 100");
+        assert_eq!(e(0.0), "parameter `ee_kp` must be finite, got 0");
+        assert_eq!(e(f64::NAN), "parameter `ee_kp` must be finite, got NaN");
+        assert_eq!(e(999_999.5), "parameter `ee_kp` must be finite, got 999999.5");
+        assert_eq!(e(0.001), "parameter `ee_kp` must be finite, got 0.001");
+        let u = Error::Unreachable {
+            agent: 1,
+            distance: 1e300,
+            min: 0.05,
+            max: 0.7,
+        }
+        .to_string();
+        assert!(u.contains("is 1.0000e300 m") && u.contains("[0.0500, 0.7000]"), "{u}");
     }
 }
