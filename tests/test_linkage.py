@@ -6,12 +6,15 @@ the core's dense G^-1 and W from :func:`nhwmm.grasp_description`).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 import nhwmm
 from nhwmm.errors import ConfigError
 from nhwmm.scenarios import Scenario
+from nhwmm.simulate import LINKAGE_MAX_CONDITION
 
 RUN = {"duration": 3.0, "record_every": 10}
 
@@ -100,3 +103,38 @@ def test_conditioning_is_in_the_metadata() -> None:
     e = nhwmm.grasp_description(np.asarray(r.meta["grasps"]))["E"]
     assert r.meta["linkage_condition"] == pytest.approx(np.linalg.cond(e), rel=1e-9)
     assert 0.5 < r.meta["linkage_min_bracing_sine"] <= 1.0
+
+
+THIN = {"duration": 0.02, "control": {"squeeze": 0.0},
+        "agents": [{"grasp": [-0.2, 0.0]}, {"grasp": [0.0, 1e-6]}, {"grasp": [0.2, 0.0]}]}
+
+
+def test_a_thin_layout_warns_naming_the_measure_and_its_threshold() -> None:
+    # the middle grasp 1 um off the line through the others: cond(E) 2.4e5, bracing sine 1e-5
+    with pytest.warns(nhwmm.errors.LinkageWarning) as w:
+        r = nhwmm.simulate(THIN)
+    assert r.meta["linkage_condition"] > 1e5 and r.meta["linkage_min_bracing_sine"] < 1e-4
+    message = str(w[0].message)
+    assert "linkage_condition" in message and "1000" in message
+    assert "linkage_min_bracing_sine" in message and "0.05" in message
+    with pytest.warns(nhwmm.errors.LinkageWarning, match=r"scenario 1: .*linkage_condition"):
+        nhwmm.simulate_many([{"duration": 0.02}, THIN], threads=1)
+
+
+def _off_line(h: float) -> dict:
+    return dict(THIN, agents=[{"grasp": [-0.2, 0.0]}, {"grasp": [0.0, h]}, {"grasp": [0.2, 0.0]}])
+
+
+def test_the_bracing_threshold_separates_near_layouts_and_formations_do_not_warn() -> None:
+    # the middle grasp 4 mm off the line: bracing sine 0.040 (cond(E) 61), below the 0.05
+    # threshold; 6 mm off: sine 0.060 (cond(E) 41), above it
+    with pytest.warns(nhwmm.errors.LinkageWarning, match="linkage_min_bracing_sine") as w:
+        nhwmm.simulate(_off_line(0.004))
+    assert "linkage_condition" not in str(w[0].message)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", nhwmm.errors.LinkageWarning)
+        r = nhwmm.simulate(_off_line(0.006))
+        assert r.meta["linkage_min_bracing_sine"] == pytest.approx(0.06, abs=1e-3)
+        for n in (2, 3, 8, 32):
+            r = nhwmm.simulate(nhwmm.formation(n).replace(duration=0.01))
+            assert r.meta["linkage_condition"] < LINKAGE_MAX_CONDITION

@@ -65,6 +65,14 @@ class MemoryLimitError(ParameterError, MemoryError):
     :class:`ParameterError` (the settings ask too much) and a :class:`MemoryError`."""
 
 
+class LinkageWarning(UserWarning):
+    """A collective run's grasp layout is badly braced: the virtual linkage's condition number
+    ``meta["linkage_condition"]`` exceeds ``nhwmm.simulate.LINKAGE_MAX_CONDITION`` (1e3) or its
+    least bracing sine ``meta["linkage_min_bracing_sine"]`` is below
+    ``nhwmm.simulate.LINKAGE_MIN_BRACING_SINE`` (0.05). The run completes; the message names the
+    measure and the threshold."""
+
+
 class RunInterrupted(KeyboardInterrupt):
     """A run was stopped by Ctrl-C (SIGINT) within about 50 ms; ``except KeyboardInterrupt``
     catches it. Not an :class:`NhwmmError`, so ``except Exception`` does not swallow Ctrl-C.

@@ -9,13 +9,14 @@ from __future__ import annotations
 import operator
 import os
 import time
+import warnings
 from collections.abc import Iterable, Mapping
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import ConfigError, DivergenceError, RunInterrupted
+from .errors import ConfigError, DivergenceError, LinkageWarning, RunInterrupted
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
 
@@ -28,6 +29,17 @@ ScenarioLike: TypeAlias = "Scenario | Mapping[str, Any] | str | os.PathLike[str]
 
 MAX_THREADS = 1024
 """Most worker threads :func:`simulate_many` takes."""
+
+LINKAGE_MAX_CONDITION = 1e3
+"""Above this condition number of the virtual linkage's member matrix ``E`` (the result's
+``meta["linkage_condition"]``) a run emits :class:`~nhwmm.errors.LinkageWarning`: the grasps
+are badly braced and the internal-force read-out amplifies errors by up to that factor. Layouts
+of :func:`nhwmm.formation` stay below 150 up to N = 1024 (docs/collective.md)."""
+
+LINKAGE_MIN_BRACING_SINE = 0.05
+"""Below this least sine between a member and the members bracing it (the result's
+``meta["linkage_min_bracing_sine"]``, about 3 degrees) a run emits
+:class:`~nhwmm.errors.LinkageWarning`."""
 
 
 def simulate(scenario: ScenarioLike) -> Result:
@@ -111,7 +123,10 @@ def simulate_many(
         if isinstance(e.result, list):
             e.result = [Result.from_core(out) for out in e.result]
         raise
-    return [Result.from_core(out) for out in outs]
+    results = [Result.from_core(out) for out in outs]
+    for i, r in enumerate(results):
+        _warn_linkage(r.meta, f"scenario {i}: ", stacklevel=3)
+    return results
 
 
 def simulate_single(**config: Any) -> Result:
@@ -232,12 +247,35 @@ def _timed(run: Any, config: dict[str, Any]) -> Result:
         out = run(config)
     except DivergenceError as e:
         _wrap_divergence(e, time.perf_counter() - start)
+        if isinstance(e.result, Result):
+            _warn_linkage(e.result.meta)
         raise
     except RunInterrupted as e:
         if isinstance(e.result, Mapping):
             e.result = Result.from_core(e.result, wall_time=time.perf_counter() - start)
         raise
-    return Result.from_core(out, wall_time=time.perf_counter() - start)
+    result = Result.from_core(out, wall_time=time.perf_counter() - start)
+    _warn_linkage(result.meta)
+    return result
+
+
+def _warn_linkage(meta: Mapping[str, Any], where: str = "", stacklevel: int = 4) -> None:
+    """Emits :class:`LinkageWarning` when a run's virtual linkage is badly braced: its
+    ``linkage_condition`` above :data:`LINKAGE_MAX_CONDITION` or its
+    ``linkage_min_bracing_sine`` below :data:`LINKAGE_MIN_BRACING_SINE` (collective runs only;
+    the single-WMM run has no linkage)."""
+    cond = meta.get("linkage_condition")
+    sine = meta.get("linkage_min_bracing_sine")
+    problems = []
+    if isinstance(cond, (int, float)) and not cond <= LINKAGE_MAX_CONDITION:
+        problems.append(f"linkage_condition cond(E) = {cond:.3g} > {LINKAGE_MAX_CONDITION:g}")
+    if isinstance(sine, (int, float)) and not sine >= LINKAGE_MIN_BRACING_SINE:
+        problems.append(f"linkage_min_bracing_sine = {sine:.3g} < {LINKAGE_MIN_BRACING_SINE:g}")
+    if problems:
+        warnings.warn(
+            f"{where}the grasps are badly braced ({'; '.join(problems)}): the internal forces "
+            "are poorly determined by the layout; spread the grasp points off a line",
+            LinkageWarning, stacklevel=stacklevel)
 
 
 def _wrap_divergence(e: DivergenceError, wall_time: float) -> None:
