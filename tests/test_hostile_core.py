@@ -320,8 +320,11 @@ def test_record_limit_env_variable() -> None:
 # ---- Ctrl-C ------------------------------------------------------------------------------
 
 SIGINT_CHILD = r"""
-import json, os, signal, sys, threading, time
+import json, os, random, signal, sys, threading, time
 import nhwmm
+# delays drawn off the 50 ms check grid (seeded), so the latency measured is not the best case
+# of a signal that lands just before a check
+rng = random.Random({seed})
 warm = {warm}
 many = {many}
 if warm:
@@ -333,7 +336,8 @@ def fire(delay, sent):
 long = {{"duration": 3600.0, "record_every": 1000}}
 for attempt in range({attempts}):
     sent = []
-    threading.Thread(target=fire, args=(0.3, sent), daemon=True).start()
+    delay = rng.uniform(0.3, 0.5)
+    threading.Thread(target=fire, args=(delay, sent), daemon=True).start()
     try:
         if many:
             nhwmm.simulate_many([long, dict(long, preset="case2")], threads=2)
@@ -343,7 +347,7 @@ for attempt in range({attempts}):
     except KeyboardInterrupt as e:
         latency = time.perf_counter() - sent[0]
         results = e.result if many else [e.result]
-        out = {{"outcome": type(e).__name__, "latency": latency,
+        out = {{"outcome": type(e).__name__, "latency": latency, "delay": delay,
                "samples": [r.n_samples for r in results],
                "t_last": [float(r.signals["t"][-1]) for r in results],
                "quantity": [r.error["quantity"] for r in results],
@@ -355,7 +359,8 @@ print(json.dumps({{"after": nhwmm.simulate({{"duration": 0.05}}).n_samples}}))
 
 
 def _sigint_run(warm: bool, many: bool, attempts: int) -> list[dict]:
-    p = _child(SIGINT_CHILD.format(warm=warm, many=many, attempts=attempts))
+    seed = 1000 * warm + 100 * many + attempts
+    p = _child(SIGINT_CHILD.format(warm=warm, many=many, attempts=attempts, seed=seed))
     assert "PanicException" not in p.stderr, p.stderr
     assert p.returncode == 0, p.stderr
     lines = [json.loads(x) for x in p.stdout.splitlines()]
@@ -375,7 +380,8 @@ def test_ctrl_c_stops_a_run_within_0_2_s_keeping_the_partial_result(warm: bool, 
         assert all(n >= 1 for n in r["samples"]) and len(r["samples"]) == (2 if many else 1)
         assert set(r["quantity"]) == {"interrupted"}
         latencies.append(r["latency"])
-    print("Ctrl-C latencies (s):", [round(x, 4) for x in latencies])
+    print("Ctrl-C delays (s):", [round(r["delay"], 4) for r in runs],
+          "latencies (s):", [round(x, 4) for x in latencies])
     # the run checks signals every 50 ms; the best of the attempts shows the mechanism's bound
     # (the others may include scheduling delays of a loaded machine)
     assert min(latencies) < 0.2, latencies
