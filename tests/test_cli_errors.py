@@ -144,12 +144,6 @@ def test_an_interrupt_carrying_a_partial_result_writes_it_and_exits_130(tmp_path
     assert main(["run", "case1", "--out", str(tmp_path / "none")]) == EXIT_INTERRUPTED
 
 
-_CORE_INTERRUPTS = hasattr(errors, "RunInterrupted")
-
-
-@pytest.mark.xfail(not _CORE_INTERRUPTS, strict=False, run=False,
-                   reason="the core's interrupt (nhwmm.errors.RunInterrupted) is not built in: "
-                          "a run then ignores SIGINT until it ends")
 @pytest.mark.parametrize("argv", [["run", "case1", "--no-animation"],
                                   ["run", "paper", "--no-animation"], ["single"]])
 def test_ctrl_c_during_a_run_writes_what_was_computed_and_exits_130(argv, tmp_path):
