@@ -233,16 +233,14 @@ def test_ee_jacobian(case):
 
 def test_kinetic_energy(case):
     rng = np.random.default_rng(9)
-    has_reduced = hasattr(case.wmm, "kinetic_energy")
     for q, qdot in _states(10):
         energy = ref.kinetic_energy(case.model, case.data, q, qdot)
         assert abs(0.5 * qdot @ case.wmm.mass_matrix(q) @ qdot - energy) <= TOL * energy
-        if has_reduced:
-            nu = rng.standard_normal(4)
-            energy_red = ref.kinetic_energy(
-                case.model, case.data, q, case.wmm.null_space_basis(q) @ nu
-            )
-            assert abs(case.wmm.kinetic_energy(q, nu) - energy_red) <= TOL * energy_red
+        nu = rng.standard_normal(4)
+        energy_red = ref.kinetic_energy(
+            case.model, case.data, q, case.wmm.null_space_basis(q) @ nu
+        )
+        assert abs(case.wmm.kinetic_energy(q, nu) - energy_red) <= TOL * energy_red
 
 
 @pytest.mark.parametrize("name", list(PARAM_SETS))
