@@ -405,3 +405,20 @@ def test_run_interrupted_is_a_keyboard_interrupt_and_not_an_nhwmm_error() -> Non
     assert not issubclass(RunInterrupted, Exception)
     assert issubclass(MemoryLimitError, MemoryError) and issubclass(MemoryLimitError,
                                                                    nhwmm.errors.ParameterError)
+
+
+@pytest.mark.parametrize("key", ["ee_kp", "ee_kv", "ee_kf", "base_kp", "base_kv"])
+def test_gains_beyond_1e12_are_a_parameter_error_naming_the_key(key: str) -> None:
+    # used to run and diverge at t = 0 naming `state of agent 0`
+    for run in (nhwmm.simulate, lambda c: nhwmm.simulate_single(**c)):
+        with pytest.raises(nhwmm.errors.ParameterError, match=rf"`[a-z.]*{key}`.*got 1e300"):
+            run({"control": {key: 1e300}})
+    with pytest.raises(nhwmm.errors.ParameterError, match=rf"{key}.*at most 1e12"):
+        nhwmm.AgentController(gains={key: 2e12})
+    nhwmm.AgentController(gains={key: 1e12})  # the bound itself is accepted
+
+
+@pytest.mark.parametrize("key", ["payload_kp", "payload_kv"])
+def test_payload_gains_beyond_1e12_are_a_parameter_error_naming_the_key(key: str) -> None:
+    with pytest.raises(nhwmm.errors.ParameterError, match=rf"`[a-z.]*{key}`.*got 1e300"):
+        nhwmm.simulate({"control": {key: [25.0, 25.0, 1e300]}})
