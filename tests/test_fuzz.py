@@ -58,3 +58,28 @@ def test_corpus_reaches_every_category_and_key() -> None:
     for f in nhwmm.WmmParams.field_names():
         assert f"agents.0.params.{f}" in paths and f"agents.1.model.{f}" in paths
     assert {"dt", "duration", "payload.mass", "control.internal_force", "agents.0.grasp"} <= paths
+    assert {"record_limit", "closure_limit", "divergence_limit"} <= paths
+
+
+def test_the_harness_reports_each_injected_failure() -> None:
+    # an abort, a hang past the timeout, a NaN returned, a foreign exception, a non-finite
+    # Result.meta entry and metrics() value: each must be a failure of its kind (the harness
+    # replacing the worker after the crash and the hang), and the control case must pass
+    from fuzz.injected import INJECTED
+    report = run_corpus(0, len(INJECTED), workers=1, timeout=5.0, injected=True)
+    by_index = {a["index"]: a for a in report.answers}
+    assert sorted(by_index) == list(range(len(INJECTED)))
+    for index, (kind, run) in enumerate(INJECTED):
+        answer = by_index[index]
+        if kind == "ok":
+            assert answer["ok"], answer
+        else:
+            assert not answer["ok"] and answer["kind"] == kind, (run.__name__, answer)
+    assert report.restarts == 2
+    details = [a.get("detail", "") for a in report.failures]
+    assert "killed by SIGABRT" in details[0] and "within 5 s" in details[1]
+    assert ".meta['linkage_condition'] is inf" in details[4]
+    assert ".metrics()['final_time'] is nan" in details[5]
+    summary = report.summary()
+    for counted in ("non-finite 3", "crash 1", "hang 1", "unexpected-exception 1"):
+        assert counted in summary, summary

@@ -83,14 +83,22 @@ GAIN_KEYS_SINGLE = ("ee_kp", "ee_kv", "ee_kf", "base_kp", "base_kv", "null_space
 ``control`` table is walked from the presets."""
 
 
+RUN_SETTINGS = {"record_limit": 1e9, "closure_limit": 1e-3, "divergence_limit": 1e6}
+"""The run settings, with the values the fuzzed presets start from (``record_limit``, automatic
+by default, is absent from a resolved preset; 1e9 bytes fits the workers' 3 GB limit)."""
+
+
 @cache
 def presets() -> dict[str, dict[str, Any]]:
     """The resolved presets, each with every WmmParams field spelled out in agent 0's ``params``
-    and agent 1's ``model`` (the resolved tables list only differences)."""
+    and agent 1's ``model`` (the resolved tables list only differences), and every run setting
+    of :data:`RUN_SETTINGS` given explicitly."""
     out = {"case1": _core.preset("case1"), "case2": _core.preset("case2"),
            "formation": _core.preset("formation", 3)}
     defaults = nhwmm.WmmParams().to_dict()
     for config in out.values():
+        for key, value in RUN_SETTINGS.items():
+            config.setdefault(key, value)
         config["agents"][0]["params"] = dict(defaults)
         config["agents"][1]["model"] = dict(defaults)
     return out
@@ -357,6 +365,11 @@ def _mutated_scenario(rng: random.Random) -> tuple[dict[str, Any], list[str]]:
         value = hostile(rng, original, run_length=path[-1] in RUN_LENGTH_KEYS)
         set_at(config, path, value)
         changed.append(f"{dotted(path)}={show(value, 80)}")
+    if rng.random() < 0.15:  # a run setting, more often than one leaf among ~100 would be
+        key = rng.choice(list(RUN_SETTINGS))
+        value = hostile(rng, config[key])
+        config[key] = value
+        changed.append(f"{key}={show(value, 80)}")
     return config, changed
 
 

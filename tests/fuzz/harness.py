@@ -77,13 +77,13 @@ class Report:
 class _Worker:
     """One child process running cases one at a time."""
 
-    def __init__(self, seed: int, memory_gb: float) -> None:
+    def __init__(self, seed: int, memory_gb: float, injected: bool = False) -> None:
         self.stderr = tempfile.TemporaryFile()
         env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
                    MPLBACKEND="Agg", RAYON_NUM_THREADS=os.environ.get("RAYON_NUM_THREADS", "2"))
         self.proc = subprocess.Popen(
             [sys.executable, str(WORKER), "--serve", "--seed", str(seed),
-             "--memory-gb", str(memory_gb)],
+             "--memory-gb", str(memory_gb), *(["--injected"] if injected else [])],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.stderr, env=env,
             start_new_session=True,
         )
@@ -149,8 +149,9 @@ class _Worker:
 
 
 def run_corpus(seed: int, n_cases: int, workers: int = 2, timeout: float = 30.0,
-               memory_gb: float = 3.0) -> Report:
-    """Runs cases ``0 .. n_cases - 1`` of ``seed``; every outcome is in the report."""
+               memory_gb: float = 3.0, injected: bool = False) -> Report:
+    """Runs cases ``0 .. n_cases - 1`` of ``seed``; every outcome is in the report.
+    ``injected``: the self-test cases of :mod:`fuzz.injected` instead of the corpus."""
     report = Report(seed, n_cases)
     todo: queue.Queue[int] = queue.Queue()
     for i in range(n_cases):
@@ -159,7 +160,7 @@ def run_corpus(seed: int, n_cases: int, workers: int = 2, timeout: float = 30.0,
     start = time.monotonic()
 
     def drive() -> None:
-        worker = _Worker(seed, memory_gb)
+        worker = _Worker(seed, memory_gb, injected)
         while True:
             try:
                 index = todo.get_nowait()
@@ -177,8 +178,9 @@ def run_corpus(seed: int, n_cases: int, workers: int = 2, timeout: float = 30.0,
                 else:
                     detail = f"no answer within {timeout:g} s"
                 from fuzz.cases import make_case  # the parent rebuilds the case to name it
+                from fuzz.injected import injected_case
                 try:
-                    case = make_case(seed, index)
+                    case = (injected_case if injected else make_case)(seed, index)
                     meta = {"category": case.category, "target": case.target,
                             "input": case.detail[:300]}
                     for clean in case.cleanup:
@@ -189,7 +191,7 @@ def run_corpus(seed: int, n_cases: int, workers: int = 2, timeout: float = 30.0,
                           "index": index, **meta}
                 with lock:
                     report.restarts += 1
-                worker = _Worker(seed, memory_gb)
+                worker = _Worker(seed, memory_gb, injected)
             with lock:
                 report.answers.append(answer)
 

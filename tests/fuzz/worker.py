@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: makes `f
 import numpy as np  # noqa: E402
 
 from fuzz.cases import Case, cli_exit_codes, make_case, show  # noqa: E402
+from fuzz.injected import injected_case  # noqa: E402
 
 import nhwmm  # noqa: E402
 from nhwmm.results import Result  # noqa: E402
@@ -44,7 +45,15 @@ def non_finite(value: Any, where: str = "result", depth: int = 0) -> str | None:
     if depth > 8:
         return None
     if isinstance(value, Result):
-        return non_finite(value.signals, where + ".signals", depth + 1)
+        found = (non_finite(value.signals, where + ".signals", depth + 1)
+                 or non_finite(value.meta, where + ".meta", depth + 1))
+        if found:
+            return found
+        try:
+            metrics = value.metrics()
+        except Exception as e:  # noqa: BLE001 -- a result whose metrics fail is a defect
+            return f"{where}.metrics() raised {type(e).__name__}: {e}"
+        return non_finite(metrics, where + ".metrics()", depth + 1)
     if isinstance(value, np.ndarray):
         if value.dtype.kind in "fc" and not np.isfinite(value).all():
             bad = np.argwhere(~np.isfinite(value))
@@ -91,8 +100,10 @@ def judge(case: Case) -> dict[str, Any]:
     return {"ok": True, "outcome": "returned"}
 
 
-def serve(seed: int, memory_gb: float) -> None:
-    """The worker loop: case indices on stdin, one JSON answer a line."""
+def serve(seed: int, memory_gb: float, injected: bool = False) -> None:
+    """The worker loop: case indices on stdin, one JSON answer a line (``injected``: the cases
+    of :mod:`fuzz.injected`, the harness's self-test)."""
+    make = injected_case if injected else make_case
     limit = int(memory_gb * 2**30)
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     answers = os.fdopen(os.dup(1), "w", buffering=1)
@@ -104,7 +115,7 @@ def serve(seed: int, memory_gb: float) -> None:
         index = int(line)
         print(f"=== case {index}", file=sys.stderr, flush=True)
         try:
-            case = make_case(seed, index)
+            case = make(seed, index)
         except BaseException as e:  # noqa: BLE001 -- a generator bug is reported, not fatal
             answer = {"ok": False, "kind": "generator", "category": "?", "target": "?",
                       "detail": f"{type(e).__name__}: {e}", "input": ""}
@@ -118,8 +129,8 @@ def serve(seed: int, memory_gb: float) -> None:
         answers.write(json.dumps(answer) + "\n")
 
 
-def reproduce(seed: int, index: int) -> int:
-    case = make_case(seed, index)
+def reproduce(seed: int, index: int, injected: bool = False) -> int:
+    case = (injected_case if injected else make_case)(seed, index)
     print(f"case {index} of seed {seed}: {case.category} / {case.target}\n  {case.detail}")
     try:
         value = case.run()
@@ -147,13 +158,15 @@ def main() -> int:
     p.add_argument("--case", type=int, help="reproduce this case in this process")
     p.add_argument("--serve", action="store_true", help="run as a worker of the harness")
     p.add_argument("--memory-gb", type=float, default=3.0)
+    p.add_argument("--injected", action="store_true",
+                   help="the harness's self-test cases (tests/fuzz/injected.py) instead")
     args = p.parse_args()
     if args.serve:
-        serve(args.seed, args.memory_gb)
+        serve(args.seed, args.memory_gb, args.injected)
         return 0
     if args.case is None:
         p.error("give --case INDEX (or --serve)")
-    return reproduce(args.seed, args.case)
+    return reproduce(args.seed, args.case, args.injected)
 
 
 if __name__ == "__main__":
