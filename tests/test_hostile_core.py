@@ -422,3 +422,10 @@ def test_gains_beyond_1e12_are_a_parameter_error_naming_the_key(key: str) -> Non
 def test_payload_gains_beyond_1e12_are_a_parameter_error_naming_the_key(key: str) -> None:
     with pytest.raises(nhwmm.errors.ParameterError, match=rf"`[a-z.]*{key}`.*got 1e300"):
         nhwmm.simulate({"control": {key: [25.0, 25.0, 1e300]}})
+
+
+def test_reference_values_beyond_1e12_are_a_parameter_error_naming_the_key() -> None:
+    with pytest.raises(nhwmm.errors.ParameterError, match=r"`reference.omega`.*got 1e300"):
+        nhwmm.simulate({"reference": {"omega": 1e300}})
+    with pytest.raises(nhwmm.errors.ParameterError, match=r"`ee_reference.amplitude`"):
+        nhwmm.simulate_single(ee_reference={"amplitude": [0.0, 1e300]})

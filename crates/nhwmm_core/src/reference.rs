@@ -4,7 +4,7 @@
 //! `r_d = [0.5 + 0.1 t, 0.25 sin(0.2 pi t)]` is `origin = (0.5, 0)`, `velocity = (0.1, 0)`,
 //! `amplitude = (0, 0.25)`, `omega = 0.2 pi`.
 
-use crate::error::{check_finite, Result};
+use crate::error::{check_finite, Error, Result};
 use crate::math::Vec2;
 use crate::signals::PointReference;
 
@@ -51,7 +51,10 @@ impl LineSine {
         }
     }
 
-    /// Checks all values are finite.
+    /// Checks all values are finite (else `NonFinite` naming `name`) and at most
+    /// [`MAX_PARAM_MAGNITUDE`](crate::model::params::MAX_PARAM_MAGNITUDE) = 1e12 in magnitude
+    /// (else `InvalidParameter` naming `name.omega`, `name.amplitude` ...: beyond it the
+    /// reference's acceleration `amplitude omega^2` overflows at t = 0).
     pub fn validate(&self, name: &str) -> Result<()> {
         check_finite(
             name,
@@ -60,7 +63,27 @@ impl LineSine {
                 .chain(self.velocity.iter())
                 .chain(self.amplitude.iter())
                 .chain([self.omega, self.phase].iter()),
-        )
+        )?;
+        let fields: [(&str, &[f64]); 5] = [
+            ("origin", self.origin.as_slice()),
+            ("velocity", self.velocity.as_slice()),
+            ("amplitude", self.amplitude.as_slice()),
+            ("omega", std::slice::from_ref(&self.omega)),
+            ("phase", std::slice::from_ref(&self.phase)),
+        ];
+        for (field, values) in fields {
+            if let Some(&v) = values
+                .iter()
+                .find(|v| v.abs() > crate::model::params::MAX_PARAM_MAGNITUDE)
+            {
+                return Err(Error::InvalidParameter {
+                    name: format!("{name}.{field}"),
+                    value: v,
+                    requirement: "at most 1e12 in magnitude (the reference's products must stay finite)",
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Position, velocity and acceleration at `t`.

@@ -343,3 +343,24 @@ fn gains_beyond_their_bound_are_refused_by_name_not_reported_as_a_divergence() {
         assert!(m.contains(&format!("`{key}`")) && m.contains("got 1e300"), "{m}");
     }
 }
+
+#[test]
+fn reference_values_beyond_1e12_are_refused_by_name() {
+    // used to run and diverge at t = 0 (`tau` of agent 0, `state of agent 0`)
+    let cases: [(&str, Value); 4] = [
+        ("omega", Value::from(1e300)),
+        ("amplitude", Value::from([0.0, -1e300])),
+        ("velocity", Value::from([1e13, 0.0])),
+        ("phase", Value::from(2e12)),
+    ];
+    for (key, bad) in cases {
+        let v = Value::table().with("reference", Value::table().with(key, bad));
+        let m = message(scenario(v));
+        assert!(
+            m.contains(&format!("`reference.{key}`")) && m.contains("at most 1e12"),
+            "{m}"
+        );
+    }
+    let ok = Value::table().with("reference", Value::table().with("omega", 1e12));
+    assert!(scenario(ok).is_ok());
+}
