@@ -63,7 +63,11 @@ impl fmt::Display for Error {
                 value,
                 requirement,
             } => {
-                write!(f, "parameter `{name}` must be {requirement}, got {}", float(*value))
+                write!(
+                    f,
+                    "parameter `{name}` must be {requirement}, got {}",
+                    float(*value)
+                )
             }
             Error::NonFinite { quantity } => write!(f, "`{quantity}` contains NaN or infinity"),
             Error::SizeMismatch {
@@ -212,7 +216,10 @@ mod tests {
         assert_eq!(e(100.0), "parameter `ee_kp` must be finite, got 100");
         assert_eq!(e(0.0), "parameter `ee_kp` must be finite, got 0");
         assert_eq!(e(f64::NAN), "parameter `ee_kp` must be finite, got NaN");
-        assert_eq!(e(999_999.5), "parameter `ee_kp` must be finite, got 999999.5");
+        assert_eq!(
+            e(999_999.5),
+            "parameter `ee_kp` must be finite, got 999999.5"
+        );
         assert_eq!(e(0.001), "parameter `ee_kp` must be finite, got 0.001");
         let u = Error::Unreachable {
             agent: 1,
@@ -221,6 +228,9 @@ mod tests {
             max: 0.7,
         }
         .to_string();
-        assert!(u.contains("is 1.0000e300 m") && u.contains("[0.0500, 0.7000]"), "{u}");
+        assert!(
+            u.contains("is 1.0000e300 m") && u.contains("[0.0500, 0.7000]"),
+            "{u}"
+        );
     }
 }

@@ -79,7 +79,8 @@ impl LineSine {
                 return Err(Error::InvalidParameter {
                     name: format!("{name}.{field}"),
                     value: v,
-                    requirement: "at most 1e12 in magnitude (the reference's products must stay finite)",
+                    requirement:
+                        "at most 1e12 in magnitude (the reference's products must stay finite)",
                 });
             }
         }

@@ -328,7 +328,10 @@ fn gains_beyond_their_bound_are_refused_by_name_not_reported_as_a_divergence() {
         for bad in [1e300, MAX_GAIN_MAGNITUDE * 1.01] {
             let control = Value::table().with("control", Value::table().with(key, bad));
             let m = message(scenario(control.clone()));
-            assert!(m.contains(&format!("`{key}`")) && m.contains("at most 1e12"), "{m}");
+            assert!(
+                m.contains(&format!("`{key}`")) && m.contains("at most 1e12"),
+                "{m}"
+            );
             let m = message(SingleScenario::from_value(&control));
             assert!(m.contains(&format!("`{key}`")), "{m}");
         }
@@ -337,10 +340,12 @@ fn gains_beyond_their_bound_are_refused_by_name_not_reported_as_a_divergence() {
         assert!(scenario(control).is_ok(), "{key} = 1e12 must be accepted");
     }
     for key in ["payload_kp", "payload_kv"] {
-        let control =
-            Value::table().with("control", Value::table().with(key, [25.0, 1e300, 25.0]));
+        let control = Value::table().with("control", Value::table().with(key, [25.0, 1e300, 25.0]));
         let m = message(scenario(control));
-        assert!(m.contains(&format!("`{key}`")) && m.contains("got 1e300"), "{m}");
+        assert!(
+            m.contains(&format!("`{key}`")) && m.contains("got 1e300"),
+            "{m}"
+        );
     }
 }
 
