@@ -320,8 +320,11 @@ def test_record_limit_env_variable() -> None:
 # ---- Ctrl-C ------------------------------------------------------------------------------
 
 SIGINT_CHILD = r"""
-import json, os, signal, sys, threading, time
+import json, os, random, signal, sys, threading, time
 import nhwmm
+# delays drawn off the 50 ms check grid (seeded), so the latency measured is not the best case
+# of a signal that lands just before a check
+rng = random.Random({seed})
 warm = {warm}
 many = {many}
 if warm:
@@ -333,7 +336,8 @@ def fire(delay, sent):
 long = {{"duration": 3600.0, "record_every": 1000}}
 for attempt in range({attempts}):
     sent = []
-    threading.Thread(target=fire, args=(0.3, sent), daemon=True).start()
+    delay = rng.uniform(0.3, 0.5)
+    threading.Thread(target=fire, args=(delay, sent), daemon=True).start()
     try:
         if many:
             nhwmm.simulate_many([long, dict(long, preset="case2")], threads=2)
@@ -343,7 +347,7 @@ for attempt in range({attempts}):
     except KeyboardInterrupt as e:
         latency = time.perf_counter() - sent[0]
         results = e.result if many else [e.result]
-        out = {{"outcome": type(e).__name__, "latency": latency,
+        out = {{"outcome": type(e).__name__, "latency": latency, "delay": delay,
                "samples": [r.n_samples for r in results],
                "t_last": [float(r.signals["t"][-1]) for r in results],
                "quantity": [r.error["quantity"] for r in results],
@@ -355,7 +359,8 @@ print(json.dumps({{"after": nhwmm.simulate({{"duration": 0.05}}).n_samples}}))
 
 
 def _sigint_run(warm: bool, many: bool, attempts: int) -> list[dict]:
-    p = _child(SIGINT_CHILD.format(warm=warm, many=many, attempts=attempts))
+    seed = 1000 * warm + 100 * many + attempts
+    p = _child(SIGINT_CHILD.format(warm=warm, many=many, attempts=attempts, seed=seed))
     assert "PanicException" not in p.stderr, p.stderr
     assert p.returncode == 0, p.stderr
     lines = [json.loads(x) for x in p.stdout.splitlines()]
@@ -375,7 +380,8 @@ def test_ctrl_c_stops_a_run_within_0_2_s_keeping_the_partial_result(warm: bool, 
         assert all(n >= 1 for n in r["samples"]) and len(r["samples"]) == (2 if many else 1)
         assert set(r["quantity"]) == {"interrupted"}
         latencies.append(r["latency"])
-    print("Ctrl-C latencies (s):", [round(x, 4) for x in latencies])
+    print("Ctrl-C delays (s):", [round(r["delay"], 4) for r in runs],
+          "latencies (s):", [round(x, 4) for x in latencies])
     # the run checks signals every 50 ms; the best of the attempts shows the mechanism's bound
     # (the others may include scheduling delays of a loaded machine)
     assert min(latencies) < 0.2, latencies
@@ -399,3 +405,27 @@ def test_run_interrupted_is_a_keyboard_interrupt_and_not_an_nhwmm_error() -> Non
     assert not issubclass(RunInterrupted, Exception)
     assert issubclass(MemoryLimitError, MemoryError) and issubclass(MemoryLimitError,
                                                                    nhwmm.errors.ParameterError)
+
+
+@pytest.mark.parametrize("key", ["ee_kp", "ee_kv", "ee_kf", "base_kp", "base_kv"])
+def test_gains_beyond_1e12_are_a_parameter_error_naming_the_key(key: str) -> None:
+    # used to run and diverge at t = 0 naming `state of agent 0`
+    for run in (nhwmm.simulate, lambda c: nhwmm.simulate_single(**c)):
+        with pytest.raises(nhwmm.errors.ParameterError, match=rf"`[a-z.]*{key}`.*got 1e300"):
+            run({"control": {key: 1e300}})
+    with pytest.raises(nhwmm.errors.ParameterError, match=rf"{key}.*at most 1e12"):
+        nhwmm.AgentController(gains={key: 2e12})
+    nhwmm.AgentController(gains={key: 1e12})  # the bound itself is accepted
+
+
+@pytest.mark.parametrize("key", ["payload_kp", "payload_kv"])
+def test_payload_gains_beyond_1e12_are_a_parameter_error_naming_the_key(key: str) -> None:
+    with pytest.raises(nhwmm.errors.ParameterError, match=rf"`[a-z.]*{key}`.*got 1e300"):
+        nhwmm.simulate({"control": {key: [25.0, 25.0, 1e300]}})
+
+
+def test_reference_values_beyond_1e12_are_a_parameter_error_naming_the_key() -> None:
+    with pytest.raises(nhwmm.errors.ParameterError, match=r"`reference.omega`.*got 1e300"):
+        nhwmm.simulate({"reference": {"omega": 1e300}})
+    with pytest.raises(nhwmm.errors.ParameterError, match=r"`ee_reference.amplitude`"):
+        nhwmm.simulate_single(ee_reference={"amplitude": [0.0, 1e300]})
