@@ -102,7 +102,7 @@ def test_dense_helpers_refuse_non_finite_input(fn: str, bad: float) -> None:
 def test_grasp_description_refuses_large_n_naming_the_linear_form() -> None:
     a = np.linspace(0.0, 2 * np.pi, 20000, endpoint=False)
     g = 100.0 * np.stack([np.cos(a), np.sin(a)], axis=1)
-    with pytest.raises(ShapeError, match=r"at most 1000 points.*internal_forces.*got 20000"):
+    with pytest.raises(ShapeError, match=r"at most 400 points.*internal_forces.*got 20000"):
         _core.grasp_description(g)
     # the O(N) form takes them: a load that only translates the payload has no internal part,
     # and the read-out is linear in the grasp forces
@@ -116,11 +116,11 @@ def test_grasp_description_refuses_large_n_naming_the_linear_form() -> None:
     t1, t2 = _core.internal_forces(g, 0.0, f1), _core.internal_forces(g, 0.0, f2)
     assert np.all(np.isfinite(t12))
     assert np.abs(t12 - t1 - t2).max() < 1e-13 * np.abs(t12).max()  # measured: 8e-15
-    # at the dense helper's limit both forms agree: E t reproduces the internal grasp forces
-    n = 1000
-    gd = _core.grasp_description(g[:: 20000 // n][:n])
+    # at the dense helper's limit both forms agree: G maps the grasp forces to the same tensions
+    n = 400
+    gd = _core.grasp_description(g[:: 20000 // n])
     fd = rng.normal(size=(n, 2))
-    t = _core.internal_forces(g[:: 20000 // n][:n], 0.0, fd)
+    t = _core.internal_forces(g[:: 20000 // n], 0.0, fd)
     dense = gd["G"] @ fd.reshape(-1)
     assert np.abs(t - dense[3:]).max() < 1e-12 * np.abs(dense[3:]).max()  # measured: 5e-14
 

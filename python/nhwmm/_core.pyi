@@ -117,7 +117,7 @@ def simulate_single(config: dict[str, Any] | None = None) -> _RunOutput:
 
 def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> _GraspDescription:
     """The virtual-linkage grasp description of grasp points ``grasps`` (N, 2) (payload frame)
-    at payload heading ``psi``; at most 1000 points (use :func:`internal_forces`, O(N), beyond)."""
+    at payload heading ``psi``; at most 400 points (use :func:`internal_forces`, O(N), beyond)."""
 
 def internal_forces(grasps: ArrayLike, psi: float, forces: ArrayLike) -> _F64:
     """Internal forces (M,) (member tensions, eq. 4) of grasp forces ``forces`` (N, 2)."""

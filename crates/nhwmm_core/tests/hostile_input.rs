@@ -367,3 +367,40 @@ fn reference_values_beyond_1e12_are_refused_by_name() {
     let ok = Value::table().with("reference", Value::table().with("omega", 1e12));
     assert!(scenario(ok).is_ok());
 }
+
+#[test]
+fn scenario_values_beyond_1e12_are_refused_by_name() {
+    // used to run and diverge at t = 0 (`state of agent 0`, `tau` of agent 0)
+    let control = |k: &str, v: Value| Value::table().with("control", Value::table().with(k, v));
+    let cases = [
+        ("control.squeeze", control("squeeze", Value::from(1e300))),
+        (
+            "control.internal_force",
+            control("internal_force", Value::from(-1e300)),
+        ),
+        (
+            "reference.heading_rate",
+            Value::table().with("reference", Value::table().with("heading_rate", 1e300)),
+        ),
+        (
+            "payload.initial_offset",
+            Value::table().with(
+                "payload",
+                Value::table().with("initial_offset", [1e300, 0.0, 0.0]),
+            ),
+        ),
+    ];
+    for (key, v) in cases {
+        let m = message(scenario(v));
+        assert!(
+            m.contains(&format!("`{key}`")) && m.contains("at most 1e12"),
+            "{m}"
+        );
+    }
+    let m = message(scenario(Value::table().with("record_limit", 1e300)));
+    assert!(
+        m.contains("`record_limit`") && m.contains("from 1 to 1.8e19") && m.contains("got 1e300"),
+        "{m}"
+    );
+    assert!(!m.contains("at least"), "{m}");
+}

@@ -314,8 +314,9 @@ pub fn simulate_single<'py>(
 }
 
 /// The most agents the dense grasp-description helper accepts (G is 2N x 2N, its inverse
-/// O(N^3)); `internal_forces` is the O(N) form for member tensions.
-pub const MAX_DENSE_AGENTS: usize = 1000;
+/// O(N^3), and the solve is not interruptible); `internal_forces` is the O(N)
+/// form for member tensions.
+pub const MAX_DENSE_AGENTS: usize = 400;
 
 fn finite_angle(name: &str, v: f64) -> PyResult<()> {
     nhwmm_core::error::check_finite(name, [v].iter()).py_err()

@@ -49,6 +49,40 @@ impl Scenario {
         if self.squeeze.is_none() {
             crate::error::check_finite("control.internal_force", self.internal_force.iter())?;
         }
+        // magnitudes: beyond 1e12 (the parameters' bound) the first step's products overflow
+        let set_point: &[f64] = if self.squeeze.is_none() {
+            &self.internal_force
+        } else {
+            &[]
+        };
+        let bounded: [(&str, &[f64]); 5] = [
+            (
+                "reference.heading",
+                std::slice::from_ref(&self.reference.heading),
+            ),
+            (
+                "reference.heading_rate",
+                std::slice::from_ref(&self.reference.heading_rate),
+            ),
+            (
+                "payload.initial_offset",
+                self.initial_payload_offset.as_slice(),
+            ),
+            ("control.squeeze", self.squeeze.as_slice()),
+            ("control.internal_force", set_point),
+        ];
+        for (name, values) in bounded {
+            if let Some(&v) = values
+                .iter()
+                .find(|v| !(v.abs() <= crate::model::params::MAX_PARAM_MAGNITUDE))
+            {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "finite and at most 1e12 in magnitude",
+                });
+            }
+        }
         for (i, a) in self.agents.iter().enumerate() {
             a.params
                 .validate()

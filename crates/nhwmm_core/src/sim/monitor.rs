@@ -76,7 +76,11 @@ pub struct Throttle {
 
 impl Throttle {
     pub fn new(interval: Duration) -> Self {
-        let now = Instant::now();
+        Self::starting_at(interval, Instant::now())
+    }
+
+    /// A throttle whose first interval starts at `now` (tests drive it with a fake clock).
+    pub fn starting_at(interval: Duration, now: Instant) -> Self {
         Throttle {
             interval,
             stride: 1,
@@ -89,16 +93,22 @@ impl Throttle {
     /// Called once per step; true when `interval` has passed since it last said so.
     #[inline]
     pub fn due(&mut self) -> bool {
+        self.due_with(Instant::now)
+    }
+
+    /// [`due`](Self::due) with the clock given: `clock` is called only when the countdown runs
+    /// out (what the stride saves).
+    #[inline]
+    pub fn due_with(&mut self, clock: impl FnOnce() -> Instant) -> bool {
         self.countdown -= 1;
         if self.countdown > 0 {
             return false;
         }
-        self.read_clock()
+        self.read_clock(clock())
     }
 
     #[cold]
-    fn read_clock(&mut self) -> bool {
-        let now = Instant::now();
+    fn read_clock(&mut self, now: Instant) -> bool {
         let since = now - self.last_read;
         self.last_read = now;
         if since < CLOCK_EVERY / 2 && self.stride < MAX_STRIDE {
@@ -120,35 +130,50 @@ impl Throttle {
 mod tests {
     use super::*;
 
-    #[test]
-    fn throttle_is_due_after_its_interval_and_reads_the_clock_rarely_on_fast_steps() {
-        let mut t = Throttle::new(Duration::from_millis(20));
-        let start = Instant::now();
-        let mut dues = 0;
-        let mut polls = 0u64;
-        while start.elapsed() < Duration::from_millis(200) {
-            polls += 1;
-            if t.due() {
-                dues += 1;
+    /// Polls `t` `polls` times on a fake clock that advances `step` per poll; returns the
+    /// poll indices at which it was due and how often it read the clock.
+    fn drive(t: &mut Throttle, start: Instant, step: Duration, polls: u32) -> (Vec<u32>, u32) {
+        let (mut dues, mut reads) = (Vec::new(), 0);
+        for k in 1..=polls {
+            let now = start + step * k;
+            if t.due_with(|| {
+                reads += 1;
+                now
+            }) {
+                dues.push(k);
             }
         }
-        // dues are at least 20 ms apart: at most 10 in 200 ms
-        assert!((1..=10).contains(&dues), "{dues} dues in {polls} polls");
-        // fast polls: the stride grew beyond one clock read per poll
-        assert!(t.stride > 1, "stride {}", t.stride);
+        (dues, reads)
+    }
+
+    #[test]
+    fn throttle_is_due_after_its_interval_and_reads_the_clock_rarely_on_fast_steps() {
+        // 0.1 ms steps: the stride doubles to 8 (reads 0.8 ms apart, between 0.5 and 2 ms)
+        let start = Instant::now();
+        let mut t = Throttle::starting_at(Duration::from_millis(20), start);
+        let (dues, reads) = drive(&mut t, start, Duration::from_micros(100), 2000);
+        assert_eq!(t.stride, 8);
+        // due at the first read at or after each 20 ms: 200 ms hold 10 intervals (the reads
+        // come every 0.8 ms, so the dues are 20.0 or 20.8 ms apart)
+        assert!((9..=10).contains(&dues.len()), "{dues:?}");
+        assert!(dues[0] >= 200, "{dues:?}");
+        for w in dues.windows(2) {
+            assert!((200..=208).contains(&(w[1] - w[0])), "{dues:?}");
+        }
+        // about one read per 8 polls
+        assert!(reads <= 2000 / 8 + 3, "{reads} reads");
     }
 
     #[test]
     fn throttle_stride_shrinks_for_slow_steps() {
-        let mut t = Throttle::new(Duration::from_millis(10));
+        // 3 ms steps (more than 2 ms between reads): the stride halves at every read
+        let start = Instant::now();
+        let mut t = Throttle::starting_at(Duration::from_millis(10), start);
         t.stride = 1024;
         t.countdown = 1;
-        for _ in 0..12 {
-            std::thread::sleep(Duration::from_millis(3));
-            t.countdown = 1;
-            t.due();
-        }
+        let (dues, _) = drive(&mut t, start, Duration::from_millis(3), 2047);
         assert_eq!(t.stride, 1, "slow steps read the clock every step");
+        assert!(!dues.is_empty());
     }
 
     #[test]

@@ -118,7 +118,7 @@ impl RunSettings {
             return Err(Error::InvalidParameter {
                 name: "record_limit".into(),
                 value: 0.0,
-                requirement: "a number of bytes, at least 1",
+                requirement: "a number of bytes from 1 to 1.8e19",
             });
         }
         Ok(())
@@ -142,7 +142,7 @@ impl RunSettings {
                 return Err(Error::InvalidParameter {
                     name: "record_limit".into(),
                     value: v,
-                    requirement: "a number of bytes, at least 1",
+                    requirement: "a number of bytes from 1 to 1.8e19",
                 })
             }
         };

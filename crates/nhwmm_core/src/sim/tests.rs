@@ -81,8 +81,10 @@ fn free_agent_drift_of(p: WmmParams, dt: f64, duration: f64, bias_scale: f64) ->
 #[test]
 fn free_agent_conserves_energy_and_constraints() {
     let (drift, constraint) = free_agent_drift(1e-3, 10.0, 1.0);
-    assert!(drift < 1e-8, "relative energy drift {drift:e}");
-    assert!(constraint < 1e-14, "|A qdot| = {constraint:e}");
+    eprintln!("free agent: drift {drift:e}, constraint {constraint:e}");
+    // measured: drift 6.1e-14 (1.9e-13 with the centre of mass behind the axle), |A qdot| 2.0e-16
+    assert!(drift < 2e-12, "relative energy drift {drift:e}");
+    assert!(constraint < 2e-15, "|A qdot| = {constraint:e}");
 }
 
 #[test]
@@ -93,13 +95,14 @@ fn free_agent_with_its_centre_of_mass_behind_the_axle_conserves_energy() {
     };
     let (drift, constraint) = free_agent_drift_of(p, 1e-3, 10.0, 1.0);
     eprintln!("cm_offset < 0: drift {drift:e}, constraint {constraint:e}");
-    assert!(drift < 1e-8, "relative energy drift {drift:e}");
-    assert!(constraint < 1e-14, "|A qdot| = {constraint:e}");
+    // measured: drift 6.1e-14 (1.9e-13 with the centre of mass behind the axle), |A qdot| 2.0e-16
+    assert!(drift < 2e-12, "relative energy drift {drift:e}");
+    assert!(constraint < 2e-15, "|A qdot| = {constraint:e}");
 }
 
 #[test]
 fn energy_test_fails_with_a_broken_bias_term() {
-    // The guard of the test above: 1 % off in h~ makes the same run drift by far more than 1e-8.
+    // The guard of the test above: 1 % off in h~ makes the same run drift by far more than 2e-12.
     let (drift, _) = free_agent_drift(1e-3, 10.0, 0.99);
     assert!(
         drift > 1e-4,
@@ -282,15 +285,21 @@ fn formations_converge() {
         let mut s = Scenario::formation(n).unwrap();
         s.run.duration = 8.0;
         let (e0, e2, payload, ee, base, int_err, _) = case_summary(&s);
+        eprintln!(
+            "N = {n}: e2/e0 {:e}, payload {payload:e}, ee {ee:e}, base {base:e}, internal {int_err:e}",
+            e2 / e0
+        );
+        // measured (N = 3 ... 8): e2/e0 <= 1.4e-5; payload 1.6e-6, ee 2.9e-6, base 4.2e-6 m;
+        // internal force 3.0e-4 N
         assert!(
-            e2 < 5e-4 * e0,
+            e2 < 1.5e-4 * e0,
             "N = {n}: payload error at 2 s {e2:e} vs {e0:e}"
         );
         assert!(
-            payload < 1e-4 && ee < 1e-4 && base < 1e-4,
+            payload < 5e-5 && ee < 5e-5 && base < 5e-5,
             "N = {n}: payload {payload:e} ee {ee:e} base {base:e}"
         );
-        assert!(int_err < 0.04, "N = {n}: internal force error {int_err}");
+        assert!(int_err < 3e-3, "N = {n}: internal force error {int_err}");
     }
 }
 
