@@ -404,3 +404,16 @@ fn scenario_values_beyond_1e12_are_refused_by_name() {
     );
     assert!(!m.contains("at least"), "{m}");
 }
+
+#[test]
+fn closure_gains_beyond_1e12_are_refused_naming_their_key() {
+    // used to run and diverge at step 1
+    for key in ["alpha", "beta"] {
+        let v = Value::table().with("closure", Value::table().with(key, 1e300));
+        let m = message(scenario(v).and_then(|s| s.build()));
+        assert!(
+            m.contains(&format!("`closure.{key}`")) && m.contains("at most 1e12"),
+            "{m}"
+        );
+    }
+}

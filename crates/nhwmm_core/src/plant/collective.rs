@@ -170,14 +170,14 @@ impl Collective {
         }
         self.payload.validate("payload")?;
         for (n, v) in [
-            ("baumgarte.alpha", self.baumgarte.alpha),
-            ("baumgarte.beta", self.baumgarte.beta),
+            ("closure.alpha", self.baumgarte.alpha),
+            ("closure.beta", self.baumgarte.beta),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
+            if !(v.is_finite() && (0.0..=crate::model::params::MAX_PARAM_MAGNITUDE).contains(&v)) {
                 return Err(Error::InvalidParameter {
                     name: n.into(),
                     value: v,
-                    requirement: "finite and non-negative",
+                    requirement: "finite, non-negative and at most 1e12 (1/s)",
                 });
             }
         }
