@@ -26,6 +26,7 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
 """
 
+from collections.abc import Callable
 from typing import Any, TypedDict, final
 
 import numpy as np
@@ -80,8 +81,11 @@ def resolve_scenario(config: dict[str, Any]) -> dict[str, Any]:
     Raises ConfigError (unknown key, wrong type; the message names the key), ScenarioError
     (N < 2, coincident grasps, unreachable grasps), ParameterError (non-physical values)."""
 
-def simulate(config: dict[str, Any]) -> _RunOutput:
-    """Runs a scenario dict without the GIL.
+def simulate(
+    config: dict[str, Any], progress: Callable[[int, int], object] | None = None
+) -> _RunOutput:
+    """Runs a scenario dict without the GIL; ``progress(step, steps)`` is called every 50 ms
+    (an exception it raises stops the run and is raised).
 
     ``signals`` (each ``(T, ...)``): t, payload_pose, payload_pose_desired, payload_twist (T, 3);
     payload_pose_estimate (T, N, 3); q (T, N, 7); nu, tau (T, N, 4); ee, ee_desired, shoulder,
@@ -105,8 +109,10 @@ def simulate_many(configs: list[dict[str, Any]], threads: int | None = None) -> 
     and raises RunInterrupted with ``result`` the list of (partial) dicts; MemoryLimitError if
     the records together would not fit."""
 
-def simulate_single(config: dict[str, Any] | None = None) -> _RunOutput:
-    """One WMM without payload. Keys: params, model (WmmParams overrides), control (ee_kp,
+def simulate_single(
+    config: dict[str, Any] | None = None, progress: Callable[[int, int], object] | None = None
+) -> _RunOutput:
+    """One WMM without payload (``progress`` as for :func:`simulate`). Keys: params, model (WmmParams overrides), control (ee_kp,
     ee_kv, ee_kf, base_kp, base_kv, null_space, force_filter_time, singularity_threshold),
     ee_reference, base_reference ({origin, velocity, amplitude, omega, phase}),
     initial_ee_offset, initial_base_offset, initial_heading, elbow, dt, duration, record_every,

@@ -6,6 +6,7 @@ the inputs into scenario dicts and the outputs into :class:`~nhwmm.results.Resul
 
 from __future__ import annotations
 
+import math
 import operator
 import os
 import time
@@ -16,6 +17,7 @@ from typing import Any, TypeAlias
 
 from . import _core
 from .errors import ConfigError, DivergenceError, RunInterrupted
+from .progress import DELAY, ProgressBar, progress_enabled
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
 
@@ -30,7 +32,11 @@ MAX_THREADS = 1024
 """Most worker threads :func:`simulate_many` takes."""
 
 
-def simulate(scenario: ScenarioLike) -> Result:
+def simulate(
+    scenario: ScenarioLike,
+    progress: bool | None = None,
+    viewer: bool | str | os.PathLike[str] | None = None,
+) -> Result:
     """Runs one scenario to its end.
 
     Parameters
@@ -38,6 +44,13 @@ def simulate(scenario: ScenarioLike) -> Result:
     scenario : Scenario, Mapping, str or os.PathLike
         A scenario, a (partial) scenario dict, a preset name (``"case1"``, ``"case2"``,
         ``"formation"``) or a TOML file.
+    progress : bool, optional
+        Show a ``tqdm`` progress bar once the run has taken a second (see :mod:`nhwmm.progress`).
+        Default: when stderr is a terminal or in Jupyter.
+    viewer : bool, str or os.PathLike, optional
+        After the run, log it to the Rerun viewer (``True``: spawn the viewer) or save it to this
+        ``.rrd`` file (see :func:`nhwmm.viewer.view`; needs ``nhwmm[viewer]``). The result is
+        logged once the run has finished, not streamed while it runs.
 
     Returns
     -------
@@ -56,13 +69,19 @@ def simulate(scenario: ScenarioLike) -> Result:
     ConfigError, ScenarioError, ParameterError
         The scenario is invalid.
     """
-    return _timed(_core.simulate, scenario_config(scenario))
+    result = _timed(_core.simulate, scenario_config(scenario), progress)
+    if viewer is not None and viewer is not False:
+        from .viewer import view
+
+        view(result, save=None if viewer is True else viewer)
+    return result
 
 
 def simulate_many(
     scenarios: Iterable[ScenarioLike],
     threads: int | None = None,
     executor: Executor | None = None,
+    progress: bool | None = None,
 ) -> list[Result]:
     """Runs many scenarios, in parallel.
 
@@ -81,6 +100,9 @@ def simulate_many(
         Run each scenario as one :func:`simulate` call mapped over this executor instead (a
         process pool, a dask ``distributed`` client's executor ...). Scenarios and results are
         sent as picklable dicts and :class:`Result` objects.
+    progress : bool, optional
+        With ``executor``: a progress bar of the runs done, once the batch has taken a second.
+        Default as for :func:`simulate`. (The core's own pool shows no bar.)
 
     Returns
     -------
@@ -104,7 +126,12 @@ def simulate_many(
         threads = _thread_count(threads)
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
-        return list(executor.map(_simulate_captured, configs))
+        results = []
+        with _bar(progress, "runs", "run") as bar:
+            for r in executor.map(_simulate_captured, configs):
+                results.append(r)
+                bar(len(results), len(configs))
+        return results
     try:
         outs = _core.simulate_many(configs, threads)
     except RunInterrupted as e:
@@ -114,13 +141,15 @@ def simulate_many(
     return [Result.from_core(out) for out in outs]
 
 
-def simulate_single(**config: Any) -> Result:
+def simulate_single(progress: bool | None = None, **config: Any) -> Result:
     """Runs one WMM without payload: its end-effector tracks a path while its base tracks a line.
 
     The defaults are robot 1 of the paper's case study I without the payload.
 
     Parameters
     ----------
+    progress : bool, optional
+        As for :func:`simulate`.
     **config
         Keys of the single-WMM scenario, all optional: ``params``, ``model`` (WmmParams field
         overrides), ``control`` (``ee_kp``, ``ee_kv``, ``ee_kf``, ``base_kp``, ``base_kv``,
@@ -141,7 +170,7 @@ def simulate_single(**config: Any) -> Result:
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
     """
-    return _timed(_core.simulate_single, _plain(config))
+    return _timed(_core.simulate_single, _plain(config), progress)
 
 
 def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
@@ -224,12 +253,22 @@ def _simulate_captured(config: dict[str, Any]) -> Result:
         return e.result
 
 
-def _timed(run: Any, config: dict[str, Any]) -> Result:
-    """Calls a ``_core`` run function, timing it; a divergence's partial result becomes a
-    :class:`Result` too."""
+def _bar(progress: bool | None, desc: str, unit: str) -> ProgressBar:
+    """A progress bar, or one that never appears when progress is off."""
+    return ProgressBar(desc, unit, delay=DELAY if progress_enabled(progress) else math.inf)
+
+
+def _timed(run: Any, config: dict[str, Any], progress: bool | None = None) -> Result:
+    """Calls a ``_core`` run function, timing it, with a progress bar if enabled; a divergence's
+    partial result becomes a :class:`Result` too."""
     start = time.perf_counter()
     try:
-        out = run(config)
+        if progress_enabled(progress):
+            name = str(config.get("name") or config.get("preset") or "run")
+            with ProgressBar(name, "step") as bar:
+                out = run(config, bar)
+        else:
+            out = run(config)
     except DivergenceError as e:
         _wrap_divergence(e, time.perf_counter() - start)
         raise

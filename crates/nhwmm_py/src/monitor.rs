@@ -1,8 +1,10 @@
-//! Ctrl-C during runs: the core's [`Monitor`] hook, implemented with Python's signal handlers.
+//! Ctrl-C and progress during runs: the core's [`Monitor`] hook, implemented with Python's
+//! signal handlers and an optional Python progress callback.
 //!
 //! A run holds no GIL. Every [`SIGNAL_INTERVAL`] of wall time (measured by the core's
-//! [`Throttle`], which reads the clock only every few steps) the monitor takes the GIL just for
-//! `PyErr_CheckSignals`; if a handler raised (KeyboardInterrupt for SIGINT), the run stops with
+//! [`Throttle`], which reads the clock only every few steps) the monitor takes the GIL for
+//! `PyErr_CheckSignals` and, if given, a call `progress(step, steps)`; if a handler or the
+//! callback raised (KeyboardInterrupt for SIGINT), the run stops with
 //! `Error::Interrupted` and its record so far, and the raised exception is kept to decide what
 //! to raise. Python runs signal handlers only on its main thread, so `simulate_many` runs its
 //! scenarios on another thread and checks signals on the calling one, stopping every run through
@@ -20,17 +22,21 @@ use std::time::Duration;
 /// How often a run lets Python's signal handlers run.
 pub const SIGNAL_INTERVAL: Duration = Duration::from_millis(50);
 
-/// Runs Python's signal handlers every [`SIGNAL_INTERVAL`]; stops the run if one raised.
+/// Runs Python's signal handlers, then the progress callback if any, every
+/// [`SIGNAL_INTERVAL`]; stops the run if one raised.
 pub struct SignalMonitor {
     throttle: Throttle,
     signal: Option<PyErr>,
+    progress: Option<Py<PyAny>>,
 }
 
 impl SignalMonitor {
-    pub fn new() -> Self {
+    /// `progress`: a Python callable taking `(step, steps)`, or `None`.
+    pub fn new(progress: Option<Py<PyAny>>) -> Self {
         SignalMonitor {
             throttle: Throttle::new(SIGNAL_INTERVAL),
             signal: None,
+            progress,
         }
     }
 
@@ -42,11 +48,19 @@ impl SignalMonitor {
 
 impl Monitor for SignalMonitor {
     #[inline]
-    fn poll(&mut self, _: Progress) -> ControlFlow<()> {
+    fn poll(&mut self, p: Progress) -> ControlFlow<()> {
         if !self.throttle.due() {
             return ControlFlow::Continue(());
         }
-        match Python::attach(|py| py.check_signals()) {
+        let progress = &self.progress;
+        let checked = Python::attach(|py| {
+            py.check_signals()?;
+            if let Some(f) = progress {
+                f.call1(py, (p.step, p.steps))?;
+            }
+            Ok::<(), PyErr>(())
+        });
+        match checked {
             Ok(()) => ControlFlow::Continue(()),
             Err(e) => {
                 self.signal = Some(e);

@@ -180,11 +180,17 @@ fn interrupted<'py>(
 }
 
 /// Runs a scenario dict (see `nhwmm.scenarios`); the whole run happens in Rust without the GIL,
-/// which is taken every 50 ms only to run Python's signal handlers (Ctrl-C stops the run).
+/// which is taken every 50 ms only to run Python's signal handlers (Ctrl-C stops the run) and
+/// `progress(step, steps)` if given (an exception it raises stops the run and is raised).
 #[pyfunction]
-pub fn simulate<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+#[pyo3(signature = (config, progress = None))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyAny>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
     let s = scenario_from(config)?;
-    let mut monitor = SignalMonitor::new();
+    let mut monitor = SignalMonitor::new(progress);
     let o = py
         .detach(|| sim::simulate_monitored(&s, &mut monitor))
         .py_err()?;
@@ -306,17 +312,18 @@ pub fn preset<'py>(py: Python<'py>, name: &str, n_agents: usize) -> PyResult<Bou
 
 /// One WMM without payload (see `nhwmm.simulate_single`).
 #[pyfunction]
-#[pyo3(signature = (config = None))]
+#[pyo3(signature = (config = None, progress = None))]
 pub fn simulate_single<'py>(
     py: Python<'py>,
     config: Option<&Bound<'py, PyAny>>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let v = match config {
         Some(c) => from_py(c, "")?,
         None => Value::table(),
     };
     let s = SingleScenario::from_value(&v).py_err()?;
-    let mut monitor = SignalMonitor::new();
+    let mut monitor = SignalMonitor::new(progress);
     let o = py
         .detach(|| sim::simulate_single_monitored(&s, &mut monitor))
         .py_err()?;
