@@ -218,10 +218,17 @@ def test_csv_export(case1, tmp_path):
     paths = case1.to_csv(tmp_path / "csv")
     names = {p.name for p in paths}
     assert {"q.csv", "t.csv", "meta.json"} <= names
-    q = np.genfromtxt(tmp_path / "csv" / "q.csv", delimiter=",", names=True)
-    assert q.dtype.names[:3] == ("t", "q_0_0", "q_0_1") and "q_1_6" in q.dtype.names
-    np.testing.assert_array_equal(q["q_0_3"], case1.q[:, 0, 3])
-    np.testing.assert_array_equal(q["t"], case1.t)
+    header = (tmp_path / "csv" / "q.csv").read_text().splitlines()[0]
+    assert header == ("t [s],agent,x [m],y [m],phi [rad],theta_r [rad],theta_l [rad],"
+                      "theta_1 [rad],theta_2 [rad]")
+    q = np.loadtxt(tmp_path / "csv" / "q.csv", delimiter=",", skiprows=1)
+    n = case1.n_agents
+    assert q.shape == (case1.n_samples * n, 9)
+    # long form: one row per sample and agent, agent varying fastest
+    np.testing.assert_array_equal(q[:, 1], np.tile(np.arange(n), case1.n_samples))
+    np.testing.assert_array_equal(q[0::n, 0], case1.t)
+    np.testing.assert_array_equal(q[0::n, 5], case1.q[:, 0, 3])
+    np.testing.assert_array_equal(q[1::n, 8], case1.q[:, 1, 6])
     meta = json.loads((tmp_path / "csv" / "meta.json").read_text())
     assert meta["meta"]["n_agents"] == 2
 
@@ -315,7 +322,7 @@ def test_plots_into_given_axes(case1, single, tmp_path):
 
 
 def test_internal_force_legend_is_capped(formation4):
-    fig, ax = plotting.plot_internal_force(formation4, legend_cap=2)
+    fig, ax = plotting.plot_internal_force(formation4, legend_cap=2, style="members")
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     (a0, b0), (a1, b1) = formation4.meta["members"][:2]
     assert labels == [f"member {a0 + 1}-{b0 + 1}", "set point", f"member {a1 + 1}-{b1 + 1}"]

@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["Result"]
 
@@ -321,13 +324,35 @@ class Result:
             signals = {k: data[k] for k in data.files if k != _META_KEY}
         return cls(signals, header["meta"], header["error"], header["wall_time"])
 
+    def to_pandas(self, signals: str | Sequence[str] | None = None) -> pd.DataFrame:
+        """The signals as a long-form DataFrame with named columns (see :mod:`nhwmm.tables`).
+
+        Parameters
+        ----------
+        signals : str or sequence of str, optional
+            Signals of one kind (agent, member or run signals). Default: every agent signal.
+            One signal gives columns named by its components (``t, agent, x, y, phi, theta_r,
+            theta_l, theta_1, theta_2`` for ``"q"``); several give ``<signal>.<component>``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``df.attrs["units"]`` maps every column to its unit (``nhwmm.units_table()`` lists
+            them all).
+        """
+        from .tables import to_pandas
+
+        return to_pandas(self, signals)
+
     def to_csv(self, directory: str | os.PathLike[str]) -> list[Path]:
         """Writes one CSV file per signal, plus ``meta.json``, into ``directory``.
 
-        Each file ``<signal>.csv`` has a header row and one row per sample. Its first column is
-        the time ``t``; the signal follows flattened, one column per entry, named by its indices:
-        ``q_0_3`` is coordinate 3 of agent 0, ``payload_pose_2`` is entry 2 of the payload pose.
-        Values are written with 17 significant digits, so they read back exactly.
+        Each file ``<signal>.csv`` is the long-form table of :meth:`to_pandas` for that signal:
+        its header names every column with its unit, e.g. ``t [s],agent,x [m],y [m],phi [rad],
+        theta_r [rad],...`` for ``q.csv`` (one row per sample and agent), ``t [s],member,a,b,
+        internal_force [N]`` for ``internal_force.csv``, ``t [s],x [m],y [m],psi [rad]`` for
+        ``payload_pose.csv``. Values are written with 17 significant digits, so they read back
+        exactly.
 
         Parameters
         ----------
@@ -339,26 +364,32 @@ class Result:
         list of pathlib.Path
             The files written (``t.csv`` holds the time alone).
         """
+        from .tables import to_pandas
+
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
-        t = self.t.reshape(-1, 1)
         paths = []
-        for name, data in self._signals.items():
-            flat = data.reshape(data.shape[0], -1)
-            columns = [f"{name}_{'_'.join(map(str, idx))}" if idx else name
-                       for idx in np.ndindex(*data.shape[1:])]
-            if name != "t":
-                flat = np.hstack([t, flat])
-                columns = ["t", *columns]
+        for name in self._signals:
+            df = to_pandas(self, name)
+            units = df.attrs["units"]
+            df.columns = [f"{c} [{units[c]}]" if units.get(c) else c for c in df.columns]
             path = out / f"{name}.csv"
-            np.savetxt(path, flat, fmt="%.17g", delimiter=",", header=",".join(columns),
-                       comments="")
+            df.to_csv(path, index=False, float_format="%.17g")
             paths.append(path)
         meta_path = out / "meta.json"
         header = {"meta": self.meta, "error": self.error, "wall_time": self.wall_time}
         meta_path.write_text(json.dumps(header, default=_encode_json, indent=2), encoding="utf-8")
         paths.append(meta_path)
         return paths
+
+    # ---- display --------------------------------------------------------------------------
+
+    def _repr_html_(self) -> str:
+        """Jupyter's view: a header line, the metrics table with units and figure thumbnails
+        (inline PNG)."""
+        from .display import result_html
+
+        return result_html(self)
 
 
 def _first(x: NDArray[np.float64]) -> float | None:
