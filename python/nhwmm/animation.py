@@ -1,4 +1,5 @@
-"""An animated top view of a run of the collective, written as a GIF.
+"""An animated top view of a run of the collective, written as a GIF or an MP4, or shown inline in
+Jupyter (:func:`to_jshtml`, :func:`show`).
 
 The drawing uses only recorded signals (base poses ``q``, arm joints ``shoulder`` / ``elbow`` /
 ``ee``, the payload pose) and the agents' dimensions from ``meta["agent_params"]``.
@@ -8,20 +9,27 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import PillowWriter
+from matplotlib.animation import FFMpegWriter, FuncAnimation, writers
+from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from .results import Result
 
-__all__ = ["animate", "MAX_FRAMES"]
+__all__ = ["animate", "to_jshtml", "show", "mp4_available", "MAX_FRAMES", "DETAILED_AGENTS"]
 
 #: Default upper bound on the number of frames of a GIF.
 MAX_FRAMES = 150
+
+#: Up to this many agents, wheels and joint markers are drawn.
+DETAILED_AGENTS = 32
 
 #: How far the drawn base extends beyond the CM and the axle, m.
 _BASE_MARGIN = 0.05
@@ -37,22 +45,25 @@ def animate(
     dpi: int = 72,
     max_frames: int = MAX_FRAMES,
 ) -> Path:
-    """Writes an animated GIF of the collective seen from above.
+    """Writes an animated GIF (or, for a ``.mp4`` path, an MP4 video) of the collective seen
+    from above.
 
     Each base is drawn as a rectangle of length ``2 (|cm_offset| + 0.05)`` and width
     ``2 half_track`` centred on its centre of mass, with its wheels at the axle (``cm_offset``
     behind the centre of mass); each arm as the polyline shoulder - elbow - end-effector; the
     payload as the polygon through its grasp points (a bar for two agents); plus the payload's
-    desired path, its path so far, and the time.
+    desired path, its path so far, and the time. Above :data:`DETAILED_AGENTS` agents the wheels
+    and joint markers are left out and lines get thinner, so that 256 agents stay readable; all
+    agents are drawn as a few collections, so a frame costs about the same at any N.
 
     Parameters
     ----------
     result : Result
         A run of the collective.
     path : str or os.PathLike
-        The GIF to write.
+        The file to write: ``.mp4`` needs ffmpeg (:func:`mp4_available`); anything else is a GIF.
     fps : int, default 20
-        Frames per second of the GIF.
+        Frames per second.
     stride : int, optional
         Use every ``stride``-th recorded sample (the last sample is always shown). Default: the
         smallest stride giving at most ``max_frames`` frames.
@@ -72,7 +83,89 @@ def animate(
         ``result`` is a single-WMM run (it records no arm joints and no payload).
     ValueError
         ``result`` has no samples, or ``stride`` / ``fps`` is not positive.
+    RuntimeError
+        An ``.mp4`` path without ffmpeg.
     """
+    out = Path(path)
+    mp4 = out.suffix.lower() == ".mp4"
+    if mp4 and not mp4_available():
+        raise RuntimeError("writing an MP4 needs ffmpeg (not found); write a .gif instead")
+    fig, draw, frames = _scene(result, stride, max_frames, fps, dpi)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        if mp4:
+            writer = FFMpegWriter(fps=fps)
+            with writer.saving(fig, out, dpi):
+                for k in frames:
+                    draw(k)
+                    writer.grab_frame()
+        else:
+            images = list(_blitted_frames(fig, draw, frames))
+            images[0].save(out, format="GIF", save_all=True, append_images=images[1:],
+                           duration=round(1000 / fps), loop=0)
+    finally:
+        plt.close(fig)
+    return out
+
+
+def _blitted_frames(fig: Figure, draw: Callable[[int], None], frames: list[int]) -> Any:
+    """PIL images of the frames: the static background (axes, ticks, desired path, legend) is
+    rendered once, each frame then redraws only the moving artists over it."""
+    from PIL import Image
+
+    canvas = fig.canvas
+    axes = [ax for top in fig.axes for ax in (top, *top.child_axes)]
+    moving = [(ax, a) for ax in axes
+              for a in (*ax.collections, *ax.patches, *ax.lines, *ax.texts) if a.get_animated()]
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    for k in frames:
+        draw(k)
+        canvas.restore_region(background)
+        for ax, artist in moving:
+            ax.draw_artist(artist)
+        rgba = np.asarray(canvas.buffer_rgba())
+        yield Image.fromarray(rgba[:, :, :3].copy())
+
+
+def mp4_available() -> bool:
+    """Whether matplotlib finds ffmpeg, needed to write ``.mp4`` animations."""
+    return bool(writers.is_available("ffmpeg"))
+
+
+def to_jshtml(
+    result: Result, fps: int = 10, stride: int | None = None, dpi: int = 60,
+    max_frames: int = 60,
+) -> str:
+    """The animation as an HTML page fragment with a JavaScript player (matplotlib's
+    ``to_jshtml``), e.g. for ``IPython.display.HTML`` in a notebook (:func:`show` does that).
+
+    Parameters are those of :func:`animate`; fewer frames and a lower resolution by default, as
+    the frames are embedded in the page as PNG images.
+
+    Returns
+    -------
+    str
+    """
+    fig, draw, frames = _scene(result, stride, max_frames, fps, dpi)
+    try:
+        anim = FuncAnimation(fig, draw, frames=frames, interval=1000 / fps, blit=False)
+        return str(anim.to_jshtml(fps=fps, default_mode="once"))
+    finally:
+        plt.close(fig)
+
+
+def show(result: Result, **kwargs: Any) -> Any:
+    """The animation inline in Jupyter: ``IPython.display.HTML(to_jshtml(result, **kwargs))``."""
+    from IPython.display import HTML
+
+    return HTML(to_jshtml(result, **kwargs))
+
+
+def _scene(
+    result: Result, stride: int | None, max_frames: int, fps: int, dpi: float = 72
+) -> tuple[Figure, Callable[[int], None], list[int]]:
+    """The figure, a function drawing sample ``k`` into it, and the samples to draw."""
     if not result.is_collective:
         raise TypeError("animate needs a run of the collective")
     n_samples = result.n_samples
@@ -91,82 +184,99 @@ def animate(
     order = _polygon_order(grasps)
     q, pose = result.q, result.payload_pose
     n = result.n_agents
+    detailed = n <= DETAILED_AGENTS
+    half_length = np.array([abs(p["cm_offset"]) + _BASE_MARGIN for p in params])
+    half_track = np.array([p["half_track"] for p in params])
+    cm_offset = np.array([p["cm_offset"] for p in params])
+    wheel_radius = np.array([p["wheel_radius"] for p in params])
+    joints = np.stack([result.shoulder, result.elbow, result.ee], axis=2)  # (T, N, 3, 2)
 
-    fig, ax = plt.subplots(figsize=(6.0, 4.5), layout="constrained")
+    fig, ax = plt.subplots(figsize=(6.0, 4.5) if detailed else (7.0, 6.0), layout="constrained",
+                           dpi=dpi)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
-    ax.set_title(result.name)
+    ax.set_title(result.name if detailed else f"{result.name} ({n} agents)")
     _set_limits(ax, result, params)
 
     desired = result.payload_pose_desired
     ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1, label="payload desired")
     (trace,) = ax.plot([], [], "C3", lw=1, label="payload actual")
     payload = Polygon(np.zeros((len(order), 2)), closed=True, fill=n > 2, fc="C3", ec="C3",
-                      alpha=0.6, lw=4 if n == 2 else 1.5, zorder=4)
+                      alpha=0.6 if detailed else 0.2, lw=4 if n == 2 else 1.5, zorder=4)
     ax.add_patch(payload)
-    bodies, wheels, arms = [], [], []
-    for i in range(n):
-        body = Polygon(np.zeros((4, 2)), closed=True, fc=f"C{i % 10}", ec="k", alpha=0.5, zorder=2)
-        ax.add_patch(body)
-        bodies.append(body)
-        pair = [Polygon(np.zeros((4, 2)), closed=True, fc="0.15", ec="none", zorder=3)
-                for _ in range(2)]
-        for w in pair:
-            ax.add_patch(w)
-        wheels.append(pair)
-        (arm,) = ax.plot([], [], "-o", color="0.2", lw=2, ms=3, zorder=5)
-        arms.append(arm)
+    moving = [trace]
+    if not detailed:
+        # the payload's path is small beside a large collective: magnified in an inset
+        zoom = ax.inset_axes((0.3, 0.3, 0.4, 0.4))
+        zoom.plot(desired[:, 0], desired[:, 1], "k--", lw=1)
+        (zoom_trace,) = zoom.plot([], [], "C3", lw=1.2)
+        path = np.concatenate([desired[:, :2], pose[:, :2]])
+        lo, hi = path.min(axis=0), path.max(axis=0)
+        pad = 0.1 * max(hi[0] - lo[0], hi[1] - lo[1], 1e-3)
+        zoom.set_xlim(lo[0] - pad, hi[0] + pad)
+        zoom.set_ylim(lo[1] - pad, hi[1] + pad)
+        zoom.set_aspect("equal", adjustable="box")
+        zoom.set_title("payload centre, magnified", fontsize="x-small")
+        zoom.tick_params(labelsize="xx-small")
+        zoom.grid(True, alpha=0.3)
+        moving.append(zoom_trace)
+    colors = [f"C{i % 10}" for i in range(n)]
+    bodies = PolyCollection([], closed=True, facecolors=colors, edgecolors="k", alpha=0.5,
+                            linewidths=1.0 if detailed else 0.3, zorder=2)
+    ax.add_collection(bodies)
+    wheels = PolyCollection([], closed=True, facecolors="0.15", edgecolors="none", zorder=3)
+    if detailed:
+        ax.add_collection(wheels)
+    arms = LineCollection([], colors="0.2", linewidths=2.0 if detailed else 0.6, zorder=5)
+    ax.add_collection(arms)
+    hands = ax.scatter(joints[0, :, 2, 0], joints[0, :, 2, 1], s=9 if detailed else 2,
+                       color="0.2", zorder=6)
     clock = ax.text(0.02, 0.96, "", transform=ax.transAxes, va="top")
     ax.legend(loc="lower right", fontsize="small")
 
     def draw(k: int) -> None:
-        for i in range(n):
-            p = params[i]
-            x, y, phi = q[k, i, :3]
-            heading = np.array([math.cos(phi), math.sin(phi)])
-            lateral = np.array([-heading[1], heading[0]])
-            cm = np.array([x, y])
-            half_length = abs(p["cm_offset"]) + _BASE_MARGIN
-            bodies[i].set_xy(_rectangle(cm, heading, half_length, p["half_track"]))
-            axle = cm - p["cm_offset"] * heading
-            for side, wheel in zip((1.0, -1.0), wheels[i]):
-                centre = axle + side * p["half_track"] * lateral
-                wheel.set_xy(_rectangle(centre, heading, p["wheel_radius"], _WHEEL_WIDTH / 2))
-            joints = np.stack([result.shoulder[k, i], result.elbow[k, i], result.ee[k, i]])
-            arms[i].set_data(joints[:, 0], joints[:, 1])
+        phi = q[k, :, 2]
+        heading = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        cm = q[k, :, :2]
+        bodies.set_verts(_rectangles(cm, heading, half_length, half_track))
+        if detailed:
+            axle = cm - cm_offset[:, None] * heading
+            lateral = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
+            centres = np.concatenate([axle + half_track[:, None] * lateral,
+                                      axle - half_track[:, None] * lateral])
+            wheels.set_verts(_rectangles(centres, np.concatenate([heading, heading]),
+                                         np.tile(wheel_radius, 2),
+                                         np.full(2 * n, _WHEEL_WIDTH / 2)))
+        arms.set_segments(joints[k])
+        hands.set_offsets(joints[k, :, 2])
         x, y, psi = pose[k]
         c, s = math.cos(psi), math.sin(psi)
         corners = grasps[order] @ np.array([[c, s], [-s, c]]) + np.array([x, y])
         payload.set_xy(corners)
-        trace.set_data(pose[: k + 1, 0], pose[: k + 1, 1])
+        for line in moving:
+            line.set_data(pose[: k + 1, 0], pose[: k + 1, 1])
         clock.set_text(f"t = {result.t[k]:.2f} s")
 
+    for artist in (*moving, payload, bodies, wheels, arms, hands, clock):
+        artist.set_animated(True)
+    draw(frames[0])
     # the layout is computed once; every frame then costs one draw
     fig.canvas.draw()
     fig.set_layout_engine("none")
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    writer = PillowWriter(fps=fps)
-    try:
-        with writer.saving(fig, out, dpi):
-            for k in frames:
-                draw(k)
-                writer.grab_frame()
-    finally:
-        plt.close(fig)
-    return out
+    return fig, draw, frames
 
 
-def _rectangle(
-    centre: NDArray[np.float64], heading: NDArray[np.float64], half_length: float,
-    half_width: float,
+def _rectangles(
+    centre: NDArray[np.float64], heading: NDArray[np.float64], half_length: NDArray[np.float64],
+    half_width: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """Corners (4, 2) of a rectangle with its long axis along the unit vector ``heading``."""
-    lateral = np.array([-heading[1], heading[0]])
-    a, b = half_length * heading, half_width * lateral
-    return np.stack([centre + a + b, centre - a + b, centre - a - b, centre + a - b])
+    """Corners (K, 4, 2) of K rectangles, each with its long axis along its unit ``heading``."""
+    lateral = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
+    a = half_length[:, None] * heading
+    b = half_width[:, None] * lateral
+    return np.stack([centre + a + b, centre - a + b, centre - a - b, centre + a - b], axis=1)
 
 
 def _polygon_order(grasps: NDArray[np.float64]) -> NDArray[np.intp]:

@@ -10,6 +10,7 @@ scale by default (``log=False``: linear, signed components), so that errors of 1
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -27,6 +28,9 @@ __all__ = [
     "plot_agent",
     "plot_single",
     "plot_internal_force",
+    "plot_agents",
+    "worst_members",
+    "save_agent_figures",
     "plot_errors_case2",
     "plot_case_comparison",
     "save_paper_figures",
@@ -36,6 +40,10 @@ __all__ = [
 
 #: At most this many internal-force members get a legend entry.
 LEGEND_CAP = 6
+#: Members drawn individually (the worst ones) in the envelope form of the internal forces.
+WORST_MEMBERS = 3
+#: Up to this many agents, :func:`plot_agents` draws one panel per agent.
+GRID_AGENTS = 16
 
 _PANEL_SIZE = (5.0, 4.0)
 
@@ -150,10 +158,17 @@ def plot_single(
 
 
 def plot_internal_force(
-    result: Result, ax: Axes | None = None, legend_cap: int = LEGEND_CAP, inset: float | None = 2.0
+    result: Result, ax: Axes | None = None, legend_cap: int = LEGEND_CAP, inset: float | None = 2.0,
+    style: Literal["auto", "members", "envelope"] = "auto", worst: int = WORST_MEMBERS,
 ) -> tuple[Figure, Axes]:
     """Figure 8(c) / 10(c): the internal forces (virtual-linkage member tensions) and their set
     points against time.
+
+    ``style="members"`` draws every member (the paper's form, for two agents: one member);
+    ``style="envelope"`` draws, at each time, the minimum-to-maximum band and the median over the
+    members, the median set point, and the ``worst`` members (largest peak ``|F_int - F_int^d|``)
+    each as a named line: readable at any N. ``"auto"`` (default) is ``"envelope"`` for three or
+    more agents.
 
     Parameters
     ----------
@@ -166,7 +181,10 @@ def plot_internal_force(
     inset : float or None, default 2.0
         Also show the first ``inset`` seconds in an inset, magnified around the values taken
         after the first 5 % of that window (the settling after the initial transient); ``None``
-        for no inset.
+        for no inset. (``"members"`` style only.)
+    style : {"auto", "members", "envelope"}
+    worst : int, default 3
+        Members drawn individually in the envelope style.
 
     Returns
     -------
@@ -176,6 +194,13 @@ def plot_internal_force(
     fig, (ax,) = _panels(1, None, None if ax is None else [ax])
     members = np.asarray(result.meta["members"]).reshape(-1, 2)
     force, desired = result.internal_force, result.internal_force_desired
+    if style == "auto":
+        style = "envelope" if result.n_agents >= 3 else "members"
+    if style == "envelope":
+        _internal_force_envelope(ax, result.t, members, force, desired, worst)
+        return fig, ax
+    if style != "members":
+        raise ValueError(f"unknown style `{style}`; known: auto, members, envelope")
     for k, (a, b) in enumerate(members):
         color = f"C{k % 10}"
         named = k < legend_cap
@@ -202,6 +227,121 @@ def plot_internal_force(
         sub.tick_params(labelsize="x-small")
         sub.grid(True, alpha=0.3)
     return fig, ax
+
+
+def worst_members(result: Result, k: int = WORST_MEMBERS) -> np.ndarray:
+    """Indices of the ``k`` members with the largest peak ``|F_int - F_int^d|``, worst first."""
+    err = np.abs(result.internal_force_error())
+    if err.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    return np.argsort(-err.max(axis=0), kind="stable")[:k]
+
+
+def _internal_force_envelope(
+    ax: Axes, t: np.ndarray, members: np.ndarray, force: np.ndarray, desired: np.ndarray,
+    worst: int,
+) -> None:
+    m = members.shape[0]
+    if m == 0 or t.size == 0:
+        _time(ax, "(c) internal forces", "tension (N)  (< 0: squeeze)")
+        return
+    lo, med, hi = np.min(force, axis=1), np.median(force, axis=1), np.max(force, axis=1)
+    ax.fill_between(t, lo, hi, color="C0", alpha=0.25, lw=0, label=f"min-max of {m} members")
+    ax.plot(t, med, "C0", lw=1.5, label="median")
+    ax.plot(t, np.median(desired, axis=1), "k--", lw=1, label="set point (median)")
+    err = np.abs(force - desired).max(axis=0)
+    for rank, k in enumerate(np.argsort(-err, kind="stable")[:worst]):
+        a, b = members[k]
+        ax.plot(t, force[:, k], color=f"C{rank + 1}", lw=1,
+                label=f"member {a + 1}-{b + 1} (peak |error| {err[k]:.3g} N)")
+    _time(ax, "(c) internal forces", "tension (N)  (< 0: squeeze)")
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_agents(
+    result: Result, agents: Sequence[int] | None = None, fig: Figure | None = None,
+    grid_max: int = GRID_AGENTS,
+) -> tuple[Figure, list[Axes]]:
+    """Every agent's tracking errors: small multiples (one panel per agent, shared axes: the
+    end-effector and base errors against time, log scale) for up to ``grid_max`` agents; beyond,
+    two heat maps, agents against time, of the end-effector and the base error (log colour).
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective.
+    agents : sequence of int, optional
+        The agents to show (default: all).
+    fig : Figure, optional
+    grid_max : int, default 16
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of Axes
+    """
+    from matplotlib.colors import LogNorm
+
+    idx = list(range(result.n_agents)) if agents is None else [int(i) for i in agents]
+    ee = np.stack([result.ee_error(i) for i in idx], axis=1)
+    base = np.stack([result.base_error(i) for i in idx], axis=1)
+    t = result.t
+    if len(idx) <= grid_max:
+        cols = min(4, len(idx))
+        rows = math.ceil(len(idx) / cols)
+        if fig is None:
+            fig = plt.figure(figsize=(3.0 * cols, 2.2 * rows + 0.4), layout="constrained")
+        grid = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True)
+        axes = list(grid.ravel())
+        for ax, k, i in zip(axes, range(len(idx)), idx):
+            ax.plot(t, ee[:, k], "C0", lw=1, label="end-effector")
+            ax.plot(t, base[:, k], "C1", lw=1, label="base")
+            ax.set_yscale("log")
+            ax.set_title(f"robot {i + 1}", fontsize="small")
+            ax.grid(True, alpha=0.3)
+        for ax in axes[len(idx):]:
+            ax.set_visible(False)
+        for ax in grid[-1]:
+            ax.set_xlabel("t (s)")
+        for ax in grid[:, 0]:
+            ax.set_ylabel("|error| (m)")
+        axes[0].legend(loc="best", fontsize="x-small")
+        return fig, axes[:len(idx)]
+    if fig is None:
+        fig = plt.figure(figsize=(10.0, 4.5), layout="constrained")
+    axes = list(fig.subplots(1, 2, sharey=True))
+    positive = np.concatenate([ee[ee > 0], base[base > 0]])
+    vmin = float(np.percentile(positive, 1)) if positive.size else 1e-9
+    vmax = float(positive.max()) if positive.size else 1.0
+    norm = LogNorm(vmin=vmin, vmax=max(vmax, vmin * 10))
+    extent = (float(t[0]), float(t[-1]), len(idx) + 0.5, 0.5)
+    for ax, data, what in zip(axes, (ee, base), ("end-effector", "base")):
+        image = ax.imshow(np.clip(data.T, vmin, None), aspect="auto", extent=extent, norm=norm,
+                          cmap="viridis", interpolation="nearest")
+        ax.set_title(f"{what} error, {len(idx)} robots")
+        ax.set_xlabel("t (s)")
+    axes[0].set_ylabel("robot")
+    fig.colorbar(image, ax=axes, label="|error| (m)")
+    return fig, axes
+
+
+def save_agent_figures(
+    result: Result, out_dir: str | os.PathLike[str], per_agent: bool = False, dpi: int = 120
+) -> list[Path]:
+    """Writes ``agents.png`` (:func:`plot_agents`: every agent's errors) and, with
+    ``per_agent``, ``agent<i>.png`` (:func:`plot_agent`) for every agent ``i``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    figures: list[tuple[str, Callable[[], tuple[Figure, object]]]] = [
+        ("agents.png", lambda: plot_agents(result))]
+    if per_agent:
+        figures += [(f"agent{i}.png", lambda i=i: plot_agent(result, i))  # type: ignore[misc]
+                    for i in range(result.n_agents)]
+    return _save_all(figures, out_dir, dpi, result.name)
 
 
 def plot_errors_case2(
