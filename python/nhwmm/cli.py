@@ -3,9 +3,16 @@
 ``nhwmm run TARGET`` runs a scenario (TARGET: ``case1``, ``case2``, ``paper`` for both cases
 into ``OUT/case1`` and ``OUT/case2`` and their overlay ``OUT/case_comparison.png``, ``formation`` with ``--agents N``, or a TOML file) and writes into ``--out``: the figures (the paper's for case1 and
 case2; for the others ``payload.png``, ``agent0.png``, ``internal_force.png``),
+``agents.png`` (every agent's errors; ``--per-agent-figures`` adds ``agent<i>.png`` for each),
 ``animation.gif`` (unless ``--no-animation``), ``result.npz`` and ``metrics.json``; then prints a
-metrics table and the paths. ``nhwmm single`` runs one WMM without payload and writes
-``single.png``, ``result.npz`` and ``metrics.json``.
+metrics table (with units; per-agent metrics of more than 8 agents as their maximum and median,
+the full lists in ``metrics.json``) and the paths. ``nhwmm single`` runs one WMM without payload
+and writes ``single.png``, ``result.npz`` and ``metrics.json``. ``nhwmm presets`` lists the
+presets; ``nhwmm view result.npz`` shows a written result in the Rerun viewer (or ``--save``
+writes an ``.rrd`` file). Without ``--record-every``, a run records every step only if the record
+fits in ``--max-record-mb`` (200 MB); otherwise it records every k-th step, the smallest k that
+fits, and says so. A progress bar appears on stderr (when it is a terminal) for runs longer than
+about a second. ``animation.mp4`` is written beside ``animation.gif`` where ffmpeg is installed.
 
 Exit codes (the table in docs/errors.md): 0 success; 2 bad input (the message is printed,
 without a traceback); 3 the simulation diverged (what was computed up to the divergence is still
@@ -20,7 +27,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
+import shutil
 import sys
 import tempfile
 from collections.abc import Sequence
@@ -31,12 +40,20 @@ import matplotlib
 import matplotlib.pyplot as plt
 
 from . import __version__
-from .animation import animate
+from .animation import animate, mp4_available
+from .display import metric_rows
 from .errors import DivergenceError, NhwmmError
-from .plotting import plot_single, save_case_comparison, save_overview_figures, save_paper_figures
+from .plotting import (
+    plot_single,
+    save_agent_figures,
+    save_case_comparison,
+    save_overview_figures,
+    save_paper_figures,
+)
 from .results import Result
-from .scenarios import Scenario
+from .scenarios import PRESETS, Scenario
 from .simulate import scenario_config, simulate, simulate_many, simulate_single
+from .simulate import simulate as _probe
 
 __all__ = [
     "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
@@ -49,6 +66,19 @@ EXIT_OUT_OF_MEMORY = 4
 EXIT_INTERRUPTED = 130
 
 _PAPER_CASES = ("case1", "case2")
+
+#: What ``nhwmm presets`` prints: every run target that is not a file, one line each.
+PRESET_LINES = {
+    "case1": "the paper's case study I: two WMMs carry a bar along a sine path, exact "
+             "payload model (Figures 7-8)",
+    "case2": "the paper's case study II: as case1 with the payload mass under-estimated "
+             "(1.5 of 2 kg; Figures 9-10)",
+    "paper": "case1 and case2 in parallel, into OUT/case1, OUT/case2, with their overlay",
+    "formation": "N agents (--agents, default 3) evenly around a disc payload",
+}
+
+#: Default budget of a run's record, MB (``--max-record-mb``).
+MAX_RECORD_MB = 200.0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -67,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     matplotlib.use("Agg")
     try:
-        return args.command(args)
+        return _quiet_pipe(args.command, args)
     except MemoryError as e:
         print(f"nhwmm: out of memory: {e or 'an allocation failed'}", file=sys.stderr)
         return EXIT_OUT_OF_MEMORY
@@ -79,6 +109,44 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+def _quiet_pipe(command: Any, args: argparse.Namespace) -> int:
+    """Runs ``command(args)``; if the reader of stdout went away (``nhwmm ... | head``), stops
+    quietly: stdout is pointed at /dev/null so that the interpreter's final flush is silent."""
+    try:
+        status = command(args)
+        sys.stdout.flush()
+        return int(status)
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_OK
+
+
+_RUN_EXAMPLES = """\
+examples:
+  nhwmm run case1 --duration 2 --out out/case1
+  nhwmm run formation --agents 6 --duration 1 --no-animation
+  nhwmm run case2 --duration 1 --set payload.estimated_mass=1.2 --no-animation
+  nhwmm run paper --duration 1 --no-animation --out out/paper
+  nhwmm run formation --agents 4 --duration 1 --max-record-mb 1 --no-animation
+"""
+_SINGLE_EXAMPLES = """\
+examples:
+  nhwmm single --duration 1 --out out/single
+  nhwmm single --duration 1 --set control.ee_kp=400 --set initial_heading=0.2
+"""
+_PRESETS_EXAMPLES = """\
+examples:
+  nhwmm presets
+"""
+_VIEW_EXAMPLES = """\
+examples:
+  nhwmm view out/case1/result.npz --save out/case1/run.rrd
+  rerun out/case1/run.rrd        # opens the saved recording (rerun-sdk's viewer)
+"""
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="nhwmm",
@@ -87,32 +155,56 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"nhwmm {__version__}")
     sub = parser.add_subparsers(dest="subcommand", required=True)
 
-    run = sub.add_parser("run", help="run a scenario of the collective")
+    raw = argparse.RawDescriptionHelpFormatter
+    run = sub.add_parser("run", help="run a scenario of the collective", epilog=_RUN_EXAMPLES,
+                         formatter_class=raw)
     run.add_argument("target", help="case1, case2, paper (both cases: Figures 7-10), formation, "
-                                    "or a TOML scenario file")
+                                    "or a TOML scenario file (see `nhwmm presets`)")
     run.add_argument("--agents", type=_int_at_least(0), default=3,
                      help="number of agents of `formation` (default 3)")
-    _common_options(run)
-    run.add_argument("--no-animation", action="store_true", help="do not write animation.gif")
+    _common_options(run, "payload.estimated_mass=1.5 or control.null_space=paper")
+    run.add_argument("--no-animation", action="store_true",
+                     help="do not write animation.gif (nor animation.mp4)")
+    run.add_argument("--per-agent-figures", action="store_true",
+                     help="also write agent<i>.png for every agent (besides agents.png)")
     run.set_defaults(command=_run)
 
-    single = sub.add_parser("single", help="run one WMM without payload")
-    _common_options(single)
+    single = sub.add_parser("single", help="run one WMM without payload",
+                            epilog=_SINGLE_EXAMPLES, formatter_class=raw)
+    _common_options(single, "control.ee_kp=400 or initial_heading=0.2")
     single.set_defaults(command=_single)
+
+    presets = sub.add_parser("presets", help="list the preset run targets, one line each",
+                             epilog=_PRESETS_EXAMPLES, formatter_class=raw)
+    presets.set_defaults(command=_presets)
+
+    view = sub.add_parser("view", help="show a written result.npz in the Rerun viewer "
+                                       "(needs nhwmm[viewer])",
+                          epilog=_VIEW_EXAMPLES, formatter_class=raw)
+    view.add_argument("npz", type=Path, help="a result.npz written by `nhwmm run`")
+    view.add_argument("--save", type=Path, default=None, metavar="FILE.rrd",
+                      help="write the recording to this file instead of opening the viewer")
+    view.set_defaults(command=_view)
     return parser
 
 
-def _common_options(p: argparse.ArgumentParser) -> None:
+def _common_options(p: argparse.ArgumentParser, set_example: str) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default: ./nhwmm-<scenario name>)")
     p.add_argument("--duration", type=_positive_float(), default=None,
                    help="simulated time, s")
     p.add_argument("--record-every", type=_int_at_least(1), default=None,
-                   help="record every k-th step (default: the scenario's)")
+                   help="record every k-th step (default: the scenario's, made coarser if the "
+                        "record would exceed --max-record-mb)")
+    p.add_argument("--max-record-mb", type=_positive_float(), default=MAX_RECORD_MB,
+                   help=f"budget of the record without --record-every, MB (default "
+                        f"{MAX_RECORD_MB:g})")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="show a progress bar for runs longer than about a second (default: "
+                        "when stderr is a terminal)")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
-                   help="set a scenario key by its dotted path, e.g. control.null_space=paper or "
-                        "payload.estimated_mass=1.5 (repeatable; VALUE is read as JSON, else as "
-                        "a string)")
+                   help=f"set a scenario key by its dotted path, e.g. {set_example} "
+                        "(repeatable; VALUE is read as JSON, else as a string)")
 
 
 _MAX_INT_DIGITS = 18
@@ -191,20 +283,23 @@ def _interrupted(e: KeyboardInterrupt) -> list[Result]:
 def _run(args: argparse.Namespace) -> int:
     if args.target == "paper" and not Path(args.target).is_file():
         return _run_paper(args)
+    _check_target(args.target)
     scenario, case = _scenario(args)
     out = _writable_out(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"))
+    if args.record_every is None:
+        scenario = _fit_record(scenario, args.max_record_mb)
     try:
-        result = simulate(scenario)
+        result = simulate(scenario, progress=args.progress)
     except DivergenceError as e:
         print(f"nhwmm: {e}", file=sys.stderr)
-        _write_run(e.result, out, case, not args.no_animation)
+        _write_run(e.result, out, case, not args.no_animation, args.per_agent_figures)
         return EXIT_DIVERGED
     except KeyboardInterrupt as e:
         print("nhwmm: interrupted; writing what was computed", file=sys.stderr)
         for partial in _interrupted(e):
             _write_run(partial, out, case, animation=False)
         return EXIT_INTERRUPTED
-    _write_run(result, out, case, not args.no_animation)
+    _write_run(result, out, case, not args.no_animation, args.per_agent_figures)
     return EXIT_OK
 
 
@@ -219,7 +314,7 @@ def _run_paper(args: argparse.Namespace) -> int:
     for case in _PAPER_CASES:
         _writable_out(out / case)
     try:
-        results = simulate_many(scenarios)
+        results = simulate_many(scenarios, progress=args.progress)
     except KeyboardInterrupt as e:
         print("nhwmm: interrupted; writing what was computed", file=sys.stderr)
         for case, partial in zip(_PAPER_CASES, _interrupted(e)):
@@ -242,7 +337,7 @@ def _single(args: argparse.Namespace) -> int:
     config = _nested(_overrides(args))
     out = _writable_out(args.out or Path("nhwmm-single"))
     try:
-        result = simulate_single(**config)
+        result = simulate_single(progress=args.progress, **config)
     except DivergenceError as e:
         print(f"nhwmm: {e}", file=sys.stderr)
         _write_single(e.result, out)
@@ -254,6 +349,57 @@ def _single(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     _write_single(result, out)
     return EXIT_OK
+
+
+def _presets(args: argparse.Namespace) -> int:
+    width = max(map(len, PRESET_LINES))
+    for name, line in PRESET_LINES.items():
+        print(f"{name:<{width}}  {line}")
+    return EXIT_OK
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .viewer import view
+
+    result = Result.load_npz(args.npz)
+    path = view(result, save=args.save)
+    if path is not None:
+        print(f"wrote: {path}")
+    return EXIT_OK
+
+
+def _check_target(target: str) -> None:
+    """A ValueError listing the presets for a target that is neither a preset nor a file."""
+    if target in PRESET_LINES or target in PRESETS or Path(target).exists():
+        return
+    names = ", ".join(PRESET_LINES)
+    raise ValueError(f"{target!r}: neither a preset name ({names}) nor a file; "
+                     "`nhwmm presets` describes the presets")
+
+
+def _fit_record(scenario: Scenario, max_mb: float) -> Scenario:
+    """``scenario``, recording every k-th step for the smallest k (a multiple of its
+    ``record_every``) whose record fits in ``max_mb`` MB; says so on stderr when k changes.
+    The bytes per sample are measured by a run of one recorded step."""
+    config = scenario.to_dict()
+    every = int(config.get("record_every", 1))
+    dt, duration = float(config["dt"]), float(config["duration"])
+    probe = Scenario(config).replace({"duration": dt * every, "record_every": every})
+    record = _probe(probe, progress=False)
+    per_sample = sum(a.nbytes for a in record.signals.values()) / max(record.n_samples, 1)
+    steps = math.ceil(duration / dt - 1e-9)
+    budget = max_mb * 1e6
+    total = per_sample * (steps // every + 2)
+    if total <= budget:
+        return scenario
+    factor = math.ceil(per_sample * (steps // every + 2) / budget)
+    while factor > 1 and per_sample * (steps // (every * factor) + 2) > budget * (1 + 1e-12):
+        factor += 1
+    new_every = every * factor
+    print(f"nhwmm: recording one sample every {new_every} steps ({new_every * dt:g} s): one "
+          f"every {every} would take {total / 1e6:.0f} MB, above --max-record-mb {max_mb:g} "
+          "(--record-every chooses)", file=sys.stderr)
+    return scenario.replace({"record_every": new_every})
 
 
 def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
@@ -306,7 +452,8 @@ def _nested(changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> None:
+def _write_run(result: Result, out: Path, case: str | None, animation: bool,
+               per_agent: bool = False) -> None:
     """Writes the result and its metrics, then the figures and the animation; prints them.
     The data come first, so a second Ctrl-C while the figures are drawn keeps them."""
     metrics, paths = _write_data(result, out)
@@ -315,8 +462,11 @@ def _write_run(result: Result, out: Path, case: str | None, animation: bool) -> 
             paths += save_paper_figures(result, out, case=case)
         else:
             paths += save_overview_figures(result, out)
+            paths += save_agent_figures(result, out, per_agent=per_agent)
         if animation:
             paths.append(animate(result, out / "animation.gif"))
+            if mp4_available():
+                paths.append(animate(result, out / "animation.mp4"))
     else:
         print("nhwmm: fewer than two samples recorded; no figures", file=sys.stderr)
     _report(metrics, paths)
@@ -348,20 +498,11 @@ def _write_data(result: Result, out: Path) -> tuple[dict[str, Any], list[Path]]:
 
 def _report(metrics: dict[str, Any], paths: Sequence[Path]) -> None:
     """Prints the metrics as a two-column table, then the files written."""
-    rows = [(k, _fmt(v)) for k, v in metrics.items()]
-    width = max(len(k) for k, _ in rows)
-    for k, v in rows:
-        print(f"{k:<{width}}  {v}")
+    rows = metric_rows(metrics)
+    width = max(len(k) for k, _, _ in rows)
+    for k, v, unit in rows:
+        shown = unit and unit != "1" and v != "n/a"
+        print(f"{k:<{width}}  {v}{' ' + unit if shown else ''}")
     print("wrote:")
     for p in paths:
         print(f"  {p}")
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, (int, str)):
-        return str(v)
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return ", ".join(_fmt(x) for x in v)

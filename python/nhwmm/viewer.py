@@ -1,0 +1,150 @@
+"""A run in the Rerun viewer (https://rerun.io): the collective seen from above, plus its time
+series, logged from a finished :class:`~nhwmm.results.Result` (needs ``pip install
+nhwmm[viewer]``).
+
+Entities (all on the timeline ``t``, seconds of simulated time):
+
+- ``world/payload/outline`` (LineStrips2D): the polygon through the grasp points (a bar for two
+  agents); ``world/payload/center`` (Points2D) its centre of mass; ``world/payload/desired_path``
+  (static LineStrips2D) the desired path of the centre;
+- ``world/agents/bases`` (Points2D, one per agent, labelled ``robot i+1`` up to 16 agents): the
+  base centres of mass; ``world/agents/arms`` (LineStrips2D) shoulder - elbow - end effector;
+  ``world/agents/grasp_forces`` (Arrows2D) at the end effectors, ``FORCE_SCALE`` m per N;
+  ``world/agents/desired_paths`` (static LineStrips2D) every end effector's desired path;
+- ``series/payload_error`` (m), ``series/ee_error`` (m, one series per agent),
+  ``series/internal_force`` and ``series/internal_force_desired`` (N, one series per member)
+  (Scalars).
+
+A single-WMM result has ``world/agents/...`` and ``series/ee_error`` only (no payload).
+The data are sent as columns (``rerun.send_columns``), so a run of 256 agents logs in about a
+second.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .results import Result
+
+__all__ = ["FORCE_SCALE", "view"]
+
+FORCE_SCALE = 0.01
+"""Length of a grasp-force arrow per newton, m/N."""
+
+_LABELLED = 16
+"""Up to this many agents, bases carry a label."""
+
+
+def _rerun() -> Any:
+    try:
+        import rerun as rr
+    except ImportError:
+        raise ImportError("the viewer needs rerun-sdk: pip install 'nhwmm[viewer]'") from None
+    return rr
+
+
+def view(
+    result: Result,
+    save: str | os.PathLike[str] | None = None,
+    spawn: bool | None = None,
+    application_id: str = "nhwmm",
+) -> Path | None:
+    """Logs a result to the Rerun viewer, or saves it as an ``.rrd`` file.
+
+    Parameters
+    ----------
+    result : Result
+    save : str or os.PathLike, optional
+        Write the recording to this ``.rrd`` file (open it with ``rerun FILE``).
+    spawn : bool, optional
+        Start a Rerun viewer and stream to it. Default: when ``save`` is not given.
+    application_id : str, default "nhwmm"
+
+    Returns
+    -------
+    pathlib.Path or None
+        The ``.rrd`` file written, if ``save``.
+
+    Raises
+    ------
+    ImportError
+        rerun-sdk is not installed.
+    """
+    rr = _rerun()
+    rec = rr.RecordingStream(application_id)
+    path = None
+    if save is not None:
+        path = Path(save)
+        rec.save(path)
+    if spawn or (spawn is None and save is None):
+        rec.spawn()
+    _log(rr, rec, result)
+    rec.flush()
+    if path is not None:
+        rec.disconnect()
+    return path
+
+
+def _log(rr: Any, rec: Any, result: Result) -> None:
+    t = np.asarray(result.t, dtype=np.float64)
+    n_t, n = t.shape[0], result.n_agents
+    if n_t == 0:
+        return
+    times = [rr.TimeColumn("t", duration=t)]
+
+    def agents(name: str) -> np.ndarray:
+        data = np.asarray(result[name])
+        return data.reshape(n_t, n, -1) if result.is_collective else data.reshape(n_t, 1, -1)
+
+    def send(entity: str, columns: Any) -> None:
+        rr.send_columns(entity, indexes=times, columns=columns, recording=rec)
+
+    per_agent = [n] * n_t
+    q = agents("q")
+    bases = q[:, :, :2]
+    labels = [f"robot {i + 1}" for i in range(n)] if n <= _LABELLED else None
+    send("world/agents/bases", rr.Points2D.columns(
+        positions=bases.reshape(-1, 2),
+        labels=None if labels is None else labels * n_t).partition(per_agent))
+    if "shoulder" in result.signals:
+        arms = np.stack([agents("shoulder"), agents("elbow"), agents("ee")], axis=2)
+        send("world/agents/arms",
+             rr.LineStrips2D.columns(strips=list(arms.reshape(-1, 3, 2))).partition(per_agent))
+    ee = agents("ee")
+    desired = agents("ee_desired")
+    rec.log("world/agents/desired_paths",
+            rr.LineStrips2D([desired[:, i] for i in range(n)], radii=0.003), static=True)
+    ee_err = np.linalg.norm(desired - ee, axis=2)
+    send("series/ee_error", rr.Scalars.columns(scalars=ee_err.reshape(-1)).partition(per_agent))
+    if not result.is_collective:
+        return
+    force = agents("grasp_force")
+    send("world/agents/grasp_forces", rr.Arrows2D.columns(
+        origins=ee.reshape(-1, 2), vectors=(FORCE_SCALE * force).reshape(-1, 2)
+    ).partition(per_agent))
+    pose = np.asarray(result.payload_pose)
+    grasps = np.asarray(result.meta["grasps"], dtype=np.float64).reshape(-1, 2)
+    d = grasps - grasps.mean(axis=0)
+    order = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
+    ring = grasps[np.append(order, order[0])] if n > 2 else grasps
+    c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (T, 2, 2)
+    outline = pose[:, None, :2] + np.einsum("tij,kj->tki", rot, ring)
+    send("world/payload/outline",
+         rr.LineStrips2D.columns(strips=list(outline)).partition([1] * n_t))
+    send("world/payload/center",
+         rr.Points2D.columns(positions=pose[:, :2]).partition([1] * n_t))
+    rec.log("world/payload/desired_path",
+            rr.LineStrips2D([np.asarray(result.payload_pose_desired)[:, :2]], radii=0.004),
+            static=True)
+    send("series/payload_error", rr.Scalars.columns(scalars=result.payload_error()))
+    for name in ("internal_force", "internal_force_desired"):
+        data = np.asarray(result[name]).reshape(n_t, -1)
+        m = data.shape[1]
+        if m:
+            send(f"series/{name}",
+                 rr.Scalars.columns(scalars=data.reshape(-1)).partition([m] * n_t))
