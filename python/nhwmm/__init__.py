@@ -10,7 +10,8 @@ Examples
 >>> result.metrics()["initial_payload_error"]  # doctest: +ELLIPSIS
 0.0707...
 
-Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`.
+Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`; tables in
+:mod:`nhwmm.tables` (``Result.to_pandas``), the Rerun viewer in :mod:`nhwmm.viewer`.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ from .errors import (
 from .results import Result
 from .scenarios import Scenario, formation, paper_case1, paper_case2
 from .simulate import simulate, simulate_many, simulate_single
+from .tables import units_table
+from .viewer import view
 
 __all__ = [
     "AgentController",
@@ -60,6 +63,8 @@ __all__ = [
     "simulate_many",
     "simulate_single",
     "Result",
+    "units_table",
+    "view",
     "grasp_description",
     "internal_forces",
 ]

@@ -54,17 +54,17 @@ class ProgressBar:
         Label of the bar.
     unit : str
         What ``done`` counts (``"step"``, ``"run"``).
-    delay : float
-        Seconds before the bar appears.
+    delay : float, optional
+        Seconds before the bar appears (default :data:`DELAY`).
     file : file-like, optional
         Where tqdm writes (default: stderr).
     """
 
-    def __init__(self, desc: str = "", unit: str = "step", delay: float = DELAY,
+    def __init__(self, desc: str = "", unit: str = "step", delay: float | None = None,
                  file: Any = None) -> None:
         self.desc = desc
         self.unit = unit
-        self.delay = delay
+        self.delay = DELAY if delay is None else delay
         self.file = file
         self.start = time.perf_counter()
         self.bar: Any = None

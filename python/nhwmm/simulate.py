@@ -17,7 +17,7 @@ from typing import Any, TypeAlias
 
 from . import _core
 from .errors import ConfigError, DivergenceError, RunInterrupted
-from .progress import DELAY, ProgressBar, progress_enabled
+from .progress import ProgressBar, progress_enabled
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
 
@@ -255,7 +255,7 @@ def _simulate_captured(config: dict[str, Any]) -> Result:
 
 def _bar(progress: bool | None, desc: str, unit: str) -> ProgressBar:
     """A progress bar, or one that never appears when progress is off."""
-    return ProgressBar(desc, unit, delay=DELAY if progress_enabled(progress) else math.inf)
+    return ProgressBar(desc, unit, delay=None if progress_enabled(progress) else math.inf)
 
 
 def _timed(run: Any, config: dict[str, Any], progress: bool | None = None) -> Result:
