@@ -42,7 +42,13 @@ divided by wall time (1 ms / wall time per step).
      ``--quick``: N = 2 and 32; otherwise the sizes of table 2 in order, a solver stopping after
      the first size that takes more than ``MUJOCO_STOP_US`` (10 ms) per step. The final state
      of each is checked: finite, MuJoCo warnings, largest end-effector-to-grasp gap.
-5. A header (platform, CPU, CPU count, Python, numpy, nhwmm, pinocchio and mujoco versions,
+5. Results at N = 256 (``--results-only`` runs just this section): ``formation(256)`` for 2 s,
+   every step recorded; timed once per repetition (median of 2, ``--quick``: 1): the figures
+   the CLI writes for it (``save_overview_figures`` + ``save_agent_figures``, dpi 120), the GIF
+   (``animate``, 150 frames, dpi 72), ``save_npz`` (with its file size), ``to_pandas()`` of every
+   agent signal, and ``nhwmm.view(result, save=...)`` (an ``.rrd``; "not installed" without
+   rerun-sdk). The aim for figures + animation together: under 5 s (reported, not asserted).
+6. A header (platform, CPU, CPU count, Python, numpy, nhwmm, pinocchio and mujoco versions,
    load average) and a closing summary of the targets: the range of us per agent-step over
    N = 2..1024, the case I wall time (every step recorded, then decimated), the exponent k and
    the batch speedup with the bitwise-equality verdict.
@@ -446,6 +452,67 @@ def batch_lines(batch, markdown):
     return _title("3. Batch of independent runs", markdown) + render(headers, table, markdown)
 
 
+RESULTS_AGENTS = 256
+
+
+def bench_results(reps):
+    """Wall times of the result tools on a 2 s run of 256 agents (see the module doc, 5.)."""
+    import tempfile
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import nhwmm
+    from nhwmm import animation, plotting
+
+    result = nhwmm.simulate(nhwmm.formation(RESULTS_AGENTS).replace(duration=2.0, record_every=1),
+                            progress=False)
+    times = {"figures": [], "animation": [], "npz": [], "pandas": [], "rrd": []}
+    npz_bytes = 0
+    try:
+        import rerun  # noqa: F401
+
+        have_rerun = True
+    except ImportError:
+        have_rerun = False
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            plotting.save_overview_figures(result, out)
+            plotting.save_agent_figures(result, out)
+            t1 = time.perf_counter()
+            animation.animate(result, out / "animation.gif")
+            t2 = time.perf_counter()
+            path = result.save_npz(out / "result.npz")
+            t3 = time.perf_counter()
+            result.to_pandas()
+            t4 = time.perf_counter()
+            if have_rerun:
+                nhwmm.view(result, save=out / "run.rrd")
+            t5 = time.perf_counter()
+            npz_bytes = path.stat().st_size
+            for key, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+                times[key].append(dt)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    if not have_rerun:
+        med["rrd"] = None
+    return {"samples": result.n_samples, "npz_mb": npz_bytes / 1e6, **med}
+
+
+def results_lines(res, markdown):
+    headers = [f"{RESULTS_AGENTS} agents, 2 s, {res['samples']} samples", "wall [s]"]
+    rows = [
+        ["figures (overview + agents.png)", f"{res['figures']:.2f}"],
+        ["animation.gif (150 frames)", f"{res['animation']:.2f}"],
+        ["figures + animation (aim < 5 s)", f"{res['figures'] + res['animation']:.2f}"],
+        [f"save_npz ({res['npz_mb']:.0f} MB)", f"{res['npz']:.2f}"],
+        ["to_pandas() (every agent signal)", f"{res['pandas']:.2f}"],
+        ["view(save=.rrd)", "not installed" if res["rrd"] is None else f"{res['rrd']:.2f}"],
+    ]
+    return _title("4. Result tools at N = 256", markdown) + render(headers, rows, markdown)
+
+
 def summary_line(case1, results, k, batch):
     per_agent = [r["us_agent_step"] for r in results]
     return (
@@ -462,8 +529,16 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, shorter runs")
     parser.add_argument("--markdown", action="store_true", help="print GitHub markdown tables")
+    parser.add_argument("--results-only", action="store_true",
+                        help="only the result tools at N = 256 (figures, animation, npz, ...)")
     args = parser.parse_args()
     reps = 2 if args.quick else 5
+    if args.results_only:
+        reps = 1 if args.quick else 2
+        res = bench_results(reps)
+        print("\n".join(header_lines(args.quick, reps, args.markdown)
+                        + results_lines(res, args.markdown)))
+        return
 
     start = time.perf_counter()
     case1 = bench_case1(reps)
@@ -471,12 +546,14 @@ def main():
     batch = bench_batch(reps)
     pin_us = bench_pinocchio(reps)
     mujoco_results = bench_mujoco(reps, args.quick)
+    res = bench_results(1 if args.quick else 2)
     elapsed = time.perf_counter() - start
 
     lines = header_lines(args.quick, reps, args.markdown)
     lines += case1_lines(case1, args.markdown)
     lines += scaling_lines(results, k, pin_us, mujoco_results, args.markdown)
     lines += batch_lines(batch, args.markdown)
+    lines += results_lines(res, args.markdown)
     lines += [""]
     lines += notes(
         [f"load average at end: {_load()}; benchmark took {elapsed:.0f} s"], args.markdown

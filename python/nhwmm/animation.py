@@ -110,7 +110,8 @@ def animate(
 
 def _blitted_frames(fig: Figure, draw: Callable[[int], None], frames: list[int]) -> Any:
     """PIL images of the frames: the static background (axes, ticks, desired path, legend) is
-    rendered once, each frame then redraws only the moving artists over it."""
+    rendered once, each frame then redraws only the moving artists over it; each frame gets its
+    own 256-colour palette (fast octree quantization)."""
     from PIL import Image
 
     canvas = fig.canvas
@@ -125,7 +126,7 @@ def _blitted_frames(fig: Figure, draw: Callable[[int], None], frames: list[int])
         for ax, artist in moving:
             ax.draw_artist(artist)
         rgba = np.asarray(canvas.buffer_rgba())
-        yield Image.fromarray(rgba[:, :, :3].copy())
+        yield Image.fromarray(rgba[:, :, :3].copy()).quantize(256, method=Image.Quantize.FASTOCTREE)
 
 
 def mp4_available() -> bool:
@@ -221,7 +222,8 @@ def _scene(
         zoom.set_title("payload centre, magnified", fontsize="x-small")
         zoom.tick_params(labelsize="xx-small")
         zoom.grid(True, alpha=0.3)
-        moving.append(zoom_trace)
+        # the inset covers the centre, where the main axes would draw the (tiny) path
+        moving = [zoom_trace]
     colors = [f"C{i % 10}" for i in range(n)]
     bodies = PolyCollection([], closed=True, facecolors=colors, edgecolors="k", alpha=0.5,
                             linewidths=1.0 if detailed else 0.3, zorder=2)
@@ -259,7 +261,7 @@ def _scene(
             line.set_data(pose[: k + 1, 0], pose[: k + 1, 1])
         clock.set_text(f"t = {result.t[k]:.2f} s")
 
-    for artist in (*moving, payload, bodies, wheels, arms, hands, clock):
+    for artist in (trace, *moving, payload, bodies, wheels, arms, hands, clock):
         artist.set_animated(True)
     draw(frames[0])
     # the layout is computed once; every frame then costs one draw

@@ -362,7 +362,10 @@ def _view(args: argparse.Namespace) -> int:
     from .viewer import view
 
     result = Result.load_npz(args.npz)
-    path = view(result, save=args.save)
+    try:
+        path = view(result, save=args.save)
+    except ImportError as e:
+        raise ValueError(str(e)) from None
     if path is not None:
         print(f"wrote: {path}")
     return EXIT_OK

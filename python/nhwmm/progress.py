@@ -78,7 +78,8 @@ class ProgressBar:
                 return
             from tqdm.auto import tqdm
 
-            self.bar = tqdm(total=self.total, desc=self.desc, unit=self.unit,
+            # starts at what is done: the rate counts from the bar's appearance
+            self.bar = tqdm(total=self.total, initial=self.done, desc=self.desc, unit=self.unit,
                             file=self.file, dynamic_ncols=True, leave=True)
         self.bar.total = self.total
         self.bar.update(self.done - self.bar.n)
