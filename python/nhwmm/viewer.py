@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .animation import _polygon_order
 from .results import Result
 
 __all__ = ["FORCE_SCALE", "view"]
@@ -128,8 +129,7 @@ def _log(rr: Any, rec: Any, result: Result) -> None:
     ).partition(per_agent))
     pose = np.asarray(result.payload_pose)
     grasps = np.asarray(result.meta["grasps"], dtype=np.float64).reshape(-1, 2)
-    d = grasps - grasps.mean(axis=0)
-    order = np.argsort(np.arctan2(d[:, 1], d[:, 0]))
+    order = _polygon_order(grasps)
     ring = grasps[np.append(order, order[0])] if n > 2 else grasps
     c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
     rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (T, 2, 2)
