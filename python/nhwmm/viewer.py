@@ -16,8 +16,7 @@ Entities (all on the timeline ``t``, seconds of simulated time):
   (Scalars).
 
 A single-WMM result has ``world/agents/...`` and ``series/ee_error`` only (no payload).
-The data are sent as columns (``rerun.send_columns``), so a run of 256 agents logs in about a
-second.
+The data are sent as columns (``rerun.send_columns``) of numpy arrays.
 """
 
 from __future__ import annotations
@@ -114,7 +113,7 @@ def _log(rr: Any, rec: Any, result: Result) -> None:
     if "shoulder" in result.signals:
         arms = np.stack([agents("shoulder"), agents("elbow"), agents("ee")], axis=2)
         send("world/agents/arms",
-             rr.LineStrips2D.columns(strips=list(arms.reshape(-1, 3, 2))).partition(per_agent))
+             rr.LineStrips2D.columns(strips=arms.reshape(-1, 3, 2)).partition(per_agent))
     ee = agents("ee")
     desired = agents("ee_desired")
     rec.log("world/agents/desired_paths",
@@ -135,7 +134,7 @@ def _log(rr: Any, rec: Any, result: Result) -> None:
     rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (T, 2, 2)
     outline = pose[:, None, :2] + np.einsum("tij,kj->tki", rot, ring)
     send("world/payload/outline",
-         rr.LineStrips2D.columns(strips=list(outline)).partition([1] * n_t))
+         rr.LineStrips2D.columns(strips=outline).partition([1] * n_t))
     send("world/payload/center",
          rr.Points2D.columns(positions=pose[:, :2]).partition([1] * n_t))
     rec.log("world/payload/desired_path",
