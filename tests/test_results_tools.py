@@ -260,3 +260,17 @@ def test_mp4_beside_the_gif_where_ffmpeg_exists(case1, tmp_path):
         pytest.skip("ffmpeg is not installed: MP4 export not exercised")
     path = animation.animate(case1, tmp_path / "a.mp4", max_frames=5, dpi=40)
     assert path.stat().st_size > 0
+
+
+def test_a_batch_on_an_executor_shows_the_runs_done(monkeypatch, capsys):
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setattr(progress, "DELAY", 0.0)
+    scenarios = [nhwmm.paper_case1().replace(duration=0.1, record_every=50)] * 3
+    with ThreadPoolExecutor(2) as pool:
+        results = nhwmm.simulate_many(scenarios, executor=pool, progress=True)
+    assert len(results) == 3
+    assert "3/3" in capsys.readouterr().err
+    with ThreadPoolExecutor(2) as pool:
+        nhwmm.simulate_many(scenarios, executor=pool, progress=False)
+    assert capsys.readouterr().err == ""

@@ -11,7 +11,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -114,7 +114,7 @@ def _blitted_frames(fig: Figure, draw: Callable[[int], None], frames: list[int])
     own 256-colour palette (fast octree quantization)."""
     from PIL import Image
 
-    canvas = fig.canvas
+    canvas: Any = fig.canvas  # an Agg canvas: it can copy and restore regions
     axes = [ax for top in fig.axes for ax in (top, *top.child_axes)]
     moving = [(ax, a) for ax in axes
               for a in (*ax.collections, *ax.patches, *ax.lines, *ax.texts) if a.get_animated()]
@@ -242,15 +242,15 @@ def _scene(
         phi = q[k, :, 2]
         heading = np.stack([np.cos(phi), np.sin(phi)], axis=1)
         cm = q[k, :, :2]
-        bodies.set_verts(_rectangles(cm, heading, half_length, half_track))
+        bodies.set_verts(cast(Any, _rectangles(cm, heading, half_length, half_track)))
         if detailed:
             axle = cm - cm_offset[:, None] * heading
             lateral = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
             centres = np.concatenate([axle + half_track[:, None] * lateral,
                                       axle - half_track[:, None] * lateral])
-            wheels.set_verts(_rectangles(centres, np.concatenate([heading, heading]),
+            wheels.set_verts(cast(Any, _rectangles(centres, np.concatenate([heading, heading]),
                                          np.tile(wheel_radius, 2),
-                                         np.full(2 * n, _WHEEL_WIDTH / 2)))
+                                         np.full(2 * n, _WHEEL_WIDTH / 2))))
         arms.set_segments(joints[k])
         hands.set_offsets(joints[k, :, 2])
         x, y, psi = pose[k]
