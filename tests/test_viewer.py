@@ -95,5 +95,14 @@ def test_simulate_viewer_option_and_the_view_command(tmp_path):
     p = subprocess.run([sys.executable, "-m", "nhwmm", "view", str(tmp_path / "result.npz"),
                         "--save", str(tmp_path / "b.rrd")], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    assert f"wrote: {tmp_path / 'b.rrd'}" in p.stdout
+    assert p.stdout.splitlines() == ["wrote:", f"  {tmp_path / 'b.rrd'}"]
     assert _chunks(tmp_path / "b.rrd")[0] == rows
+    p = subprocess.run([sys.executable, "-m", "nhwmm", "run", "case1", "--duration", "0.2",
+                        "--record-every", "20", "--no-animation", "--out", str(tmp_path / "o"),
+                        "--rrd", str(tmp_path / "c.rrd")], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.rstrip().endswith(str(tmp_path / "c.rrd"))
+    assert _chunks(tmp_path / "c.rrd")[0] == rows
+    single = nhwmm.simulate_single(duration=0.1, record_every=10, progress=False,
+                                   viewer=tmp_path / "s.rrd")
+    assert _chunks(tmp_path / "s.rrd")[0]["series/ee_error"] == single.n_samples

@@ -9,7 +9,7 @@ metrics table (with units; per-agent metrics of more than 8 agents as their maxi
 the full lists in ``metrics.json``) and the paths. ``nhwmm single`` runs one WMM without payload
 and writes ``single.png``, ``result.npz`` and ``metrics.json``. ``nhwmm presets`` lists the
 presets; ``nhwmm view result.npz`` shows a written result in the Rerun viewer (or ``--save``
-writes an ``.rrd`` file). Without ``--record-every``, a run records every step only if the record
+writes an ``.rrd`` file; ``nhwmm run ... --rrd FILE`` writes one after the run). Without ``--record-every``, a run records every step only if the record
 fits in ``--max-record-mb`` (200 MB); otherwise it records every k-th step, the smallest k that
 fits, and says so. A progress bar appears on stderr (when it is a terminal) for runs longer than
 about a second. ``animation.mp4`` is written beside ``animation.gif`` where ffmpeg is installed.
@@ -130,6 +130,7 @@ examples:
   nhwmm run case2 --duration 1 --set payload.estimated_mass=1.2 --no-animation
   nhwmm run paper --duration 1 --no-animation --out out/paper
   nhwmm run formation --agents 4 --duration 1 --max-record-mb 1 --no-animation
+  nhwmm run case1 --duration 1 --no-animation --rrd out/case1.rrd
 """
 _SINGLE_EXAMPLES = """\
 examples:
@@ -165,6 +166,8 @@ def _parser() -> argparse.ArgumentParser:
     _common_options(run, "payload.estimated_mass=1.5 or control.null_space=paper")
     run.add_argument("--no-animation", action="store_true",
                      help="do not write animation.gif (nor animation.mp4)")
+    run.add_argument("--rrd", type=Path, default=None, metavar="FILE.rrd",
+                     help="also write the run as a Rerun recording (needs nhwmm[viewer])")
     run.add_argument("--per-agent-figures", action="store_true",
                      help="also write agent<i>.png for every agent (besides agents.png)")
     run.set_defaults(command=_run)
@@ -300,6 +303,8 @@ def _run(args: argparse.Namespace) -> int:
             _write_run(partial, out, case, animation=False)
         return EXIT_INTERRUPTED
     _write_run(result, out, case, not args.no_animation, args.per_agent_figures)
+    if args.rrd is not None:
+        _save_rrd(result, args.rrd)
     return EXIT_OK
 
 
@@ -362,13 +367,25 @@ def _view(args: argparse.Namespace) -> int:
     from .viewer import view
 
     result = Result.load_npz(args.npz)
+    if args.save is not None:
+        print("wrote:")
+        _save_rrd(result, args.save)
+        return EXIT_OK
     try:
-        path = view(result, save=args.save)
+        view(result)
     except ImportError as e:
         raise ValueError(str(e)) from None
-    if path is not None:
-        print(f"wrote: {path}")
     return EXIT_OK
+
+
+def _save_rrd(result: Result, path: Path) -> None:
+    """Writes ``result`` as a Rerun recording; a ValueError (exit 2) without rerun-sdk."""
+    from .viewer import view
+
+    try:
+        print(f"  {view(result, save=path)}")
+    except ImportError as e:
+        raise ValueError(str(e)) from None
 
 
 def _check_target(target: str) -> None:

@@ -70,10 +70,7 @@ def simulate(
         The scenario is invalid.
     """
     result = _timed(_core.simulate, scenario_config(scenario), progress)
-    if viewer is not None and viewer is not False:
-        from .viewer import view
-
-        view(result, save=None if viewer is True else viewer)
+    _show(result, viewer)
     return result
 
 
@@ -141,14 +138,18 @@ def simulate_many(
     return [Result.from_core(out) for out in outs]
 
 
-def simulate_single(progress: bool | None = None, **config: Any) -> Result:
+def simulate_single(
+    progress: bool | None = None,
+    viewer: bool | str | os.PathLike[str] | None = None,
+    **config: Any,
+) -> Result:
     """Runs one WMM without payload: its end-effector tracks a path while its base tracks a line.
 
     The defaults are robot 1 of the paper's case study I without the payload.
 
     Parameters
     ----------
-    progress : bool, optional
+    progress, viewer : optional
         As for :func:`simulate`.
     **config
         Keys of the single-WMM scenario, all optional: ``params``, ``model`` (WmmParams field
@@ -170,7 +171,9 @@ def simulate_single(progress: bool | None = None, **config: Any) -> Result:
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
     """
-    return _timed(_core.simulate_single, _plain(config), progress)
+    result = _timed(_core.simulate_single, _plain(config), progress)
+    _show(result, viewer)
+    return result
 
 
 def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
@@ -251,6 +254,14 @@ def _simulate_captured(config: dict[str, Any]) -> Result:
         return simulate(config)
     except DivergenceError as e:
         return e.result
+
+
+def _show(result: Result, viewer: bool | str | os.PathLike[str] | None) -> None:
+    """Logs ``result`` to the Rerun viewer (``True``) or an ``.rrd`` file (a path)."""
+    if viewer is not None and viewer is not False:
+        from .viewer import view
+
+        view(result, save=None if viewer is True else viewer)
 
 
 def _bar(progress: bool | None, desc: str, unit: str) -> ProgressBar:
