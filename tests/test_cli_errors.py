@@ -179,3 +179,16 @@ def test_the_error_table_lists_every_class_and_exit_code():
     for name in dir(cli):
         if name.startswith("EXIT_"):
             assert f"\n| {getattr(cli, name)} |" in text, name
+
+
+def test_a_write_error_after_the_run_exits_1_naming_the_path(tmp_path, monkeypatch, capsys):
+    # the run is fine; writing its results fails (disk full): not "bad input" (2) but 1
+    def full(result, out):
+        raise OSError(28, "No space left on device", str(out / "result.npz"))
+    monkeypatch.setattr(cli, "_write_data", full)
+    code = main(["run", "case1", "--duration", "0.01", "--no-animation",
+                 "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_WRITE_FAILED == 1
+    assert "could not be written" in err and str(tmp_path / "o" / "result.npz") in err
+    assert "No space left on device" in err and "Traceback" not in err

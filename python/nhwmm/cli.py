@@ -57,6 +57,7 @@ from .simulate import simulate as _probe
 
 __all__ = [
     "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
+    "EXIT_WRITE_FAILED",
 ]
 
 EXIT_OK = 0
@@ -64,6 +65,13 @@ EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_OUT_OF_MEMORY = 4
 EXIT_INTERRUPTED = 130
+EXIT_WRITE_FAILED = 1
+"""The run ended but writing its results failed (an OSError: disk full, permissions changed)."""
+
+
+class _WriteFailed(Exception):
+    """An OSError while writing a finished run's results; the message names the path."""
+
 
 _PAPER_CASES = ("case1", "case2")
 
@@ -101,6 +109,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError as e:
         print(f"nhwmm: out of memory: {e or 'an allocation failed'}", file=sys.stderr)
         return EXIT_OUT_OF_MEMORY
+    except _WriteFailed as e:
+        print(f"nhwmm: the run ended but its results could not be written: {e}", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     except (NhwmmError, ValueError, OSError) as e:
         print(f"nhwmm: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -461,6 +472,17 @@ def _nested(changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _writing(write: Any) -> Any:
+    """Turns an OSError of ``write(result, out, ...)`` into :class:`_WriteFailed` naming the path."""
+    def wrapped(result: Result, out: Path, *args: Any, **kwargs: Any) -> None:
+        try:
+            write(result, out, *args, **kwargs)
+        except OSError as e:
+            raise _WriteFailed(f"{e.filename or out}: {e.strerror or e}") from e
+    return wrapped
+
+
+@_writing
 def _write_run(result: Result, out: Path, case: str | None, animation: bool,
                per_agent: bool = False) -> None:
     """Writes the result and its metrics, then the figures and the animation; prints them.
@@ -481,6 +503,7 @@ def _write_run(result: Result, out: Path, case: str | None, animation: bool,
     _report(metrics, paths)
 
 
+@_writing
 def _write_single(result: Result, out: Path) -> None:
     """Writes the result and its metrics, then the single-WMM figure; prints them."""
     metrics, paths = _write_data(result, out)
