@@ -20,7 +20,7 @@ pub use controllers::{AgentOutput, Controllers, Cooperative, FixedReferences, Si
 pub use meta::{CollectiveMeta, ResultMeta};
 pub use monitor::{Monitor, Progress, StopFlag, Throttle, Unmonitored};
 pub use settings::RunSettings;
-pub use simulation::{Simulation, RECORD_REMEDY};
+pub use simulation::{Recording, Simulation, RECORD_REMEDY};
 pub use single::{simulate_single, simulate_single_monitored, SingleScenario};
 
 use crate::error::Error;

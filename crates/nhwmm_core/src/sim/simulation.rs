@@ -13,6 +13,11 @@
 //! monitor      monitor.poll(progress)                 Ctrl-C, stop flags
 //! ```
 //! After setup a period allocates nothing.
+//!
+//! A run is [`Simulation::run_to`] called once to the last step ([`Simulation::run`]) or several
+//! times with increasing steps (a run stepped from Python): the same periods in the same order,
+//! into one [`Recording`] kept between the calls, so a run split anywhere records bitwise what
+//! one call records.
 
 use super::controllers::{AgentOutput, Controllers};
 use super::monitor::{Monitor, Progress, Unmonitored};
@@ -39,6 +44,29 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
     outputs: Vec<C::Output>,
     /// Scratch of the recorded internal forces (one per virtual member).
     internal: Vec<f64>,
+    /// The last period (recorded, not integrated) is done: the run is over.
+    finished: bool,
+    /// The divergence that ended the run, if one did (the state is then not to be stepped on).
+    diverged: Option<Error>,
+}
+
+/// The record of a run, declared and reserved once, filled by [`Simulation::run_to`] and kept
+/// between its calls.
+pub struct Recording {
+    record: Record,
+    signals: Signals,
+}
+
+impl Recording {
+    /// Everything recorded so far.
+    pub fn record(&self) -> &Record {
+        &self.record
+    }
+
+    /// The record, its reserve kept.
+    pub fn into_record(self) -> Record {
+        self.record
+    }
 }
 
 /// What to do about a record that does not fit.
@@ -67,6 +95,8 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             tau: vec![Nu::zeros(); n],
             outputs: Vec::with_capacity(n),
             internal: vec![0.0; m],
+            finished: false,
+            diverged: None,
         })
     }
 
@@ -175,6 +205,74 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
         self.declare_record().0.bytes()
     }
 
+    /// The record of a run, reserved within the settings' record limit (an error if it does not
+    /// fit): every `record_every`-th step and the last, as [`run_to`](Self::run_to) fills it.
+    pub fn recording(&self) -> Result<Recording> {
+        let (mut record, signals) = self.declare_record();
+        record.reserve(self.settings.record_limit_or_default()?, RECORD_REMEDY)?;
+        Ok(Recording { record, signals })
+    }
+
+    /// Has the run recorded its last step (nothing more to run)?
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// The divergence that ended the run, if one did.
+    pub fn divergence(&self) -> Option<&Error> {
+        self.diverged.as_ref()
+    }
+
+    /// Runs the periods from the current step until `until` steps are done (at most the
+    /// settings' `steps()`), recording every `record_every`-th period start into `rec`; on
+    /// reaching the last step it records the final state too and the run is
+    /// [`finished`](Self::finished). Polls `monitor` after every step before the last; a `Break`
+    /// returns [`Error::Interrupted`] with the simulation at the step reached, ready to go on. A
+    /// divergence returns [`Error::Diverged`] and ends the run (later calls return it again).
+    /// `rec` must come from [`recording`](Self::recording) of this simulation and be given to
+    /// every call; the periods and what is recorded do not depend on how a run is split.
+    pub fn run_to(
+        &mut self,
+        rec: &mut Recording,
+        until: usize,
+        monitor: &mut impl Monitor,
+    ) -> Result<()> {
+        if let Some(e) = &self.diverged {
+            return Err(e.clone());
+        }
+        let steps = self.settings.steps();
+        let until = until.min(steps);
+        let every = self.settings.record_every;
+        while !self.finished && self.step <= until {
+            let last = self.step == steps;
+            if !last && self.step == until {
+                break;
+            }
+            let record = last || self.step.is_multiple_of(every);
+            let sample = record.then_some((&mut rec.record, &rec.signals));
+            if let Err(e) = self.period(sample, !last) {
+                self.diverged = Some(e.clone());
+                return Err(e);
+            }
+            if last {
+                self.finished = true;
+                break;
+            }
+            let progress = Progress {
+                step: self.step,
+                steps,
+                time: self.t,
+            };
+            if self.step < steps && monitor.poll(progress).is_break() {
+                return Err(Error::Interrupted {
+                    time: self.t,
+                    step: self.step,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Runs all steps, recording every `record_every`-th step and the final state.
     pub fn run(self) -> Result<Outcome> {
         self.run_monitored(&mut Unmonitored)
@@ -184,36 +282,10 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     /// [`Error::Interrupted`] and the record so far. The record is reserved first, within the
     /// settings' record limit (an error, before any step, if it does not fit).
     pub fn run_monitored(mut self, monitor: &mut impl Monitor) -> Result<Outcome> {
-        let steps = self.settings.steps();
-        let every = self.settings.record_every;
-        let (mut rec, sig) = self.declare_record();
-        rec.reserve(self.settings.record_limit_or_default()?, RECORD_REMEDY)?;
-        let mut error = None;
-        while self.step <= steps {
-            let last = self.step == steps;
-            let record = last || self.step.is_multiple_of(every);
-            if let Err(e) = self.period(record.then_some((&mut rec, &sig)), !last) {
-                error = Some(e);
-                break;
-            }
-            if last {
-                break;
-            }
-            let progress = Progress {
-                step: self.step,
-                steps,
-                time: self.t,
-            };
-            if self.step < steps && monitor.poll(progress).is_break() {
-                error = Some(Error::Interrupted {
-                    time: self.t,
-                    step: self.step,
-                });
-                break;
-            }
-        }
+        let mut rec = self.recording()?;
+        let error = self.run_to(&mut rec, self.settings.steps(), monitor).err();
         Ok(Outcome {
-            record: rec,
+            record: rec.into_record(),
             error,
             steps: self.step,
         })

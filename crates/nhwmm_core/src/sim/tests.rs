@@ -411,6 +411,62 @@ fn repeated_runs_are_bitwise_equal_and_batches_match() {
     );
 }
 
+/// The bits of every recorded value, by signal.
+fn record_bits(rec: &Record) -> Vec<(String, Vec<u64>)> {
+    rec.signals
+        .iter()
+        .map(|s| (s.name.clone(), s.data.iter().map(|v| v.to_bits()).collect()))
+        .collect()
+}
+
+#[test]
+fn runs_split_into_run_to_calls_record_bitwise_what_one_run_records() {
+    let mut case1 = Scenario::paper_case1();
+    case1.run.duration = 0.5;
+    let mut five = Scenario::formation(5).unwrap();
+    five.run.duration = 0.3;
+    five.run.record_every = 7;
+    for s in [case1, five] {
+        let whole = simulate(&s).unwrap();
+        assert!(whole.error.is_none());
+        let steps = s.steps();
+        // uneven pieces, a repeated target, one past the end
+        for cuts in [vec![1, 2, 2, 150, steps - 1, steps + 10], vec![steps]] {
+            let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+            let mut rec = sim.recording().unwrap();
+            for &c in &cuts {
+                sim.run_to(&mut rec, c, &mut Unmonitored).unwrap();
+                assert_eq!(sim.step, c.min(steps), "{cuts:?}");
+                assert_eq!(sim.finished(), c >= steps);
+            }
+            assert_eq!(
+                record_bits(rec.record()),
+                record_bits(&whole.record),
+                "{} split at {cuts:?}",
+                s.name
+            );
+            // a finished run records nothing more
+            sim.run_to(&mut rec, steps, &mut Unmonitored).unwrap();
+            assert_eq!(rec.record().len(), whole.record.len());
+        }
+    }
+}
+
+#[test]
+fn a_diverged_run_to_keeps_its_divergence() {
+    let mut s = Scenario::paper_case1();
+    s.run.dt = 0.05;
+    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+    let mut rec = sim.recording().unwrap();
+    let e = sim.run_to(&mut rec, s.steps(), &mut Unmonitored).unwrap_err();
+    assert!(matches!(e, crate::Error::Diverged { .. }), "{e}");
+    assert_eq!(sim.divergence(), Some(&e));
+    let (n, step) = (rec.record().len(), sim.step);
+    assert_eq!(sim.run_to(&mut rec, s.steps(), &mut Unmonitored), Err(e));
+    assert_eq!((rec.record().len(), sim.step), (n, step));
+    assert_eq!(rec.into_record(), simulate(&s).unwrap().record);
+}
+
 #[test]
 fn divergence_stops_with_time_quantity_and_keeps_results() {
     let mut s = Scenario::paper_case1();
