@@ -37,6 +37,7 @@ from .errors import (
 from .results import Result
 from .scenarios import Scenario, formation, paper_case1, paper_case2
 from .simulate import simulate, simulate_many, simulate_single
+from .simulation import Simulation
 
 __all__ = [
     "AgentController",
@@ -59,6 +60,7 @@ __all__ = [
     "simulate",
     "simulate_many",
     "simulate_single",
+    "Simulation",
     "Result",
     "grasp_description",
     "internal_forces",

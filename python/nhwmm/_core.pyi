@@ -26,6 +26,7 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
 """
 
+from collections.abc import Callable
 from typing import Any, TypedDict, final
 
 import numpy as np
@@ -38,6 +39,7 @@ _F64 = NDArray[np.float64]
 __all__ = [
     "__version__",
     "AgentController",
+    "Simulation",
     "Wmm",
     "WmmParams",
     "grasp_description",
@@ -226,3 +228,65 @@ class AgentController:
         ee_condition, base_condition."""
     def reset(self) -> None:
         """Forgets the wrist-force filter's state."""
+
+@final
+class Simulation:
+    """A run stepped from Python (wrapped by :class:`nhwmm.Simulation`): the core's one loop
+    into one record kept between calls, so a run split anywhere records bitwise what
+    :func:`simulate` records. The record is reserved here for the whole run."""
+
+    def __new__(cls, config: dict[str, Any]) -> Simulation:
+        """A collective run of a scenario dict (as :func:`simulate` takes) at step 0."""
+    @staticmethod
+    def single(config: dict[str, Any] | None = None) -> Simulation:
+        """A run of one WMM alone (the keys of :func:`simulate_single`)."""
+    def advance_to(
+        self, t: float, callback: Callable[[], bool | None] | None = None, every: int = 1
+    ) -> bool:
+        """Runs the steps ending at or before ``t + dt/2`` without the GIL (a ``t`` past the
+        end is clamped to the last step, which records the final state; a ``t`` before the
+        current time raises ParameterError, NaN NonFiniteError). ``callback()`` runs with the
+        GIL after every step whose number is a multiple of ``every``: True or None goes on,
+        False stops (returns False); anything else raises TypeError. Raises DivergenceError
+        (as :func:`simulate`, ``result`` the dict so far; the run cannot go on) and
+        RunInterrupted on Ctrl-C (``result`` the dict so far; the run can go on)."""
+    def result(self) -> _RunOutput:
+        """A copy of everything recorded so far, with the meta of :func:`simulate` (``steps``
+        the steps done); ``error`` if the run diverged."""
+    @property
+    def t(self) -> float:
+        """Simulated time of the current state, s."""
+    @property
+    def step(self) -> int:
+        """Steps done."""
+    @property
+    def steps(self) -> int:
+        """Steps of the whole run."""
+    @property
+    def dt(self) -> float:
+        """The control period, s."""
+    @property
+    def finished(self) -> bool:
+        """Has the run recorded its last step?"""
+    @property
+    def n_agents(self) -> int:
+        """Number of agents."""
+    @property
+    def q(self) -> _F64:
+        """(N, 7) ((7,) for one WMM alone), a copy."""
+    @property
+    def nu(self) -> _F64:
+        """(N, 4) ((4,) for one WMM alone), a copy."""
+    @property
+    def tau(self) -> _F64:
+        """The torques of the last step (N, 4) ((4,) alone), zeros before the first."""
+    @property
+    def payload_pose(self) -> _F64 | None:
+        """(3,); None without a payload."""
+    @property
+    def payload_twist(self) -> _F64 | None:
+        """(3,); None without a payload."""
+    @property
+    def grasp_force(self) -> _F64 | None:
+        """(N, 2) at the current state under the last step's torques (the record's
+        ``wrist_force_raw`` at this step); None without a payload."""

@@ -6,6 +6,7 @@ mod conv;
 mod errors;
 mod monitor;
 mod sim;
+mod simulation;
 mod value;
 mod wmm;
 
@@ -33,6 +34,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<wmm::PyWmmParams>()?;
     m.add_class::<wmm::PyWmm>()?;
     m.add_class::<controller::PyAgentController>()?;
+    m.add_class::<simulation::PySimulation>()?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_single, m)?)?;

@@ -17,7 +17,7 @@ use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-fn scenario_from(config: &Bound<'_, PyAny>) -> PyResult<Scenario> {
+pub(crate) fn scenario_from(config: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     let v = from_py(config, "")?;
     Scenario::from_value(&v).py_err()
 }
@@ -97,7 +97,11 @@ fn meta_dict<'py>(py: Python<'py>, m: &ResultMeta) -> PyResult<Bound<'py, PyDict
 }
 
 /// `{"signals": ..., "meta": ..., "error": ...}` of a run (no "error" if it ran to its end).
-fn result<'py>(py: Python<'py>, meta: &ResultMeta, o: Outcome) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn result<'py>(
+    py: Python<'py>,
+    meta: &ResultMeta,
+    o: Outcome,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     out.set_item("signals", signals(py, o.record)?)?;
     out.set_item("meta", meta_dict(py, meta)?)?;
@@ -119,7 +123,7 @@ fn collective_result<'py>(
 
 /// Raises DivergenceError (or RunInterrupted, or the exception a signal handler raised)
 /// carrying `result` if the run stopped early.
-fn finish<'py>(
+pub(crate) fn finish<'py>(
     py: Python<'py>,
     result: Bound<'py, PyDict>,
     error: &Option<Error>,

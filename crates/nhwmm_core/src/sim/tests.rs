@@ -458,7 +458,9 @@ fn a_diverged_run_to_keeps_its_divergence() {
     s.run.dt = 0.05;
     let mut sim = Simulation::new(s.build().unwrap()).unwrap();
     let mut rec = sim.recording().unwrap();
-    let e = sim.run_to(&mut rec, s.steps(), &mut Unmonitored).unwrap_err();
+    let e = sim
+        .run_to(&mut rec, s.steps(), &mut Unmonitored)
+        .unwrap_err();
     assert!(matches!(e, crate::Error::Diverged { .. }), "{e}");
     assert_eq!(sim.divergence(), Some(&e));
     let (n, step) = (rec.record().len(), sim.step);
