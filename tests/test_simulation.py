@@ -230,3 +230,19 @@ def test_advancing_releases_the_gil() -> None:
         stop.set()
         worker.join()
     assert during[0] > 100
+
+
+def test_ctrl_c_in_a_callback_raises_run_interrupted_with_the_result() -> None:
+    sim = Simulation(CASE1)
+
+    def ctrl_c(s: Simulation) -> None:
+        if s.step == 40:
+            raise KeyboardInterrupt
+
+    with pytest.raises(RunInterrupted) as info:
+        sim.advance_to(0.3, callback=ctrl_c, every=20)
+    e = info.value
+    assert (e.step, sim.step) == (40, 40) and e.time == sim.t
+    assert e.result.n_samples == 40 and e.result.error["quantity"] == "interrupted"
+    sim.advance_to(1.0)
+    assert_bitwise_equal(sim.result(), nhwmm.simulate(CASE1))

@@ -91,7 +91,8 @@ class Simulation:
         callback : callable, optional
             ``callback(sim)`` after every step whose number is a multiple of ``every`` (with
             the GIL; it can read the views). True or None goes on, False stops the run there.
-            An exception it raises propagates, the simulation at the step reached.
+            An exception it raises propagates, the simulation at the step reached (a
+            KeyboardInterrupt, Ctrl-C while it runs, as :class:`RunInterrupted`).
         every : int
             Steps between callbacks, at least 1.
 

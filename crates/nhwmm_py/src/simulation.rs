@@ -13,7 +13,7 @@ use nhwmm_core::plant::Plant;
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{Controllers, Outcome, Recording, ResultMeta, Simulation, SingleScenario};
 use nhwmm_core::Error;
-use pyo3::exceptions::{PyRuntimeError, PyTypeError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict};
 use std::sync::{Mutex, MutexGuard, TryLockError};
@@ -271,7 +271,21 @@ impl PySimulation {
             drop(g);
             if let Some(cb) = &callback {
                 if step.is_multiple_of(every) {
-                    let r = cb.call0()?;
+                    let r = match cb.call0() {
+                        Ok(r) => r,
+                        Err(e) if e.is_instance_of::<PyKeyboardInterrupt>(py) => {
+                            // Ctrl-C while the callback ran: stopped as in a step
+                            let stop = Error::Interrupted {
+                                time: self.lock()?.t(),
+                                step,
+                            };
+                            let (meta, mut o) = self.lock()?.outcome();
+                            o.error = Some(stop.clone());
+                            let out = result(py, &meta, o)?;
+                            return finish(py, out, &Some(stop), Some(e)).map(|_| true);
+                        }
+                        Err(e) => return Err(e),
+                    };
                     if r.is_none() {
                         continue;
                     }
