@@ -140,19 +140,22 @@ def test_bad_targets_and_callbacks_are_refused_and_leave_the_run_usable() -> Non
         sim.advance_to(float("nan"))
     with pytest.raises(ParameterError, match="every"):
         sim.advance_to(0.2, callback=lambda s: None, every=0)
-    with pytest.raises(TypeError, match="True, False or None"):
+    with pytest.raises(TypeError, match="True, False or None, got int"):
         sim.advance_to(0.2, callback=lambda s: 1, every=10)
     assert sim.step == 110
+    # numpy's bools count as bools
+    assert sim.advance_to(0.2, callback=lambda s: np.bool_(False), every=10) is False
+    assert sim.step == 120
 
     def boom(s: Simulation) -> None:
         raise ValueError("from the callback")
 
     with pytest.raises(ValueError, match="from the callback"):
         sim.advance_to(0.2, callback=boom, every=10)
-    assert sim.step == 120
+    assert sim.step == 130
     # a target within dt/2 of the current time runs nothing
-    sim.advance_to(0.12 - 0.4 * sim.dt)
-    assert sim.step == 120
+    sim.advance_to(0.13 - 0.4 * sim.dt)
+    assert sim.step == 130
     sim.advance_to(float("inf"))
     assert sim.finished
     assert_bitwise_equal(sim.result(), nhwmm.simulate(CASE1))
@@ -246,3 +249,14 @@ def test_ctrl_c_in_a_callback_raises_run_interrupted_with_the_result() -> None:
     assert e.result.n_samples == 40 and e.result.error["quantity"] == "interrupted"
     sim.advance_to(1.0)
     assert_bitwise_equal(sim.result(), nhwmm.simulate(CASE1))
+
+
+def test_the_readme_example_runs() -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme.split("### Step-by-step runs", 1)[1]
+    code = section.split("```py\n", 1)[1].split("```", 1)[0]
+    namespace: dict[str, Any] = {"nhwmm": nhwmm}
+    exec(compile(code, "README.md", "exec"), namespace)
+    sim, r = namespace["sim"], namespace["r"]
+    assert sim.finished and r.n_samples == 4001
+    assert_bitwise_equal(r, nhwmm.simulate(nhwmm.formation(5).replace(duration=4.0)))

@@ -247,9 +247,10 @@ class Simulation:
         end is clamped to the last step, which records the final state; a ``t`` before the
         current time raises ParameterError, NaN NonFiniteError). ``callback()`` runs with the
         GIL after every step whose number is a multiple of ``every``: True or None goes on,
-        False stops (returns False); anything else raises TypeError. Raises DivergenceError
-        (as :func:`simulate`, ``result`` the dict so far; the run cannot go on) and
-        RunInterrupted on Ctrl-C (``result`` the dict so far; the run can go on)."""
+        False stops (returns False; numpy bools count); anything else raises TypeError.
+        Raises DivergenceError (as :func:`simulate`, ``result`` the dict so far; the run cannot
+        go on) and RunInterrupted on Ctrl-C, also from a KeyboardInterrupt out of the callback
+        (``result`` the dict so far; the run can go on)."""
     def result(self) -> _RunOutput:
         """A copy of everything recorded so far, with the meta of :func:`simulate` (``steps``
         the steps done); ``error`` if the run diverged."""

@@ -90,7 +90,8 @@ class Simulation:
             Simulated time to reach, s.
         callback : callable, optional
             ``callback(sim)`` after every step whose number is a multiple of ``every`` (with
-            the GIL; it can read the views). True or None goes on, False stops the run there.
+            the GIL; it can read the views). True or None goes on, False stops the run there
+            (numpy bools count; any other value raises TypeError).
             An exception it raises propagates, the simulation at the step reached (a
             KeyboardInterrupt, Ctrl-C while it runs, as :class:`RunInterrupted`).
         every : int

@@ -15,7 +15,7 @@ use nhwmm_core::sim::{Controllers, Outcome, Recording, ResultMeta, Simulation, S
 use nhwmm_core::Error;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict};
+use pyo3::types::PyDict;
 use std::sync::{Mutex, MutexGuard, TryLockError};
 
 /// What a result's metadata is made from.
@@ -289,14 +289,17 @@ impl PySimulation {
                     if r.is_none() {
                         continue;
                     }
-                    if !r.is_instance_of::<PyBool>() {
-                        return Err(PyTypeError::new_err(format!(
-                            "the callback of advance_to must return True, False or None, got {}",
-                            r.get_type().name()?
-                        )));
-                    }
-                    if !r.extract::<bool>()? {
-                        return Ok(false);
+                    // a bool or numpy.bool_ (what a comparison of views gives)
+                    match r.extract::<bool>() {
+                        Ok(true) => {}
+                        Ok(false) => return Ok(false),
+                        Err(_) => {
+                            return Err(PyTypeError::new_err(format!(
+                                "the callback of advance_to must return True, False or None, \
+                                 got {}",
+                                r.get_type().name()?
+                            )))
+                        }
                     }
                 }
             }
