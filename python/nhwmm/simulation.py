@@ -82,7 +82,8 @@ class Simulation:
 
         A ``t`` beyond the scenario's ``duration`` is clamped: the run goes to its last step and
         records the final state (:attr:`finished` becomes True); later calls do nothing. A
-        ``t`` before the current time is refused. The GIL is released while stepping.
+        ``t`` more than ``dt/2`` before the current time is refused. The GIL is released while
+        stepping.
 
         Parameters
         ----------
@@ -111,7 +112,7 @@ class Simulation:
             Ctrl-C; its ``result`` holds everything recorded so far. The simulation stays at
             the step it reached and can go on.
         ParameterError
-            ``t`` before the current time, ``every`` below 1.
+            ``t`` more than ``dt/2`` before the current time, ``every`` below 1.
         NonFiniteError
             ``t`` is NaN.
         """
