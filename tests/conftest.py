@@ -11,7 +11,10 @@ size and seed of the fuzz corpus (tests/test_fuzz.py).
 from __future__ import annotations
 
 import os
-from collections.abc import Generator
+import sys
+import threading
+import time
+from collections.abc import Callable, Generator
 from typing import Any
 
 import pytest
@@ -45,6 +48,42 @@ def fuzz_seed(request: pytest.FixtureRequest) -> int:
     given = request.config.getoption("--fuzz-seed")
     return int(given if given is not None else
                os.environ.get("NHWMM_FUZZ_SEED", DEFAULT_FUZZ_SEED))
+
+
+def _count_while(run: Callable[[], object]) -> int:
+    """How often another Python thread counts while ``run()`` runs. The interpreter's switch
+    interval is raised so that the calling thread never hands the GIL over by itself: the other
+    thread can only count while a native call has released it (holding the GIL, as a Python busy
+    loop does, gives 0 or 1)."""
+    during = [0]
+    running = threading.Event()
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            if running.is_set():
+                during[0] += 1
+            time.sleep(0)  # hand the GIL back at once
+
+    interval = sys.getswitchinterval()
+    worker = threading.Thread(target=spin)
+    worker.start()
+    try:
+        sys.setswitchinterval(5.0)
+        running.set()
+        run()
+        running.clear()
+    finally:
+        sys.setswitchinterval(interval)
+        stop.set()
+        worker.join()
+    return during[0]
+
+
+@pytest.fixture
+def count_while() -> Callable[[Callable[[], object]], int]:
+    """:func:`_count_while`: counts of another thread while a call runs (GIL release tests)."""
+    return _count_while
 
 
 def _required() -> bool:

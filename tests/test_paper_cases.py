@@ -121,37 +121,10 @@ def test_work_energy_balance_of_the_controlled_closed_chain() -> None:
     assert np.abs(energy - work).max() < 1e-6 * scale  # measured: 4.5e-8
 
 
-def test_runs_release_the_gil() -> None:
-    """Another Python thread runs while a simulation runs in Rust. The interpreter's switch
-    interval is raised so that the main thread never hands the GIL over by itself: the other
-    thread can only count while the native call has released it."""
-    import sys
-    import threading
-    import time
-
-    during = [0]
-    running = threading.Event()
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            if running.is_set():
-                during[0] += 1
-            time.sleep(0)  # hand the GIL back at once
-
+def test_runs_release_the_gil(count_while) -> None:
+    """Another Python thread runs while a simulation runs in Rust (see conftest's
+    ``_count_while``)."""
     cfg = nhwmm._core.preset("formation", 64)
     cfg["duration"] = 1.0
     cfg["record_every"] = 10**6
-    interval = sys.getswitchinterval()
-    worker = threading.Thread(target=spin)
-    worker.start()
-    try:
-        sys.setswitchinterval(5.0)
-        running.set()
-        nhwmm._core.simulate(cfg)  # about 0.05 s of Rust
-        running.clear()
-    finally:
-        sys.setswitchinterval(interval)
-        stop.set()
-        worker.join()
-    assert during[0] > 100  # holding the GIL instead (a Python busy loop) gives 0 or 1
+    assert count_while(lambda: nhwmm._core.simulate(cfg)) > 100  # about 0.05 s of Rust

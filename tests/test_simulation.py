@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -203,36 +204,47 @@ def test_ctrl_c_raises_run_interrupted_and_the_run_goes_on_from_its_step() -> No
     assert_bitwise_equal(sim.result(), straight.result())
 
 
-def test_advancing_releases_the_gil() -> None:
-    """Another Python thread counts while `advance_to` steps (see test_runs_release_the_gil)."""
-    import sys
-    import time
-
-    during = [0]
-    running = threading.Event()
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            if running.is_set():
-                during[0] += 1
-            time.sleep(0)
-
+@pytest.mark.parametrize("every", [None, 100])
+def test_advancing_releases_the_gil(count_while, every: int | None) -> None:
+    """Another Python thread counts while `advance_to` steps, with or without callbacks (see
+    conftest's ``_count_while``)."""
     sim = Simulation(dict(nhwmm._core.preset("formation", 64), duration=1.0,
                           record_every=10**6))
-    interval = sys.getswitchinterval()
-    worker = threading.Thread(target=spin)
+    calls: list[int] = []
+
+    def run() -> None:
+        if every is None:
+            sim.advance_to(1.0)
+        else:
+            sim.advance_to(1.0, callback=lambda s: calls.append(s.step), every=every)
+
+    assert count_while(run) > 100
+    assert sim.finished and len(calls) == (0 if every is None else 10)
+
+
+def test_a_simulation_advancing_in_one_thread_refuses_another() -> None:
+    # the run holds its lock while it steps without the GIL: another thread's read is refused
+    # at once instead of waiting for it while holding the GIL
+    sim = Simulation({"duration": 3600.0, "record_every": 10**6})
+    started = threading.Event()
+
+    def watch(s: Simulation) -> bool:
+        started.set()
+        return s.step < 200_000
+
+    worker = threading.Thread(target=sim.advance_to, args=(3600.0, watch, 1000))
     worker.start()
-    try:
-        sys.setswitchinterval(5.0)
-        running.set()
-        sim.advance_to(1.0)
-        running.clear()
-    finally:
-        sys.setswitchinterval(interval)
-        stop.set()
-        worker.join()
-    assert during[0] > 100
+    started.wait()
+    refused = 0
+    for _ in range(200):
+        try:
+            sim.q
+        except RuntimeError as e:
+            assert "another thread" in str(e)
+            refused += 1
+        time.sleep(0.001)
+    worker.join()
+    assert refused > 0 and sim.step == 200_000
 
 
 def test_ctrl_c_in_a_callback_raises_run_interrupted_with_the_result() -> None:
