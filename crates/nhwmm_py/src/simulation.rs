@@ -190,6 +190,24 @@ impl PySimulation {
         }
     }
 
+    /// The exception of a run stopped by `e` (DivergenceError, RunInterrupted, or what a signal
+    /// handler raised), carrying the result so far.
+    fn stopped(&self, py: Python<'_>, e: Error, signal: Option<PyErr>) -> PyErr {
+        let out = self.lock().and_then(|r| {
+            let (meta, mut o) = r.outcome();
+            drop(r);
+            o.error = Some(e.clone());
+            result(py, &meta, o)
+        });
+        match out {
+            Ok(out) => match finish(py, out, &Some(e), signal) {
+                Err(err) => err,
+                Ok(_) => PyRuntimeError::new_err("a stopped run raised nothing"),
+            },
+            Err(err) => err,
+        }
+    }
+
     fn view<'py>(&self, py: Python<'py>, v: Option<View>) -> PyResult<Option<Bound<'py, PyAny>>> {
         v.map(|(data, shape)| buffer_out(py, data, &shape))
             .transpose()
@@ -261,11 +279,8 @@ impl PySimulation {
             };
             let run: &mut dyn Stepped = &mut **g;
             if let Err(e) = py.detach(|| run.run_to(next, &mut monitor)) {
-                let (meta, mut o) = g.outcome();
                 drop(g);
-                o.error = Some(e.clone());
-                let out = result(py, &meta, o)?;
-                return finish(py, out, &Some(e), monitor.take_signal()).map(|_| true);
+                return Err(self.stopped(py, e, monitor.take_signal()));
             }
             let step = g.step();
             drop(g);
@@ -275,14 +290,9 @@ impl PySimulation {
                         Ok(r) => r,
                         Err(e) if e.is_instance_of::<PyKeyboardInterrupt>(py) => {
                             // Ctrl-C while the callback ran: stopped as in a step
-                            let stop = Error::Interrupted {
-                                time: self.lock()?.t(),
-                                step,
-                            };
-                            let (meta, mut o) = self.lock()?.outcome();
-                            o.error = Some(stop.clone());
-                            let out = result(py, &meta, o)?;
-                            return finish(py, out, &Some(stop), Some(e)).map(|_| true);
+                            let time = self.lock()?.t();
+                            let stop = Error::Interrupted { time, step };
+                            return Err(self.stopped(py, stop, Some(e)));
                         }
                         Err(e) => return Err(e),
                     };
