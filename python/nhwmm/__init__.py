@@ -38,6 +38,7 @@ from .errors import (
 from .results import Result
 from .scenarios import Scenario, formation, paper_case1, paper_case2
 from .simulate import simulate, simulate_many, simulate_single
+from .simulation import Simulation
 from .tables import units_table
 from .viewer import view
 
@@ -62,6 +63,7 @@ __all__ = [
     "simulate",
     "simulate_many",
     "simulate_single",
+    "Simulation",
     "Result",
     "units_table",
     "view",
