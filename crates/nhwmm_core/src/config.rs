@@ -132,6 +132,11 @@ impl<'a> TableReader<'a> {
         Some(&self.entries[pos].1)
     }
 
+    /// The raw value of `key` (marked as read), for values of more than one shape.
+    pub fn value(&mut self, key: &str) -> Option<&'a Value> {
+        self.take(key)
+    }
+
     /// The full path of `key`.
     pub fn path(&self, key: &str) -> String {
         join(&self.path, key)

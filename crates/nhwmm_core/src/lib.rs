@@ -36,6 +36,7 @@ pub mod reference;
 pub mod scenario;
 pub mod signals;
 pub mod sim;
+pub mod trajectory;
 
 #[cfg(test)]
 mod testutil;

@@ -13,6 +13,7 @@ use crate::math::{perp, wrap_angle, Rot2, Vec2, Vec3};
 use crate::payload::PayloadInertia;
 use crate::reference::LineSine;
 use crate::signals::PointReference;
+use crate::trajectory::{Heading, Path};
 
 /// Gains of eq. (8), per axis `[x, y, psi]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,14 +55,12 @@ impl PayloadGains {
     }
 }
 
-/// A desired payload motion: position along a [`LineSine`], heading `psi_0 + psi_rate t`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A desired payload motion `x_o^d(t)` of eq. (8): the position along a [`Path`] (the paper's
+/// [`LineSine`] or another kind of `crate::trajectory`), the heading a [`Heading`].
+#[derive(Debug, Clone, PartialEq)]
 pub struct PayloadReference {
-    pub position: LineSine,
-    /// rad
-    pub heading: f64,
-    /// rad/s
-    pub heading_rate: f64,
+    pub position: Path,
+    pub heading: Heading,
 }
 
 /// Pose, twist and acceleration of the payload reference at one time.
@@ -76,22 +75,23 @@ impl PayloadReference {
     /// The paper's reference: `r_d = [0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`, heading 0.
     pub fn paper() -> Self {
         PayloadReference {
-            position: LineSine::paper(),
-            heading: 0.0,
-            heading_rate: 0.0,
+            position: Path::LineSine(LineSine::paper()),
+            heading: Heading::Rate {
+                heading: 0.0,
+                rate: 0.0,
+            },
         }
     }
 
+    /// Pose, twist and acceleration at `t` (no allocation).
+    #[inline]
     pub fn at(&self, t: f64) -> PoseReference {
         let p = self.position.at(t);
+        let [psi, psi_d, psi_dd] = self.heading.at(&self.position, t);
         PoseReference {
-            pose: Vec3::new(
-                p.position.x,
-                p.position.y,
-                self.heading + self.heading_rate * t,
-            ),
-            twist: Vec3::new(p.velocity.x, p.velocity.y, self.heading_rate),
-            acceleration: Vec3::new(p.acceleration.x, p.acceleration.y, 0.0),
+            pose: Vec3::new(p.position.x, p.position.y, psi),
+            twist: Vec3::new(p.velocity.x, p.velocity.y, psi_d),
+            acceleration: Vec3::new(p.acceleration.x, p.acceleration.y, psi_dd),
         }
     }
 }

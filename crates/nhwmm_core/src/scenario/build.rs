@@ -28,7 +28,7 @@ impl Scenario {
         let plan = Arc::new(SharedPlan {
             payload_model: self.payload_estimate,
             gains: self.payload_gains,
-            reference: self.reference,
+            reference: self.reference.clone(),
             internal_desired: match self.squeeze {
                 Some(sq) => linkage.squeeze_tensions(sq).0,
                 None => self.internal_force.clone(),

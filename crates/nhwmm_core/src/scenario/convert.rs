@@ -8,7 +8,6 @@ use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
 use crate::payload::PayloadInertia;
-use crate::reference::LineSine;
 use crate::sim::settings::{RunSettings, SettingsKeys};
 
 pub(crate) fn vec2(a: [f64; 2]) -> Vec2 {
@@ -98,16 +97,7 @@ pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
     Ok(g)
 }
 
-/// Reads a [`LineSine`] table (`origin`, `velocity`, `amplitude`, `omega`, `phase`) over `base`.
-pub(crate) fn read_line_sine(t: &mut TableReader<'_>, base: LineSine) -> Result<LineSine> {
-    Ok(LineSine {
-        origin: vec2(t.array_or("origin", arr2(&base.origin), false)?),
-        velocity: vec2(t.array_or("velocity", arr2(&base.velocity), false)?),
-        amplitude: vec2(t.array_or("amplitude", arr2(&base.amplitude), false)?),
-        omega: t.f64_or("omega", base.omega)?,
-        phase: t.f64_or("phase", base.phase)?,
-    })
-}
+pub(crate) use super::reference_keys::read_line_sine;
 
 fn params_diff(p: &WmmParams, base: &WmmParams) -> Value {
     let mut t = Value::table();
@@ -178,9 +168,7 @@ impl Scenario {
             t.finish()?;
         }
         if let Some(mut t) = r.table("reference")? {
-            s.reference.position = read_line_sine(&mut t, s.reference.position)?;
-            s.reference.heading = t.f64_or("heading", s.reference.heading)?;
-            s.reference.heading_rate = t.f64_or("heading_rate", s.reference.heading_rate)?;
+            s.reference = super::reference_keys::read_reference(&mut t, &s.reference)?;
             t.finish()?;
         }
         let mut internal: Option<Vec<f64>> = None;
@@ -209,7 +197,11 @@ impl Scenario {
         }
         if let Some(list) = r.tables("agents")? {
             let defaults = s.agents.clone();
-            let v_ref = s.reference.position.velocity;
+            // extra agents' bases drive the line's velocity (other kinds: the initial velocity)
+            let v_ref = match &s.reference.position {
+                crate::trajectory::Path::LineSine(l) => l.velocity,
+                _ => s.reference.at(0.0).twist.xy(),
+            };
             let mut agents = Vec::with_capacity(list.len());
             for (i, mut t) in list.into_iter().enumerate() {
                 let d = defaults.get(i).cloned().unwrap_or(AgentSpec {
@@ -292,7 +284,6 @@ impl Scenario {
                 t
             })
             .collect();
-        let p = &self.reference.position;
         let g = &self.agent_gains;
         let set_point: (&str, Value) = match self.squeeze {
             Some(sq) => ("squeeze", sq.into()),
@@ -312,14 +303,7 @@ impl Scenario {
             )
             .with(
                 "reference",
-                Value::table()
-                    .with("origin", arr2(&p.origin))
-                    .with("velocity", arr2(&p.velocity))
-                    .with("amplitude", arr2(&p.amplitude))
-                    .with("omega", p.omega)
-                    .with("phase", p.phase)
-                    .with("heading", self.reference.heading)
-                    .with("heading_rate", self.reference.heading_rate),
+                super::reference_keys::reference_value(&self.reference),
             )
             .with(
                 "control",

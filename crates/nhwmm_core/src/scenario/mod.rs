@@ -9,6 +9,7 @@
 mod build;
 mod convert;
 mod presets;
+mod reference_keys;
 mod validate;
 
 pub use convert::agent_gains_from_value;

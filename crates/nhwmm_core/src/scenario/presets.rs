@@ -8,6 +8,7 @@ use crate::math::{unit, Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
 use crate::plant::Baumgarte;
+use crate::reference::LineSine;
 use crate::sim::settings::RunSettings;
 
 /// Length of the paper's payload, m (Table 1).
@@ -37,7 +38,7 @@ impl Scenario {
         let l = PAPER_PAYLOAD_LENGTH;
         let payload = PayloadInertia::bar(2.0, l);
         let reference = PayloadReference::paper();
-        let v = reference.position.velocity;
+        let v = LineSine::paper().velocity;
         let agent = |side: f64| AgentSpec {
             params: WmmParams::default(),
             model: WmmParams::default(),
@@ -87,9 +88,8 @@ impl Scenario {
         let spacing = 0.6;
         let radius = (spacing * n as f64 / std::f64::consts::TAU - reach).max(0.3);
         let payload = PayloadInertia::disc(n as f64, radius);
-        let reference = PayloadReference::paper();
-        let v = reference.position.velocity;
-        let center0 = reference.position.origin;
+        let v = LineSine::paper().velocity;
+        let center0 = LineSine::paper().origin;
         let agents = (0..n)
             .map(|i| {
                 let dir =

@@ -2,6 +2,7 @@
 
 use super::Scenario;
 use crate::error::{Error, Result};
+use crate::trajectory::{Heading, Path};
 
 impl Scenario {
     /// Checks everything that can be checked without building. (Whether the record fits in
@@ -30,11 +31,15 @@ impl Scenario {
             })?;
         self.payload_gains.validate()?;
         self.agent_gains.validate()?;
-        self.reference.position.validate("reference")?;
-        crate::error::check_finite(
-            "reference.heading",
-            [self.reference.heading, self.reference.heading_rate].iter(),
-        )?;
+        // the other kinds and the sampled or tangent heading are checked when read
+        if let Path::LineSine(l) = &self.reference.position {
+            l.validate("reference")?;
+        }
+        let (heading, heading_rate) = match self.reference.heading {
+            Heading::Rate { heading, rate } => (heading, rate),
+            _ => (0.0, 0.0),
+        };
+        crate::error::check_finite("reference.heading", [heading, heading_rate].iter())?;
         crate::error::check_finite("payload.initial_offset", self.initial_payload_offset.iter())?;
         let m = 2 * self.agents.len() - 3;
         if let Some(sq) = self.squeeze {
@@ -56,13 +61,10 @@ impl Scenario {
             &[]
         };
         let bounded: [(&str, &[f64]); 5] = [
-            (
-                "reference.heading",
-                std::slice::from_ref(&self.reference.heading),
-            ),
+            ("reference.heading", std::slice::from_ref(&heading)),
             (
                 "reference.heading_rate",
-                std::slice::from_ref(&self.reference.heading_rate),
+                std::slice::from_ref(&heading_rate),
             ),
             (
                 "payload.initial_offset",
