@@ -16,7 +16,7 @@ Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`;
 
 from __future__ import annotations
 
-from . import errors
+from . import errors, trajectories
 from ._core import (
     AgentController,
     Wmm,
@@ -42,6 +42,7 @@ from .tables import units_table
 from .viewer import view
 
 __all__ = [
+    "trajectories",
     "AgentController",
     "Wmm",
     "WmmParams",

@@ -26,7 +26,7 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, TypedDict, final
 
 import numpy as np
@@ -45,6 +45,7 @@ __all__ = [
     "internal_forces",
     "preset",
     "resolve_scenario",
+    "evaluate_reference",
     "simulate",
     "simulate_many",
     "simulate_single",
@@ -80,6 +81,22 @@ def resolve_scenario(config: dict[str, Any]) -> dict[str, Any]:
 
     Raises ConfigError (unknown key, wrong type; the message names the key), ScenarioError
     (N < 2, coincident grasps, unreachable grasps), ParameterError (non-physical values)."""
+
+class _ReferenceSamples(TypedDict):  # stub-only type
+    """The payload reference at given times."""
+
+    pose: _F64
+    """(len(t), 3): [x, y, psi] (m, m, rad)."""
+    twist: _F64
+    """(len(t), 3): its first derivative (m/s, m/s, rad/s)."""
+    acceleration: _F64
+    """(len(t), 3): its second derivative (m/s^2, m/s^2, rad/s^2)."""
+
+def evaluate_reference(config: dict[str, Any], t: Sequence[float]) -> _ReferenceSamples:
+    """The payload reference of a scenario dict at the times ``t`` (s), evaluated by the core.
+
+    Raises ConfigError (a bad scenario key, the message names it), NonFiniteError (NaN or
+    infinite times)."""
 
 def simulate(
     config: dict[str, Any], progress: Callable[[int, int], object] | None = None

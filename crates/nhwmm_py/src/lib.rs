@@ -37,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate_single, m)?)?;
     m.add_function(wrap_pyfunction!(sim::resolve_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::evaluate_reference, m)?)?;
     m.add_function(wrap_pyfunction!(sim::preset, m)?)?;
     m.add_function(wrap_pyfunction!(sim::grasp_description, m)?)?;
     m.add_function(wrap_pyfunction!(sim::internal_forces, m)?)?;

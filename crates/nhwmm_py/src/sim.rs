@@ -290,6 +290,34 @@ pub fn resolve_scenario<'py>(
     to_py(py, &s.to_value())
 }
 
+/// The payload reference of a scenario at the times `t` (s): a dict of `pose`, `twist` and
+/// `acceleration`, each `(len(t), 3)` (`[x, y, psi]` and their first and second derivatives),
+/// evaluated by the core.
+#[pyfunction]
+pub fn evaluate_reference<'py>(
+    py: Python<'py>,
+    config: &Bound<'py, PyAny>,
+    t: Vec<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = scenario_from(config)?;
+    nhwmm_core::error::check_finite("t", t.iter()).py_err()?;
+    let n = t.len();
+    let mut out = [Array2::<f64>::zeros((n, 3)), Array2::zeros((n, 3)), Array2::zeros((n, 3))];
+    for (i, &ti) in t.iter().enumerate() {
+        let r = s.reference.at(ti);
+        for (a, v) in out.iter_mut().zip([r.pose, r.twist, r.acceleration]) {
+            for j in 0..3 {
+                a[[i, j]] = v[j];
+            }
+        }
+    }
+    let d = PyDict::new(py);
+    for (name, a) in ["pose", "twist", "acceleration"].into_iter().zip(out) {
+        d.set_item(name, a.into_pyarray(py))?;
+    }
+    Ok(d)
+}
+
 /// A preset scenario: "case1", "case2" or "formation" (with `n_agents`).
 #[pyfunction]
 #[pyo3(signature = (name, n_agents = 2))]
