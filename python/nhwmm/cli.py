@@ -42,7 +42,7 @@ import matplotlib.pyplot as plt
 from . import __version__
 from .animation import animate, mp4_available
 from .display import metric_rows
-from .errors import DivergenceError, NhwmmError
+from .errors import ConfigError, DivergenceError, NhwmmError
 from .plotting import (
     plot_single,
     save_agent_figures,
@@ -51,7 +51,7 @@ from .plotting import (
     save_paper_figures,
 )
 from .results import Result
-from .scenarios import PRESETS, Scenario, _set_path
+from .scenarios import PRESETS, Scenario, _read_toml, _set_path
 from .simulate import _preset_or_file, simulate, simulate_many, simulate_single
 from .simulate import simulate as _probe
 
@@ -172,8 +172,9 @@ def _parser() -> argparse.ArgumentParser:
                          formatter_class=raw)
     run.add_argument("target", help="case1, case2, paper (both cases: Figures 7-10), formation, "
                                     "or a TOML scenario file (see `nhwmm presets`)")
-    run.add_argument("--agents", type=_int_at_least(0), default=3,
-                     help="number of agents of `formation` (default 3)")
+    run.add_argument("--agents", type=_int_at_least(0), default=None,
+                     help="number of agents of `formation` (default 3) or of a TOML file with "
+                          "preset = \"formation\" (replacing its agents)")
     _common_options(run, "payload.estimated_mass=1.5 or control.null_space=paper")
     run.add_argument("--no-animation", action="store_true",
                      help="do not write animation.gif (nor animation.mp4)")
@@ -296,6 +297,8 @@ def _interrupted(e: KeyboardInterrupt) -> list[Result]:
 
 def _run(args: argparse.Namespace) -> int:
     if args.target == "paper" and not Path(args.target).is_file():
+        if args.agents is not None:
+            raise ConfigError(_AGENTS_ONLY_FORMATION.format("paper (the paper's two-agent cases)"))
         return _run_paper(args)
     _check_target(args.target)
     scenario, case = _scenario(args)
@@ -433,10 +436,25 @@ def _fit_record(scenario: Scenario, max_mb: float) -> Scenario:
     return scenario.replace({"record_every": new_every})
 
 
+_AGENTS_ONLY_FORMATION = ("--agents applies to `formation` and to TOML files with preset = "
+                          "\"formation\", not to {}; give the agents in the scenario's "
+                          "`agents` list instead")
+
+
 def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
     """The scenario named by ``args.target`` with the command line's overrides, and the paper
     case whose figures to draw (``None``: the overview figures)."""
-    config, preset = _preset_or_file(args.target, n_agents=args.agents)
+    n = args.agents
+    config, preset = _preset_or_file(args.target, n_agents=3 if n is None else n)
+    if n is not None and preset is None:
+        raw = _read_toml(Path(args.target))
+        if raw.get("preset") != "formation":
+            raise ConfigError(_AGENTS_ONLY_FORMATION.format(
+                f"{args.target} (its preset is {raw.get('preset', 'case1')!r})"))
+        raw["agents"] = n
+        config = Scenario(raw).to_dict()
+    elif n is not None and preset != "formation":
+        raise ConfigError(_AGENTS_ONLY_FORMATION.format(preset))
     scenario = Scenario(config)
     case = preset if preset in _PAPER_CASES else None
     changes = _overrides(args)

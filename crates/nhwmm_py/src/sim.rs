@@ -302,7 +302,11 @@ pub fn evaluate_reference<'py>(
     let s = scenario_from(config)?;
     nhwmm_core::error::check_finite("t", t.iter()).py_err()?;
     let n = t.len();
-    let mut out = [Array2::<f64>::zeros((n, 3)), Array2::zeros((n, 3)), Array2::zeros((n, 3))];
+    let mut out = [
+        Array2::<f64>::zeros((n, 3)),
+        Array2::zeros((n, 3)),
+        Array2::zeros((n, 3)),
+    ];
     for (i, &ti) in t.iter().enumerate() {
         let r = s.reference.at(ti);
         for (a, v) in out.iter_mut().zip([r.pose, r.twist, r.acceleration]) {

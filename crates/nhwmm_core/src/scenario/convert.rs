@@ -99,6 +99,9 @@ pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
 
 pub(crate) use super::reference_keys::read_line_sine;
 
+/// The most agents a scenario may have (`agents = N` or a list).
+pub const MAX_FORMATION_AGENTS: usize = 10_000;
+
 fn params_diff(p: &WmmParams, base: &WmmParams) -> Value {
     let mut t = Value::table();
     for name in PARAM_NAMES {
@@ -131,11 +134,32 @@ impl Scenario {
     pub fn from_value(v: &Value) -> Result<Self> {
         let mut r = TableReader::new("", v)?;
         let preset = r.text_or("preset", "case1")?;
-        let n_hint = if let Some(Value::List(a)) = v.get("agents") {
-            a.len()
-        } else {
-            0
+        // `agents = N` (formation only) or a list of tables over the preset's N agents
+        let n_given = match v.get("agents") {
+            Some(Value::Number(_)) if preset != "formation" => return Err(Error::Config {
+                key: "agents".into(),
+                message: format!(
+                    "a number of agents is only for preset = \"formation\" (preset \"{preset}\" \
+                         takes a list of agent tables)"
+                ),
+            }),
+            Some(Value::Number(_)) => Some(r.usize_or("agents", 0)?),
+            _ => None,
         };
+        let n_hint = match (n_given, v.get("agents")) {
+            (Some(n), _) => n,
+            (None, Some(Value::List(a))) => a.len(),
+            _ => 0,
+        };
+        if n_given.is_some_and(|n| n < 2) {
+            return Err(Error::TooFewAgents { got: n_hint });
+        }
+        if n_hint > MAX_FORMATION_AGENTS {
+            return Err(Error::Config {
+                key: "agents".into(),
+                message: format!("{n_hint} agents; at most {MAX_FORMATION_AGENTS}"),
+            });
+        }
         let mut s = Scenario::preset(&preset, n_hint.max(2))?;
         s.name = r.text_or("name", &s.name)?;
         s.run = RunSettings::read(&mut r, s.run, SettingsKeys::All)?;
@@ -195,7 +219,12 @@ impl Scenario {
             s.baumgarte.beta = t.f64_or("beta", s.baumgarte.beta)?;
             t.finish()?;
         }
-        if let Some(list) = r.tables("agents")? {
+        let listed = if n_given.is_some() {
+            None
+        } else {
+            r.tables("agents")?
+        };
+        if let Some(list) = listed {
             let defaults = s.agents.clone();
             // extra agents' bases drive the line's velocity (other kinds: the initial velocity)
             let v_ref = match &s.reference.position {
@@ -328,5 +357,41 @@ impl Scenario {
                     .with("beta", self.baumgarte.beta),
             )
             .with("agents", agents)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(v: Value) -> Result<Scenario> {
+        Scenario::from_value(&v)
+    }
+
+    #[test]
+    fn formation_takes_a_number_of_agents_and_other_presets_refuse_it() {
+        let formation = |n: f64| Value::table().with("preset", "formation").with("agents", n);
+        let s = read(formation(5.0)).unwrap();
+        assert_eq!(s, Scenario::formation(5).unwrap());
+        // a list of tables still edits the preset's agents
+        let two = read(Value::table().with("preset", "formation")).unwrap();
+        assert_eq!(two, Scenario::formation(2).unwrap());
+        assert!(matches!(
+            read(formation(1.0)),
+            Err(Error::TooFewAgents { got: 1 })
+        ));
+        for bad in [2.5, -3.0, 20_000.0] {
+            match read(formation(bad)) {
+                Err(Error::Config { key, .. }) => assert_eq!(key, "agents", "{bad}"),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+        match read(Value::table().with("agents", 3.0)) {
+            Err(Error::Config { key, message }) => {
+                assert_eq!(key, "agents");
+                assert!(message.contains("formation"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }
