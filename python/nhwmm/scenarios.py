@@ -19,7 +19,10 @@ Examples
 from __future__ import annotations
 
 import copy
+import json
+import math
 import os
+import re
 import reprlib
 import stat
 import tomllib
@@ -177,6 +180,36 @@ class Scenario:
         """
         return copy.deepcopy(self._config)
 
+    def to_toml(self, path: str | os.PathLike[str] | None = None) -> str:
+        """The resolved scenario as TOML text, which :meth:`from_toml` reads back to an equal
+        scenario and a bitwise-identical run (floats are written by ``repr``, exactly).
+
+        Parameters
+        ----------
+        path : path-like, optional
+            Also write the text to this file.
+
+        Returns
+        -------
+        str
+        """
+        config = self._config
+        lines = [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in config.items()
+                 if not isinstance(v, dict) and not _is_table_list(v)]
+        for k, v in config.items():
+            if isinstance(v, dict):
+                lines += ["", f"[{_toml_key(k)}]"]
+                lines += [f"{_toml_key(kk)} = {_toml_value(vv)}" for kk, vv in v.items()]
+        for k, v in config.items():
+            if _is_table_list(v):
+                for item in v:
+                    lines += ["", f"[[{_toml_key(k)}]]"]
+                    lines += [f"{_toml_key(kk)} = {_toml_value(vv)}" for kk, vv in item.items()]
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text
+
     def replace(self, changes: Mapping[str, Any] | None = None, /, **kwargs: Any) -> Scenario:
         """A copy with some values changed.
 
@@ -296,6 +329,37 @@ def formation(n: int) -> Scenario:
         ``n < 2``.
     """
     return Scenario.from_preset("formation", n)
+
+
+def _is_table_list(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+
+def _toml_key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+
+
+def _toml_value(v: Any) -> str:
+    """One TOML value (tables nested in a table are written inline)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        if not v:
+            return "{}"
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise ConfigError(f"to_toml: a value of type {type(v).__name__} has no TOML form")
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
