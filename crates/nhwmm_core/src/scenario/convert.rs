@@ -136,13 +136,15 @@ impl Scenario {
         let preset = r.text_or("preset", "case1")?;
         // `agents = N` (formation only) or a list of tables over the preset's N agents
         let n_given = match v.get("agents") {
-            Some(Value::Number(_)) if preset != "formation" => return Err(Error::Config {
-                key: "agents".into(),
-                message: format!(
+            Some(Value::Number(_)) if preset != "formation" => {
+                return Err(Error::Config {
+                    key: "agents".into(),
+                    message: format!(
                     "a number of agents is only for preset = \"formation\" (preset \"{preset}\" \
                          takes a list of agent tables)"
                 ),
-            }),
+                })
+            }
             Some(Value::Number(_)) => Some(r.usize_or("agents", 0)?),
             _ => None,
         };
