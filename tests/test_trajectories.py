@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+import nhwmm
 from nhwmm import Scenario, _core, trajectories
 from nhwmm.errors import ConfigError, NonFiniteError
 
@@ -97,3 +98,18 @@ def test_bad_values_name_the_key(tmp_path):
     with pytest.raises(NonFiniteError):
         _core.evaluate_reference(Scenario.from_preset("case1").to_dict(), [float("nan")])
 
+
+
+@pytest.mark.parametrize("reference", [
+    trajectories.waypoints([[0.5, 0.0], [0.9, 0.0], [0.9, 0.1]], speed=0.1, accel=0.1),
+    trajectories.arc((0.5, 0.25), 0.25, start_angle=-math.pi / 2, speed=0.05),
+    trajectories.line_sine(phase=(0.0, 0.5)),
+], ids=["waypoints", "arc", "line_sine_phases"])
+def test_case1_follows_a_reference_the_arms_can_absorb(reference):
+    # paths within the arms' reach of the bases' straight lines; measured RMS 1.9e-6 to 3.0e-6 m
+    s = Scenario.from_preset("case1").replace(reference=reference, duration=6.0)
+    r = nhwmm.simulate(s)
+    t = r.signals["t"]
+    e = np.linalg.norm(r.signals["payload_pose"][:, :2] - r.signals["payload_pose_desired"][:, :2],
+                       axis=1)
+    assert np.sqrt(np.mean(e[t >= 4.0] ** 2)) < 3e-5
