@@ -8,7 +8,6 @@ use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
 use crate::payload::PayloadInertia;
-use crate::reference::LineSine;
 use crate::sim::settings::{RunSettings, SettingsKeys};
 
 pub(crate) fn vec2(a: [f64; 2]) -> Vec2 {
@@ -98,16 +97,10 @@ pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
     Ok(g)
 }
 
-/// Reads a [`LineSine`] table (`origin`, `velocity`, `amplitude`, `omega`, `phase`) over `base`.
-pub(crate) fn read_line_sine(t: &mut TableReader<'_>, base: LineSine) -> Result<LineSine> {
-    Ok(LineSine {
-        origin: vec2(t.array_or("origin", arr2(&base.origin), false)?),
-        velocity: vec2(t.array_or("velocity", arr2(&base.velocity), false)?),
-        amplitude: vec2(t.array_or("amplitude", arr2(&base.amplitude), false)?),
-        omega: t.f64_or("omega", base.omega)?,
-        phase: t.f64_or("phase", base.phase)?,
-    })
-}
+pub(crate) use super::reference_keys::read_line_sine;
+
+/// The most agents a scenario may have (`agents = N` or a list).
+pub const MAX_FORMATION_AGENTS: usize = 10_000;
 
 fn params_diff(p: &WmmParams, base: &WmmParams) -> Value {
     let mut t = Value::table();
@@ -141,11 +134,34 @@ impl Scenario {
     pub fn from_value(v: &Value) -> Result<Self> {
         let mut r = TableReader::new("", v)?;
         let preset = r.text_or("preset", "case1")?;
-        let n_hint = if let Some(Value::List(a)) = v.get("agents") {
-            a.len()
-        } else {
-            0
+        // `agents = N` (formation only) or a list of tables over the preset's N agents
+        let n_given = match v.get("agents") {
+            Some(Value::Number(_)) if preset != "formation" => {
+                return Err(Error::Config {
+                    key: "agents".into(),
+                    message: format!(
+                    "a number of agents is only for preset = \"formation\" (preset \"{preset}\" \
+                         takes a list of agent tables)"
+                ),
+                })
+            }
+            Some(Value::Number(_)) => Some(r.usize_or("agents", 0)?),
+            _ => None,
         };
+        let n_hint = match (n_given, v.get("agents")) {
+            (Some(n), _) => n,
+            (None, Some(Value::List(a))) => a.len(),
+            _ => 0,
+        };
+        if n_given.is_some_and(|n| n < 2) {
+            return Err(Error::TooFewAgents { got: n_hint });
+        }
+        if n_hint > MAX_FORMATION_AGENTS {
+            return Err(Error::Config {
+                key: "agents".into(),
+                message: format!("{n_hint} agents; at most {MAX_FORMATION_AGENTS}"),
+            });
+        }
         let mut s = Scenario::preset(&preset, n_hint.max(2))?;
         s.name = r.text_or("name", &s.name)?;
         s.run = RunSettings::read(&mut r, s.run, SettingsKeys::All)?;
@@ -178,9 +194,7 @@ impl Scenario {
             t.finish()?;
         }
         if let Some(mut t) = r.table("reference")? {
-            s.reference.position = read_line_sine(&mut t, s.reference.position)?;
-            s.reference.heading = t.f64_or("heading", s.reference.heading)?;
-            s.reference.heading_rate = t.f64_or("heading_rate", s.reference.heading_rate)?;
+            s.reference = super::reference_keys::read_reference(&mut t, &s.reference)?;
             t.finish()?;
         }
         let mut internal: Option<Vec<f64>> = None;
@@ -207,9 +221,18 @@ impl Scenario {
             s.baumgarte.beta = t.f64_or("beta", s.baumgarte.beta)?;
             t.finish()?;
         }
-        if let Some(list) = r.tables("agents")? {
+        let listed = if n_given.is_some() {
+            None
+        } else {
+            r.tables("agents")?
+        };
+        if let Some(list) = listed {
             let defaults = s.agents.clone();
-            let v_ref = s.reference.position.velocity;
+            // extra agents' bases drive the line's velocity (other kinds: the initial velocity)
+            let v_ref = match &s.reference.position {
+                crate::trajectory::Path::LineSine(l) => l.velocity,
+                _ => s.reference.at(0.0).twist.xy(),
+            };
             let mut agents = Vec::with_capacity(list.len());
             for (i, mut t) in list.into_iter().enumerate() {
                 let d = defaults.get(i).cloned().unwrap_or(AgentSpec {
@@ -292,7 +315,6 @@ impl Scenario {
                 t
             })
             .collect();
-        let p = &self.reference.position;
         let g = &self.agent_gains;
         let set_point: (&str, Value) = match self.squeeze {
             Some(sq) => ("squeeze", sq.into()),
@@ -312,14 +334,7 @@ impl Scenario {
             )
             .with(
                 "reference",
-                Value::table()
-                    .with("origin", arr2(&p.origin))
-                    .with("velocity", arr2(&p.velocity))
-                    .with("amplitude", arr2(&p.amplitude))
-                    .with("omega", p.omega)
-                    .with("phase", p.phase)
-                    .with("heading", self.reference.heading)
-                    .with("heading_rate", self.reference.heading_rate),
+                super::reference_keys::reference_value(&self.reference),
             )
             .with(
                 "control",
@@ -344,5 +359,41 @@ impl Scenario {
                     .with("beta", self.baumgarte.beta),
             )
             .with("agents", agents)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(v: Value) -> Result<Scenario> {
+        Scenario::from_value(&v)
+    }
+
+    #[test]
+    fn formation_takes_a_number_of_agents_and_other_presets_refuse_it() {
+        let formation = |n: f64| Value::table().with("preset", "formation").with("agents", n);
+        let s = read(formation(5.0)).unwrap();
+        assert_eq!(s, Scenario::formation(5).unwrap());
+        // a list of tables still edits the preset's agents
+        let two = read(Value::table().with("preset", "formation")).unwrap();
+        assert_eq!(two, Scenario::formation(2).unwrap());
+        assert!(matches!(
+            read(formation(1.0)),
+            Err(Error::TooFewAgents { got: 1 })
+        ));
+        for bad in [2.5, -3.0, 20_000.0] {
+            match read(formation(bad)) {
+                Err(Error::Config { key, .. }) => assert_eq!(key, "agents", "{bad}"),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+        match read(Value::table().with("agents", 3.0)) {
+            Err(Error::Config { key, message }) => {
+                assert_eq!(key, "agents");
+                assert!(message.contains("formation"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }
