@@ -76,6 +76,32 @@ def test_an_exception_in_the_progress_callback_stops_the_run_and_is_raised():
         _core.simulate_single({"duration": 200.0, "record_every": 1000}, stop)
 
 
+def test_a_batch_on_the_cores_pool_reports_the_runs_finished():
+    # 6 runs of about 0.1 s each on 2 threads (0.3 s in all): the 50 ms checks see the count rise
+    calls = []
+    configs = [nhwmm.formation(16).replace(duration=6.0, record_every=100).to_dict()] * 6
+    outs = _core.simulate_many(configs, 2, lambda done, total: calls.append((done, total)))
+    assert len(outs) == 6 and all("error" not in o for o in outs)
+    assert len(calls) >= 2, calls
+    assert all(total == 6 for _, total in calls)
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and done[-1] <= 6 and done[0] < 6
+    # the bar does not change the results: bitwise what a batch without it gives
+    plain = _core.simulate_many(configs[:2], 2)
+    for a, b in zip(outs[:2], plain):
+        for k, v in b["signals"].items():
+            assert np.array_equal(a["signals"][k], v), k
+
+
+def test_an_exception_in_the_batch_progress_callback_stops_every_run():
+    def stop(done, total):
+        raise ConfigError(f"stopped with {done} of {total}")
+
+    configs = [nhwmm.formation(16).replace(duration=20.0, record_every=100).to_dict()] * 2
+    with pytest.raises(ConfigError, match="stopped with"):
+        _core.simulate_many(configs, 2, stop)
+
+
 def test_the_bar_appears_only_after_its_delay_and_completes():
     out = io.StringIO()
     with progress.ProgressBar("run", delay=3600.0, file=out) as bar:

@@ -121,7 +121,11 @@ def simulate(
     result) on Ctrl-C (signals are checked every 50 ms); MemoryLimitError if the record would
     not fit in ``record_limit``."""
 
-def simulate_many(configs: list[dict[str, Any]], threads: int | None = None) -> list[_RunOutput]:
+def simulate_many(
+    configs: list[dict[str, Any]],
+    threads: int | None = None,
+    progress: Callable[[int, int], object] | None = None,
+) -> list[_RunOutput]:
     """Runs scenario dicts in parallel (``threads``: 1 to 1024); a diverged run's dict has
     ``error``: {message, time, step, quantity, agent} instead of raising. Ctrl-C stops every run
     and raises RunInterrupted with ``result`` the list of (partial) dicts; MemoryLimitError if

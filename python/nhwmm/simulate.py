@@ -110,8 +110,8 @@ def simulate_many(
         process pool, a dask ``distributed`` client's executor ...). Scenarios and results are
         sent as picklable dicts and :class:`Result` objects.
     progress : bool, optional
-        With ``executor``: a progress bar of the runs done, once the batch has taken a second.
-        Default as for :func:`simulate`. (The core's own pool shows no bar.)
+        A progress bar of the runs done, once the batch has taken a second (with ``executor``
+        or on the core's own pool). Default as for :func:`simulate`.
 
     Returns
     -------
@@ -142,7 +142,8 @@ def simulate_many(
                 bar(len(results), len(configs))
         return results
     try:
-        outs = _core.simulate_many(configs, threads)
+        with _bar(progress, "runs", "run") as bar:
+            outs = _core.simulate_many(configs, threads, bar)
     except RunInterrupted as e:
         if isinstance(e.result, list):
             e.result = [Result.from_core(out) for out in e.result]

@@ -15,7 +15,7 @@ use nhwmm_core::sim::{self, Monitor, Outcome, Progress, Throttle};
 use nhwmm_core::Error;
 use pyo3::prelude::*;
 use std::ops::ControlFlow;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -79,14 +79,17 @@ pub fn simulate_many_interruptible(
     py: Python<'_>,
     scenarios: &[Scenario],
     pool: Option<&rayon::ThreadPool>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<(Outcomes, Option<PyErr>)> {
     let stop = AtomicBool::new(false);
+    let finished = AtomicUsize::new(0);
+    let total = scenarios.len();
     py.detach(|| {
         std::thread::scope(|scope| {
             let (tx, rx) = mpsc::channel::<Outcomes>();
-            let stop = &stop;
+            let (stop, finished) = (&stop, &finished);
             scope.spawn(move || {
-                let run = || sim::simulate_many_until(scenarios, stop);
+                let run = || sim::simulate_many_counted(scenarios, stop, finished);
                 let out = match pool {
                     Some(p) => p.install(run),
                     None => run(),
@@ -105,7 +108,14 @@ pub fn simulate_many_interruptible(
                     Ok(out) => return Ok((out, signal)),
                     Err(mpsc::RecvTimeoutError::Timeout) => {
                         if signal.is_none() {
-                            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            let checked = Python::attach(|py| {
+                                py.check_signals()?;
+                                if let Some(f) = &progress {
+                                    f.call1(py, (finished.load(Ordering::Relaxed), total))?;
+                                }
+                                Ok::<(), PyErr>(())
+                            });
+                            if let Err(e) = checked {
                                 signal = Some(e);
                                 stop.store(true, Ordering::Relaxed);
                             }

@@ -229,12 +229,14 @@ fn threads_from(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
 
 /// Runs many scenario dicts in parallel; diverged runs carry an "error" entry instead of raising.
 /// Ctrl-C stops every run and raises RunInterrupted whose `result` is the list of (partial) results.
+/// `progress(finished, total)`, if given, is called with the runs ended so far at each 50 ms check.
 #[pyfunction]
-#[pyo3(signature = (configs, threads = None))]
+#[pyo3(signature = (configs, threads = None, progress = None))]
 pub fn simulate_many<'py>(
     py: Python<'py>,
     configs: &Bound<'py, PyAny>,
     threads: Option<&Bound<'py, PyAny>>,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     let threads = threads_from(threads)?;
     let mut scenarios = Vec::new();
@@ -255,7 +257,7 @@ pub fn simulate_many<'py>(
                 })?,
         ),
     };
-    let (outcomes, signal) = simulate_many_interruptible(py, &scenarios, pool.as_ref())?;
+    let (outcomes, signal) = simulate_many_interruptible(py, &scenarios, pool.as_ref(), progress)?;
     let outcomes = outcomes.py_err()?;
     let out = PyList::empty(py);
     let mut stopped: Option<Error> = None;

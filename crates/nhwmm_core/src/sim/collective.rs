@@ -18,7 +18,7 @@ use crate::plant::ClosedChain;
 use crate::record::Record;
 use crate::scenario::{Scenario, Setup};
 use rayon::prelude::*;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 impl Scenario {
     /// The metadata of a result of this scenario after `steps` steps.
@@ -78,6 +78,16 @@ pub fn simulate_many_until(
     scenarios: &[Scenario],
     stop: &AtomicBool,
 ) -> Result<Vec<Result<Outcome>>> {
+    simulate_many_counted(scenarios, stop, &AtomicUsize::new(0))
+}
+
+/// [`simulate_many_until`], counting in `finished` the runs that have ended (completed,
+/// diverged or stopped), so that another thread can report progress while the batch runs.
+pub fn simulate_many_counted(
+    scenarios: &[Scenario],
+    stop: &AtomicBool,
+    finished: &AtomicUsize,
+) -> Result<Vec<Result<Outcome>>> {
     let mut total: u64 = 0;
     let mut limit: Option<u64> = None;
     for s in scenarios {
@@ -100,7 +110,9 @@ pub fn simulate_many_until(
         .par_iter()
         .map(|s| {
             let mut m = StopFlag(stop);
-            simulate_monitored(s, &mut m)
+            let out = simulate_monitored(s, &mut m);
+            finished.fetch_add(1, Ordering::Relaxed);
+            out
         })
         .collect())
 }

@@ -14,7 +14,8 @@ pub mod simulation;
 pub mod single;
 
 pub use collective::{
-    record_bytes, simulate, simulate_many, simulate_many_until, simulate_monitored,
+    record_bytes, simulate, simulate_many, simulate_many_counted, simulate_many_until,
+    simulate_monitored,
 };
 pub use controllers::{AgentOutput, Controllers, Cooperative, FixedReferences, SingleOutput};
 pub use meta::{CollectiveMeta, ResultMeta};
