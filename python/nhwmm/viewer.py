@@ -118,7 +118,7 @@ def _log(rr: Any, rec: Any, result: Result) -> None:
     desired = agents("ee_desired")
     rec.log("world/agents/desired_paths",
             rr.LineStrips2D([desired[:, i] for i in range(n)], radii=0.003), static=True)
-    ee_err = np.linalg.norm(desired - ee, axis=2)
+    ee_err = np.stack([result.ee_error(i) for i in range(n)], axis=1)  # (T, N), the result's own
     send("series/ee_error", rr.Scalars.columns(scalars=ee_err.reshape(-1)).partition(per_agent))
     if not result.is_collective:
         return
