@@ -300,7 +300,6 @@ def _run(args: argparse.Namespace) -> int:
         if args.agents is not None:
             raise ConfigError(_AGENTS_ONLY_FORMATION.format("paper (the paper's two-agent cases)"))
         return _run_paper(args)
-    _check_target(args.target)
     scenario, case = _scenario(args)
     out = _writable_out(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"))
     if args.record_every is None:
@@ -402,15 +401,6 @@ def _save_rrd(result: Result, path: Path) -> None:
         raise ValueError(str(e)) from None
 
 
-def _check_target(target: str) -> None:
-    """A ValueError listing the presets for a target that is neither a preset nor a file."""
-    if target in PRESET_LINES or target in PRESETS or Path(target).exists():
-        return
-    names = ", ".join(PRESET_LINES)
-    raise ValueError(f"{target!r}: neither a preset name ({names}) nor a file; "
-                     "`nhwmm presets` describes the presets")
-
-
 def _fit_record(scenario: Scenario, max_mb: float) -> Scenario:
     """``scenario``, recording every k-th step for the smallest k (a multiple of its
     ``record_every``) whose record fits in ``max_mb`` MB; says so on stderr when k changes.
@@ -445,7 +435,9 @@ def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
     """The scenario named by ``args.target`` with the command line's overrides, and the paper
     case whose figures to draw (``None``: the overview figures)."""
     n = args.agents
-    config, preset = _preset_or_file(args.target, n_agents=3 if n is None else n)
+    config, preset = _preset_or_file(args.target, n_agents=3 if n is None else n,
+                                     names=list(PRESET_LINES),
+                                     hint="; `nhwmm presets` describes the presets")
     if n is not None and preset is None:
         raw = _read_toml(Path(args.target))
         if raw.get("preset") != "formation":

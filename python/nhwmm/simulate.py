@@ -11,7 +11,7 @@ import operator
 import os
 import time
 import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any, TypeAlias
@@ -230,13 +230,17 @@ def scenario_config(scenario: ScenarioLike) -> dict[str, Any]:
 
 
 def _preset_or_file(
-    target: str | os.PathLike[str], n_agents: int = 2
+    target: str | os.PathLike[str],
+    n_agents: int = 2,
+    names: Sequence[str] = PRESETS,
+    hint: str = "",
 ) -> tuple[dict[str, Any], str | None]:
     """The scenario dict a preset name or a TOML path gives, and the preset's name (``None`` for a
     file): the one preset-or-file dispatch (:func:`scenario_config`, the command line).
 
     A string that names an existing file is read as TOML, even if it equals a preset name;
-    otherwise a preset name gives that preset (``formation`` of ``n_agents`` agents).
+    otherwise a preset name gives that preset (``formation`` of ``n_agents`` agents). A string
+    that is neither is a ConfigError listing ``names`` (the caller's targets), then ``hint``.
     """
     if isinstance(target, str):
         exists = _exists(target)
@@ -244,7 +248,7 @@ def _preset_or_file(
             return Scenario.from_preset(target, n_agents).to_dict(), target
         if not exists:
             raise ConfigError(
-                f"{_short(target)}: neither a preset name ({', '.join(PRESETS)}) nor a file"
+                f"{_short(target)}: neither a preset name ({', '.join(names)}) nor a file{hint}"
             )
     return Scenario.from_toml(target).to_dict(), None
 
