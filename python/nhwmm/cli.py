@@ -19,7 +19,10 @@ without a traceback); 3 the simulation diverged (what was computed up to the div
 written); 4 out of memory (a record or buffer did not fit); 130 interrupted by Ctrl-C (what was
 computed up to the interrupt is written, without the animation). Output folders that the
 command names itself (``nhwmm-<scenario name>``) keep only the characters ``[A-Za-z0-9._-]`` of
-the name; ``--out`` is checked to be writable before the run.
+the name; ``--out`` is checked to be writable before the run, and a folder that holds another
+run's ``metrics.json`` or ``result.npz`` is refused unless ``--force`` is given (which removes that
+run's files first). ``metrics.json`` carries ``nhwmm_version``, the resolved ``scenario`` and the
+``files`` the run wrote.
 """
 
 from __future__ import annotations
@@ -217,6 +220,10 @@ def _common_options(p: argparse.ArgumentParser, set_example: str) -> None:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar for runs longer than about a second (default: "
                         "when stderr is a terminal)")
+    p.add_argument("--force", action="store_true",
+                   help="write into an --out folder that holds another run's files, replacing "
+                        "them (the files that run's metrics.json lists); without it such a "
+                        "folder is refused")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
                    help=f"set a scenario key by its dotted path, e.g. {set_example} "
                         "(repeatable; VALUE is read as JSON, else as a string)")
@@ -284,6 +291,42 @@ def _writable_out(out: Path) -> Path:
     return out
 
 
+_RUN_MARKERS = ("metrics.json", "result.npz")
+"""Files whose presence says a folder holds a run's output."""
+
+
+def _output_folder(out: Path, force: bool) -> Path:
+    """``out`` checked before a run: writable (:func:`_writable_out`) and not holding another
+    run's files (``metrics.json`` or ``result.npz``), so that two runs' figures never mix. With
+    ``force`` the other run's files are removed first: ``result.npz``, ``metrics.json`` and the
+    files its ``metrics.json`` lists under ``files`` (nothing else in the folder is touched).
+    A ValueError (exit 2) naming the folder otherwise."""
+    _writable_out(out)
+    found = [name for name in _RUN_MARKERS if (out / name).exists()]
+    if not found:
+        return out
+    if not force:
+        raise ValueError(f"--out {out} holds another run's files ({', '.join(found)}); "
+                         f"choose another --out, or give --force to replace them")
+    listed: list[str] = []
+    try:
+        previous = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+        if isinstance(previous, dict) and isinstance(previous.get("files"), list):
+            listed = [f for f in previous["files"] if isinstance(f, str)]
+    except (OSError, ValueError):
+        pass  # unreadable or foreign metrics.json: only the marker files are removed
+    for name in [*listed, *_RUN_MARKERS]:
+        target = out / name
+        # only plain files directly inside `out`: a listed name cannot reach elsewhere
+        if Path(name).name == name and name not in ("", ".", "..") and target.is_file():
+            try:
+                target.unlink()
+            except OSError as e:
+                raise ValueError(f"--out {out}: cannot remove the previous run's {name} "
+                                 f"({e.strerror or e})") from None
+    return out
+
+
 def _interrupted(e: KeyboardInterrupt) -> list[Result]:
     """The partial results an interrupted run carries (``e.result``: a Result, or a list of them
     for parallel runs); empty if it carries none."""
@@ -301,7 +344,7 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigError(_AGENTS_ONLY_FORMATION.format("paper (the paper's two-agent cases)"))
         return _run_paper(args)
     scenario, case = _scenario(args)
-    out = _writable_out(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"))
+    out = _output_folder(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"), args.force)
     if args.record_every is None:
         scenario = _fit_record(scenario, args.max_record_mb)
     try:
@@ -330,7 +373,7 @@ def _run_paper(args: argparse.Namespace) -> int:
     if changes:
         scenarios = [s.replace(changes) for s in scenarios]
     for case in _PAPER_CASES:
-        _writable_out(out / case)
+        _output_folder(out / case, args.force)
     try:
         results = simulate_many(scenarios, progress=args.progress)
     except KeyboardInterrupt as e:
@@ -353,7 +396,7 @@ def _run_paper(args: argparse.Namespace) -> int:
 
 def _single(args: argparse.Namespace) -> int:
     config = _nested(_overrides(args))
-    out = _writable_out(args.out or Path("nhwmm-single"))
+    out = _output_folder(args.out or Path("nhwmm-single"), args.force)
     try:
         result = simulate_single(progress=args.progress, **config)
     except DivergenceError as e:
@@ -510,6 +553,7 @@ def _write_run(result: Result, out: Path, case: str | None, animation: bool,
                 paths.append(animate(result, out / "animation.mp4"))
     else:
         print("nhwmm: fewer than two samples recorded; no figures", file=sys.stderr)
+    _list_files(out, paths)
     _report(metrics, paths)
 
 
@@ -524,18 +568,50 @@ def _write_single(result: Result, out: Path) -> None:
         plt.close(fig)
     else:
         print("nhwmm: fewer than two samples recorded; no figure", file=sys.stderr)
+    _list_files(out, paths)
     _report(metrics, paths)
 
 
 def _write_data(result: Result, out: Path) -> tuple[dict[str, Any], list[Path]]:
-    """Writes ``result.npz`` and ``metrics.json`` (with the error of a diverged or interrupted
-    run) into ``out`` (created); returns the metrics and the two paths."""
+    """Writes ``result.npz`` and ``metrics.json`` into ``out`` (created); returns the metrics
+    and the two paths. ``metrics.json`` holds the provenance (``nhwmm_version``, the resolved
+    ``scenario`` that ``Scenario.from_dict`` reads back), the metrics, the error of a diverged or
+    interrupted run, and ``files``: what the run wrote into ``out`` (completed by
+    :func:`_list_files` once the figures are written)."""
     out.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics()
     paths = [result.save_npz(out / "result.npz"), out / "metrics.json"]
-    record = {**metrics, "error": result.error} if result.error is not None else metrics
-    paths[-1].write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    _write_metrics(result, metrics, paths[-1], [p.name for p in paths])
     return metrics, paths
+
+
+def _write_metrics(result: Result, metrics: dict[str, Any], path: Path,
+                   files: list[str]) -> None:
+    """``metrics.json``: provenance, metrics, error, files (see :func:`_write_data`)."""
+    record: dict[str, Any] = {"nhwmm_version": result.meta.get("nhwmm_version", __version__),
+                              **metrics}
+    if result.error is not None:
+        record["error"] = result.error
+    record["scenario"] = result.meta.get("scenario")
+    record["files"] = files
+    path.write_text(json.dumps(record, indent=2, default=_json_default) + "\n",
+                    encoding="utf-8")
+
+
+def _list_files(out: Path, paths: Sequence[Path]) -> None:
+    """Rewrites ``files`` of ``out/metrics.json`` with every file the run wrote into ``out``."""
+    metrics_path = out / "metrics.json"
+    record = json.loads(metrics_path.read_text(encoding="utf-8"))
+    record["files"] = sorted({p.name for p in paths if p.parent == out})
+    metrics_path.write_text(json.dumps(record, indent=2, default=_json_default) + "\n",
+                            encoding="utf-8")
+
+
+def _json_default(value: Any) -> Any:
+    """numpy values in the scenario or metrics as plain JSON."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
 
 
 def _report(metrics: dict[str, Any], paths: Sequence[Path]) -> None:

@@ -42,4 +42,8 @@ pub mod trajectory;
 mod testutil;
 
 pub use error::{Error, Result};
+
+/// The version of nhwmm (the workspace's), written into every result's metadata
+/// (`nhwmm_version`) so a saved result says which code produced it.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 pub use model::WmmParams;

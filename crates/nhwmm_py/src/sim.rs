@@ -68,6 +68,7 @@ fn error_dict<'py>(py: Python<'py>, e: &Error) -> PyResult<Bound<'py, PyDict>> {
 /// The core's metadata as a dict (members and grasps as numpy arrays).
 fn meta_dict<'py>(py: Python<'py>, m: &ResultMeta) -> PyResult<Bound<'py, PyDict>> {
     let meta = PyDict::new(py);
+    meta.set_item("nhwmm_version", nhwmm_core::VERSION)?;
     meta.set_item("name", &m.name)?;
     if let Some(c) = &m.collective {
         meta.set_item("n_agents", c.grasps.len())?;
