@@ -4,6 +4,8 @@ animations that scale to many agents."""
 from __future__ import annotations
 
 import io
+import shutil
+import subprocess
 import time
 
 import matplotlib
@@ -216,7 +218,9 @@ def test_to_jshtml_embeds_a_player_with_every_frame(case1):
     fig, _, frames = animation._scene(case1, None, 5, 10)
     plt.close(fig)
     assert "<script" in page and "animation" in page.lower()
-    assert page.count("data:image/png;base64,") == len(frames) == 6  # 51 samples, stride 11
+    # 51 samples, max_frames 5: stride 13, samples 0, 13, 26, 39 and the last, 50
+    assert page.count("data:image/png;base64,") == len(frames) == 5
+    assert frames == [0, 13, 26, 39, 50]
 
 
 # ---- figures that scale ---------------------------------------------------------------------
@@ -285,7 +289,14 @@ def test_mp4_beside_the_gif_where_ffmpeg_exists(case1, tmp_path):
             animation.animate(case1, tmp_path / "a.mp4")
         pytest.skip("ffmpeg is not installed: MP4 export not exercised")
     path = animation.animate(case1, tmp_path / "a.mp4", max_frames=5, dpi=40)
-    assert path.stat().st_size > 0
+    assert path.read_bytes()[4:8] == b"ftyp"  # an ISO media file, not an empty or text file
+    ffprobe = shutil.which("ffprobe")
+    if ffprobe is not None:  # ffmpeg's package ships it: count the frames written
+        frames = subprocess.run(
+            [ffprobe, "-v", "error", "-count_frames", "-select_streams", "v:0",
+             "-show_entries", "stream=nb_read_frames", "-of", "csv=p=0", str(path)],
+            capture_output=True, text=True, check=True).stdout.strip()
+        assert int(frames) == 5
 
 
 def test_a_batch_on_an_executor_shows_the_runs_done(monkeypatch, capsys):

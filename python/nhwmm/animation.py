@@ -70,7 +70,8 @@ def animate(
     dpi : int, default 72
         Resolution of the frames.
     max_frames : int, default 150
-        Frame budget used to choose the default ``stride``.
+        Frame budget used to choose the default ``stride``: at most this many frames, the
+        last sample included (at least 2).
 
     Returns
     -------
@@ -173,7 +174,11 @@ def _scene(
     if n_samples == 0:
         raise ValueError("the result has no samples to animate")
     if stride is None:
-        stride = max(1, math.ceil(n_samples / max_frames))
+        if max_frames < 2:
+            raise ValueError(f"max_frames must be at least 2 (the first and last sample), "
+                             f"got {max_frames}")
+        # the strided samples plus the last one make at most max_frames frames
+        stride = max(1, math.ceil((n_samples - 1) / (max_frames - 1)))
     if stride < 1 or fps < 1:
         raise ValueError(f"stride and fps must be positive, got stride={stride}, fps={fps}")
     frames = list(range(0, n_samples, stride))
