@@ -87,8 +87,8 @@ pub(crate) fn read_agent_gains(t: &mut TableReader<'_>, base: AgentGains) -> Res
     Ok(a)
 }
 
-/// Agent-controller gains from a table of the keys of [`read_agent_gains`] over the defaults;
-/// unknown keys are errors.
+/// Agent-controller gains from a table of the agent-level `control` keys (`ee_kp`, `base_kv`, ...:
+/// `docs/scenarios.md`) over the defaults; unknown keys are errors.
 pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
     let mut t = TableReader::new("control", v)?;
     let g = read_agent_gains(&mut t, AgentGains::default())?;
