@@ -36,7 +36,7 @@ from .errors import (
     SingularError,
 )
 from .results import Result
-from .scenarios import Scenario, formation, paper_case1, paper_case2
+from .scenarios import Scenario, formation, paper_case1, paper_case2, paper_case2_adaptive
 from .simulate import simulate, simulate_many, simulate_single
 from .simulation import Simulation
 from .tables import units_table
@@ -60,6 +60,7 @@ __all__ = [
     "Scenario",
     "paper_case1",
     "paper_case2",
+    "paper_case2_adaptive",
     "formation",
     "simulate",
     "simulate_many",

@@ -37,10 +37,11 @@ from .errors import ConfigError, NonFiniteError, ParameterError, ScenarioError, 
 
 __all__ = [
     "Scenario", "PRESETS", "MAX_TOML_BYTES", "MAX_NESTING", "paper_case1", "paper_case2",
+    "paper_case2_adaptive",
     "formation",
 ]
 
-PRESETS = ("case1", "case2", "formation")
+PRESETS = ("case1", "case2", "case2_adaptive", "formation")
 """Names accepted by :meth:`Scenario.from_preset`."""
 
 MAX_TOML_BYTES = 16 * 1024 * 1024
@@ -103,8 +104,9 @@ class Scenario:
 
         Parameters
         ----------
-        name : {"case1", "case2", "formation"}
-            The paper's case study I or II (two agents), or ``n_agents`` around a disc payload.
+        name : {"case1", "case2", "case2_adaptive", "formation"}
+            The paper's case study I or II (two agents), case II with the adaptive payload
+            estimate on, or ``n_agents`` around a disc payload.
         n_agents : int, default 2
             Number of agents; used by ``"formation"`` only.
 
@@ -309,6 +311,19 @@ def paper_case2() -> Scenario:
     Scenario
     """
     return Scenario.from_preset("case2")
+
+
+def paper_case2_adaptive() -> Scenario:
+    """Case study II with adaptation on: each agent starts from the wrong 1.5 kg and estimates the
+    payload's mass and yaw inertia online from its own payload estimate
+    (``control.adaptation = "desired_compensation"``, docs/control.md). The estimates are recorded
+    as ``payload_mass_estimate`` and ``payload_inertia_estimate`` (T, N).
+
+    Returns
+    -------
+    Scenario
+    """
+    return Scenario.from_preset("case2_adaptive")
 
 
 def formation(n: int) -> Scenario:

@@ -328,7 +328,7 @@ pub fn evaluate_reference<'py>(
     Ok(d)
 }
 
-/// A preset scenario: "case1", "case2" or "formation" (with `n_agents`).
+/// A preset scenario: "case1", "case2", "case2_adaptive" or "formation" (with `n_agents`).
 #[pyfunction]
 #[pyo3(signature = (name, n_agents = 2))]
 pub fn preset<'py>(py: Python<'py>, name: &str, n_agents: usize) -> PyResult<Bound<'py, PyAny>> {

@@ -5,6 +5,7 @@
 
 use super::agent::{AgentController, ControlOutput};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
+use super::payload_estimation::{Adaptation, PayloadEstimator};
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
@@ -18,8 +19,10 @@ use std::sync::Arc;
 #[derive(Debug, Clone)]
 pub struct SharedPlan {
     pub linkage: VirtualLinkage,
-    /// M^_o of eq. (8): the estimate, not the truth.
+    /// M^_o of eq. (8): the estimate, not the truth (with adaptation: the initial estimate).
     pub payload_model: PayloadInertia,
+    /// Whether and how each agent adapts its estimate of M^_o (gains, bounds).
+    pub adaptation: Adaptation,
     pub gains: PayloadGains,
     pub reference: PayloadReference,
     /// F_int^d: one tension per virtual member (2N - 3), N.
@@ -34,6 +37,8 @@ pub struct CooperativeAgent {
     pub low_level: AgentController,
     /// Desired path of this agent's look-ahead point.
     pub base_reference: LineSine,
+    /// This agent's estimate of M^_o (fixed or adaptive), run from its own payload estimate.
+    pub estimator: PayloadEstimator,
 }
 
 /// Everything one agent computed in one period.
@@ -45,6 +50,8 @@ pub struct CooperativeOutput {
     pub payload_twist: Vec3,
     /// F_o of eq. (8) as this agent computed it.
     pub wrench: Vec3,
+    /// The estimate of M^_o this period's F_o used.
+    pub payload_estimate: PayloadInertia,
     /// This agent's command (desired end-effector path and force, desired base path).
     pub command: AgentCommand,
     /// What the agent read this period (its own state, raw wrist force, grasp joint): everything
@@ -76,9 +83,10 @@ impl CooperativeAgent {
         )
     }
 
-    /// This agent's command at time `t` given its payload estimate.
+    /// This agent's command at time `t` given its payload estimate (the inertia estimator
+    /// advances by one period).
     pub fn command(
-        &self,
+        &mut self,
         reference: &PoseReference,
         pose: &Vec3,
         twist: &Vec3,
@@ -88,7 +96,7 @@ impl CooperativeAgent {
     }
 
     fn command_rotated(
-        &self,
+        &mut self,
         reference: &PoseReference,
         pose: &Vec3,
         twist: &Vec3,
@@ -96,7 +104,9 @@ impl CooperativeAgent {
         t: f64,
     ) -> (AgentCommand, Vec3) {
         let plan = &*self.plan;
-        let wrench = resultant_wrench(&plan.payload_model, &plan.gains, reference, pose, twist);
+        let wrench = self
+            .estimator
+            .wrench_and_update(&plan.gains, reference, pose, twist);
         let ee_force =
             plan.linkage
                 .agent_share_rotated(self.index, rot, &wrench, &plan.internal_desired);
@@ -114,6 +124,7 @@ impl CooperativeAgent {
         let reference = self.plan.reference.at(t);
         let terms = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
         let (pose, twist, rot) = self.estimate_from_terms(s, &terms);
+        let payload_estimate = self.estimator.estimate();
         let (command, wrench) = self.command_rotated(&reference, &pose, &twist, &rot, t);
         let control = self
             .low_level
@@ -123,6 +134,7 @@ impl CooperativeAgent {
             payload_pose: pose,
             payload_twist: twist,
             wrench,
+            payload_estimate,
             command,
             sensors: *s,
         })

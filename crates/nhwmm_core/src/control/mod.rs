@@ -15,6 +15,7 @@ pub mod cooperative;
 pub mod impedance;
 pub mod operational_space;
 pub mod payload;
+pub mod payload_estimation;
 pub mod prioritized;
 pub mod projected;
 
@@ -26,3 +27,4 @@ pub use cooperative::{CooperativeAgent, CooperativeOutput, SharedPlan};
 pub use impedance::ImpedanceGains;
 pub use operational_space::{damped_inverse, OperationalSpace};
 pub use payload::{PayloadGains, PayloadReference, PoseReference};
+pub use payload_estimation::{Adaptation, AdaptationLaw, PayloadEstimator};

@@ -3,7 +3,7 @@
 //! by inverse kinematics, at rest).
 
 use super::{Scenario, Setup};
-use crate::control::{AgentController, CooperativeAgent, SharedPlan};
+use crate::control::{AgentController, CooperativeAgent, PayloadEstimator, SharedPlan};
 use crate::error::Result;
 use crate::math::{rotate, unit, Vec2};
 use crate::model::arm_inverse_kinematics;
@@ -27,6 +27,7 @@ impl Scenario {
         collective.validate()?;
         let plan = Arc::new(SharedPlan {
             payload_model: self.payload_estimate,
+            adaptation: self.adaptation,
             gains: self.payload_gains,
             reference: self.reference.clone(),
             internal_desired: match self.squeeze {
@@ -62,6 +63,12 @@ impl Scenario {
                 plan: plan.clone(),
                 low_level: AgentController::new(a.model, self.agent_gains, self.run.dt)?,
                 base_reference: LineSine::line(a.base_start, a.base_velocity),
+                estimator: PayloadEstimator::new(
+                    self.payload_estimate,
+                    &self.payload_gains,
+                    &self.adaptation,
+                    self.run.dt,
+                ),
             });
         }
         Ok(Setup {

@@ -3,7 +3,10 @@
 
 use super::{AgentSpec, Scenario};
 use crate::config::{TableReader, Value};
-use crate::control::{AgentGains, BaseGains, ForceFeedforward, ImpedanceGains, NullSpaceMode};
+use crate::control::{
+    Adaptation, AdaptationLaw, AgentGains, BaseGains, ForceFeedforward, ImpedanceGains,
+    NullSpaceMode,
+};
 use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
@@ -128,6 +131,35 @@ fn feedforward_name(f: ForceFeedforward) -> &'static str {
     }
 }
 
+// ---- the adaptive payload estimate (control::payload_estimation) ----
+
+/// `control.adaptation` ("off" | "slotine_li" | "desired_compensation") and `control.adaptation_gain` ([mass, inertia]).
+fn read_adaptation_law(t: &mut TableReader<'_>, a: &mut Adaptation) -> Result<()> {
+    let law = t.text_or("adaptation", a.law.name())?;
+    a.law = match law.as_str() {
+        "off" => AdaptationLaw::Off,
+        "slotine_li" => AdaptationLaw::SlotineLi,
+        "desired_compensation" => AdaptationLaw::DesiredCompensation,
+        other => {
+            return Err(Error::Config {
+                key: t.path("adaptation"),
+                message: format!(
+                    "unknown law `{other}`; known: off, slotine_li, desired_compensation"
+                ),
+            })
+        }
+    };
+    a.gain = t.array_or("adaptation_gain", a.gain, false)?;
+    Ok(())
+}
+
+/// `payload.mass_bounds` and `payload.inertia_bounds`: the projection's box, [min, max].
+fn read_adaptation_bounds(t: &mut TableReader<'_>, a: &mut Adaptation) -> Result<()> {
+    a.mass_bounds = t.array_or("mass_bounds", a.mass_bounds, false)?;
+    a.inertia_bounds = t.array_or("inertia_bounds", a.inertia_bounds, false)?;
+    Ok(())
+}
+
 impl Scenario {
     /// Reads a scenario. Keys absent take the defaults of `base` (the preset named by the root key
     /// `preset`, "case1" when absent); unknown keys and wrong types are errors naming the key.
@@ -191,6 +223,7 @@ impl Scenario {
             };
             s.initial_payload_offset =
                 Vec3::from(t.array_or("initial_offset", arr3(&s.initial_payload_offset), false)?);
+            read_adaptation_bounds(&mut t, &mut s.adaptation)?;
             t.finish()?;
         }
         if let Some(mut t) = r.table("reference")? {
@@ -204,6 +237,7 @@ impl Scenario {
             g.kp = Vec3::from(t.array_or("payload_kp", arr3(&g.kp), true)?);
             g.kv = Vec3::from(t.array_or("payload_kv", arr3(&g.kv), true)?);
             s.agent_gains = read_agent_gains(&mut t, s.agent_gains)?;
+            read_adaptation_law(&mut t, &mut s.adaptation)?;
             internal = t.numbers("internal_force")?;
             squeeze = t.opt_f64("squeeze")?;
             if internal.is_some() && squeeze.is_some() {
@@ -330,7 +364,9 @@ impl Scenario {
                     .with("inertia", self.payload.inertia)
                     .with("estimated_mass", self.payload_estimate.mass)
                     .with("estimated_inertia", self.payload_estimate.inertia)
-                    .with("initial_offset", arr3(&self.initial_payload_offset)),
+                    .with("initial_offset", arr3(&self.initial_payload_offset))
+                    .with("mass_bounds", self.adaptation.mass_bounds)
+                    .with("inertia_bounds", self.adaptation.inertia_bounds),
             )
             .with(
                 "reference",
@@ -350,6 +386,8 @@ impl Scenario {
                     .with("force_feedforward", feedforward_name(g.force_feedforward))
                     .with("force_filter_time", g.force_filter_time)
                     .with("singularity_threshold", g.singularity_threshold)
+                    .with("adaptation", self.adaptation.law.name())
+                    .with("adaptation_gain", self.adaptation.gain)
                     .with(set_point.0, set_point.1),
             )
             .with(

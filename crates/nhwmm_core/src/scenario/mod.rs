@@ -17,7 +17,9 @@ pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, ve
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
 pub(crate) use validate::prefix;
 
-use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan};
+use crate::control::{
+    Adaptation, AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan,
+};
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
@@ -60,6 +62,9 @@ pub struct Scenario {
     pub initial_payload_offset: Vec3,
     pub reference: PayloadReference,
     pub payload_gains: PayloadGains,
+    /// `control.adaptation`, `control.adaptation_gain`, `payload.mass_bounds`,
+    /// `payload.inertia_bounds`: the online estimate of M^_o (off by default).
+    pub adaptation: Adaptation,
     pub agent_gains: AgentGains,
     /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes. Used when
     /// `squeeze` is `None`.

@@ -2,7 +2,7 @@
 //! by name that scenario files (`preset = "..."`) and the Python bindings share.
 
 use super::{AgentSpec, Scenario};
-use crate::control::{AgentGains, PayloadGains, PayloadReference};
+use crate::control::{Adaptation, AdaptationLaw, AgentGains, PayloadGains, PayloadReference};
 use crate::error::{Error, Result};
 use crate::math::{unit, Vec2, Vec3};
 use crate::model::WmmParams;
@@ -15,15 +15,16 @@ use crate::sim::settings::RunSettings;
 pub const PAPER_PAYLOAD_LENGTH: f64 = 0.4;
 
 /// The names [`Scenario::preset`] knows.
-pub const PRESETS: [&str; 3] = ["case1", "case2", "formation"];
+pub const PRESETS: [&str; 4] = ["case1", "case2", "case2_adaptive", "formation"];
 
 impl Scenario {
-    /// The preset `name`: "case1", "case2" or "formation" (of `n_agents` agents; the cases ignore
+    /// The preset `name`: "case1", "case2", "case2_adaptive" or "formation" (of `n_agents` agents; the cases ignore
     /// it). An unknown name is a [`Error::Config`] on the key `preset`.
     pub fn preset(name: &str, n_agents: usize) -> Result<Self> {
         match name {
             "case1" => Ok(Scenario::paper_case1()),
             "case2" => Ok(Scenario::paper_case2()),
+            "case2_adaptive" => Ok(Scenario::paper_case2_adaptive()),
             "formation" => Scenario::formation(n_agents),
             other => Err(Error::Config {
                 key: "preset".into(),
@@ -57,6 +58,7 @@ impl Scenario {
             initial_payload_offset: Vec3::new(-0.05, 0.05, 0.0),
             reference,
             payload_gains: PayloadGains::default(),
+            adaptation: Adaptation::default(),
             agent_gains: AgentGains::default(),
             internal_force: vec![-5.0],
             squeeze: None,
@@ -74,6 +76,16 @@ impl Scenario {
             mass: 1.5,
             ..s.payload
         };
+        s
+    }
+
+    /// Case study II with adaptation on (`control.adaptation = "desired_compensation"`):
+    /// each agent starts from the wrong 1.5 kg and estimates the mass and the yaw inertia online
+    /// from its own payload estimate (default gains and bounds of [`Adaptation`]).
+    pub fn paper_case2_adaptive() -> Self {
+        let mut s = Self::paper_case2();
+        s.name = "case2_adaptive".into();
+        s.adaptation.law = AdaptationLaw::DesiredCompensation;
         s
     }
 

@@ -30,6 +30,7 @@ impl Scenario {
                 other => other,
             })?;
         self.payload_gains.validate()?;
+        self.adaptation.validate(&self.payload_estimate)?;
         self.agent_gains.validate()?;
         // the other kinds and the sampled or tangent heading are checked when read
         if let Path::LineSine(l) = &self.reference.position {

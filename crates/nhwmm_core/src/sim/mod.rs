@@ -48,3 +48,6 @@ mod tests;
 
 #[cfg(test)]
 mod loop_tests;
+
+#[cfg(test)]
+mod adaptation_tests;

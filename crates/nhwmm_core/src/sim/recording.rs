@@ -32,6 +32,28 @@ struct PayloadSignals {
     closure_residual: SignalId,
 }
 
+/// The payload-inertia estimates each agent's payload law used (control::payload_estimation):
+/// `payload_mass_estimate`, `payload_inertia_estimate`, (N) per sample, recorded for every run
+/// with a payload (constant when the adaptation is off).
+struct EstimateSignals {
+    mass: SignalId,
+    inertia: SignalId,
+}
+
+impl EstimateSignals {
+    fn declare(rec: &mut Record, n: usize) -> Self {
+        EstimateSignals {
+            mass: rec.add("payload_mass_estimate", &[n]),
+            inertia: rec.add("payload_inertia_estimate", &[n]),
+        }
+    }
+
+    fn record(&self, rec: &mut Record, c: &crate::control::CooperativeOutput) {
+        rec.push1(self.mass, c.payload_estimate.mass);
+        rec.push1(self.inertia, c.payload_estimate.inertia);
+    }
+}
+
 /// Signal ids of a run.
 pub(crate) struct Signals {
     t: SignalId,
@@ -46,6 +68,7 @@ pub(crate) struct Signals {
     ee_condition: SignalId,
     base_condition: SignalId,
     payload: Option<PayloadSignals>,
+    estimates: Option<EstimateSignals>,
 }
 
 impl Signals {
@@ -106,6 +129,7 @@ impl Signals {
             ee_condition: rec.add("ee_condition", axis),
             base_condition: rec.add("base_condition", axis),
             payload,
+            estimates: internal.map(|_| EstimateSignals::declare(rec, n)),
         }
     }
 
@@ -159,6 +183,9 @@ impl Signals {
                 rec.push1(sig.grasp_rate, c.sensors.grasp_rate);
                 rec.push1(sig.ee_inertia_along_grasp, truth.inertia_along_grasp);
                 rec.push1(sig.closure_residual, truth.closure_residual);
+            }
+            if let (Some(sig), Some(c)) = (&self.estimates, o.cooperative()) {
+                sig.record(rec, c);
             }
             rec.push(self.q, truth.q.as_slice());
             rec.push(self.nu, truth.nu.as_slice());

@@ -377,7 +377,13 @@ fn check_shares_against_central(scenario: Scenario) {
                 d.norm() < 3e-11 && (tw_est - twist).norm() < 3e-11, // measured: 2.5e-12
                 "agent {i} estimate off by {d}"
             );
-            let (cmd, _) = agent.command(&sim.controllers.plan.reference.at(t), &p_est, &tw_est, t);
+            // a copy: `command` advances the agent's inertia estimator (fixed here)
+            let (cmd, _) = agent.clone().command(
+                &sim.controllers.plan.reference.at(t),
+                &p_est,
+                &tw_est,
+                t,
+            );
             worst.1 = worst.1.max((cmd.ee_force - central[i]).norm());
             assert!(
                 (cmd.ee_force - central[i]).norm() < 3e-10, // measured: 2.2e-11
