@@ -39,6 +39,7 @@ from .results import Result
 from .scenarios import Scenario, formation, paper_case1, paper_case2, paper_case2_adaptive
 from .simulate import simulate, simulate_many, simulate_single
 from .simulation import Simulation
+from .sweep import sweep
 from .tables import units_table
 from .viewer import view
 
@@ -66,6 +67,7 @@ __all__ = [
     "simulate_many",
     "simulate_single",
     "Simulation",
+    "sweep",
     "Result",
     "units_table",
     "view",

@@ -82,6 +82,8 @@ PRESET_LINES = {
     "case2": "the paper's case study II: as case1 with the payload mass under-estimated "
              "(1.5 of 2 kg; Figures 9-10)",
     "paper": "case1 and case2 in parallel, into OUT/case1, OUT/case2, with their overlay",
+    "case2_adaptive": "case2 with the adaptive payload estimate on (mass and yaw inertia "
+                      "estimated online by each agent)",
     "formation": "N agents (--agents, default 3) evenly around a disc payload",
 }
 
@@ -152,6 +154,17 @@ _PRESETS_EXAMPLES = """\
 examples:
   nhwmm presets
 """
+_SWEEP_EXAMPLES = """\
+examples:
+  nhwmm sweep mass.toml --out out/mass-sweep
+
+  # mass.toml: a scenario (as for `nhwmm run`) and a [sweep] table
+  preset = "case2"
+  duration = 10.0
+  [sweep]
+  grid = { "payload.estimated_mass" = [1.0, 1.5, 2.0, 3.0], "control.adaptation" = ["off", "desired_compensation"] }
+  # samples = { "control.ee_kp" = ["uniform", 50.0, 150.0] }   # with n = 8 draws, seed = 0
+"""
 _VIEW_EXAMPLES = """\
 examples:
   nhwmm view out/case1/result.npz --save out/case1/run.rrd
@@ -192,6 +205,18 @@ def _parser() -> argparse.ArgumentParser:
     presets = sub.add_parser("presets", help="list the preset run targets, one line each",
                              epilog=_PRESETS_EXAMPLES, formatter_class=raw)
     presets.set_defaults(command=_presets)
+
+    sw = sub.add_parser("sweep", help="run a scenario over a grid or random draws of its keys "
+                                      "(a [sweep] table) and write the table and plots",
+                        epilog=_SWEEP_EXAMPLES, formatter_class=raw)
+    sw.add_argument("file", type=Path, help="a TOML scenario file with a [sweep] table (grid = "
+                                            "{key = [values]}, samples = {key = [dist, ...]}, n, "
+                                            "seed, metrics = [names])")
+    sw.add_argument("--out", type=Path, default=None,
+                    help="output directory (default: ./nhwmm-sweep-<file stem>)")
+    sw.add_argument("--workers", type=_int_at_least(1), default=None,
+                    help="local worker processes (default: one per core)")
+    sw.set_defaults(command=_sweep)
 
     view = sub.add_parser("view", help="show a written result.npz in the Rerun viewer "
                                        "(needs nhwmm[viewer])",
@@ -374,6 +399,64 @@ def _presets(args: argparse.Namespace) -> int:
     for name, line in PRESET_LINES.items():
         print(f"{name:<{width}}  {line}")
     return EXIT_OK
+
+
+SWEEP_KEYS = ("grid", "samples", "n", "seed", "metrics")
+"""Keys of a scenario file's ``[sweep]`` table (``nhwmm sweep``)."""
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """``nhwmm sweep FILE.toml``: the table (``sweep.csv``; ``sweep.parquet`` with pyarrow) and
+    ``sweep_<metric>_vs_<parameter>.png`` for every varied key."""
+    import concurrent.futures as cf
+    import time
+
+    from .errors import RunInterrupted
+    from .plotting import save_sweep_figures
+    from .sweep import sweep
+
+    config = _read_toml(args.file)
+    table = config.pop("sweep", None)
+    if not isinstance(table, dict):
+        raise ConfigError(f"{args.file}: no [sweep] table (grid = {{key = [values]}} and/or "
+                          "samples = {key = [distribution, ...]} with n)")
+    unknown = sorted(set(table) - set(SWEEP_KEYS))
+    if unknown:
+        raise ConfigError(f"sweep.{unknown[0]}: unknown key; known: {', '.join(SWEEP_KEYS)}")
+    base = Scenario(config)
+    out = args.out or Path(f"nhwmm-sweep-{_folder_name(args.file.stem)}")
+    out.mkdir(parents=True, exist_ok=True)
+    executor = cf.ProcessPoolExecutor(args.workers) if args.workers else None
+    start = time.perf_counter()
+    status = EXIT_OK
+    try:
+        df = sweep(base, grid=table.get("grid"), samples=table.get("samples"), n=table.get("n"),
+                   seed=int(table.get("seed", 0)), executor=executor)
+    except RunInterrupted as e:
+        df, status = e.result, EXIT_INTERRUPTED
+        print("nhwmm: interrupted; writing the finished runs", file=sys.stderr)
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+    elapsed = time.perf_counter() - start
+    paths = [out / "sweep.csv"]
+    df.to_csv(paths[0], index=False)
+    try:
+        import pyarrow  # noqa: F401
+
+        df.to_parquet(out / "sweep.parquet", index=False)
+        paths.append(out / "sweep.parquet")
+    except ImportError:
+        pass
+    metrics = table.get("metrics") or ("payload_rms_error_after_4s", "internal_force_peak_error")
+    mark = {"payload.estimated_mass": (1.5, "paper's case II (1.5 kg)")}
+    paths += save_sweep_figures(df, out, metrics=metrics, mark=mark)
+    failed = int(df["error"].notna().sum()) if "error" in df else 0
+    print(f"{len(df)} runs in {elapsed:.1f} s ({failed} diverged or failed)")
+    print("wrote:")
+    for p in paths:
+        print(f"  {p}")
+    return status
 
 
 def _view(args: argparse.Namespace) -> int:

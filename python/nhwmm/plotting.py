@@ -36,6 +36,9 @@ __all__ = [
     "save_paper_figures",
     "save_case_comparison",
     "save_overview_figures",
+    "plot_estimates",
+    "plot_sweep",
+    "save_sweep_figures",
 ]
 
 #: At most this many internal-force members get a legend entry.
@@ -419,6 +422,142 @@ def plot_case_comparison(
     for ax in (a, b, c):
         ax.legend(loc="best")
     return fig, [a, b, c]
+
+
+def plot_estimates(
+    results: Sequence[Result], fig: Figure | None = None, axes: Sequence[Axes] | None = None
+) -> tuple[Figure, list[Axes]]:
+    """The payload-inertia estimates of runs overlaid (agent 1's; the agents' agree): (a) the
+    mass estimate, (b) the yaw-inertia estimate, each with the truth dashed.
+
+    Parameters
+    ----------
+    results : sequence of Result
+        Runs of the collective; each is labelled by its name.
+    fig : Figure, optional
+    axes : sequence of 2 Axes, optional
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 2 Axes
+    """
+    fig, (a, b) = _panels(2, fig, axes)
+    for k, r in enumerate(results):
+        color = f"C{k % 10}"
+        a.plot(r.t, r["payload_mass_estimate"][:, 0], color=color, label=r.name)
+        b.plot(r.t, r["payload_inertia_estimate"][:, 0], color=color, label=r.name)
+    if results:
+        payload = results[0].meta.get("scenario", {}).get("payload", {})
+        if "mass" in payload:
+            a.axhline(payload["mass"], color="k", ls="--", lw=1, label="truth")
+        if "inertia" in payload:
+            b.axhline(payload["inertia"], color="k", ls="--", lw=1, label="truth")
+    _time(a, "(d) payload mass estimate", "m^ (kg)")
+    _time(b, "(e) payload yaw inertia estimate", "I^ (kg m^2)")
+    for ax in (a, b):
+        ax.legend(loc="best")
+    return fig, [a, b]
+
+
+def plot_sweep(
+    table: object,
+    parameter: str,
+    metric: str,
+    by: str | None = None,
+    mark: tuple[float, str] | None = None,
+    ax: Axes | None = None,
+    log: bool = True,
+) -> tuple[Figure, Axes]:
+    """A metric of a sweep's table (:func:`nhwmm.sweep`) against one varied parameter: the runs
+    as points (one line per value of ``by``), diverged runs as red crosses at the top.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The table of :func:`nhwmm.sweep`.
+    parameter, metric : str
+        Column names (a varied key, a metric).
+    by : str, optional
+        A column whose values split the runs into lines (e.g. ``control.adaptation``).
+    mark : (float, str), optional
+        A vertical line at this parameter value with this label (e.g. the paper's case II).
+    ax : Axes, optional
+    log : bool, default True
+        Log scale of the metric.
+
+    Returns
+    -------
+    fig : Figure
+    ax : Axes
+    """
+    import pandas as pd
+
+    df = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=_PANEL_SIZE, layout="constrained")
+    else:
+        fig = ax.figure  # type: ignore[assignment]
+    ok = df["error"].isna() if "error" in df else pd.Series(True, index=df.index)
+    groups = [(None, df)] if by is None else list(df.groupby(by, sort=True))
+    for k, (name, g) in enumerate(groups):
+        good = g[ok.loc[g.index]].sort_values(parameter)
+        values = pd.to_numeric(good[metric], errors="coerce")
+        ax.plot(good[parameter], values, "o-", color=f"C{k % 10}", ms=4,
+                label=None if name is None else f"{by} = {name}")
+    bad = df[~ok]
+    if len(bad):
+        top = pd.to_numeric(df.loc[ok, metric], errors="coerce").max()
+        ax.plot(bad[parameter], [top if np.isfinite(top) else 1.0] * len(bad), "rx",
+                label="diverged / failed")
+    if mark is not None:
+        ax.axvline(mark[0], color="k", ls=":", lw=1, label=mark[1])
+    finite = pd.to_numeric(df[metric], errors="coerce")
+    if log and (finite > 0).any():
+        ax.set_yscale("log")
+    ax.set_xlabel(parameter)
+    ax.set_ylabel(metric)
+    ax.grid(True, alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best")
+    return fig, ax
+
+
+def save_sweep_figures(
+    table: object,
+    out_dir: str | os.PathLike[str],
+    metrics: Sequence[str] = ("payload_rms_error_after_4s", "internal_force_peak_error"),
+    mark: dict[str, tuple[float, str]] | None = None,
+    dpi: int = 120,
+) -> list[Path]:
+    """For every varied parameter of a sweep table (the columns between ``run`` and the first
+    metric) and every metric: ``sweep_<metric>_vs_<parameter>.png`` into ``out_dir``, the other
+    varied columns (if few values) as separate lines. ``mark`` maps a parameter to the value and
+    label of a vertical line.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    import pandas as pd
+
+    df = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
+    params = [c for c in df.attrs.get("parameters", []) if c in df]
+    paths = []
+    for p in params:
+        others = [c for c in params if c != p and df[c].nunique() <= 6]
+        by = others[0] if others else None
+        for m in metrics:
+            if m not in df:
+                continue
+            safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in f"{m}_vs_{p}")
+
+            def draw(p: str = p, m: str = m, by: str | None = by) -> tuple[Figure, object]:
+                return plot_sweep(df, p, m, by=by, mark=(mark or {}).get(p))
+
+            paths += _save_all([(f"sweep_{safe}.png", draw)], out_dir, dpi, "")
+    return paths
 
 
 def save_paper_figures(

@@ -228,7 +228,9 @@ class Result:
             ``payload_error_4s_fraction`` (of the initial error), ``payload_rms_error_after_4s``
             (m), ``internal_force_peak_error`` (max over members and time of
             ``|F_int - F_int^d|``, N), ``internal_force_settled_error`` (mean of that over the
-            last 25 % of the run, N), ``max_closure_residual`` (m).
+            last 25 % of the run, N), ``max_closure_residual`` (m),
+            ``payload_mass_estimate_final`` (kg), ``payload_inertia_estimate_final`` (kg m^2,
+            each agent's last estimate).
         """
         n = self.n_samples
         t = self.t
@@ -273,6 +275,9 @@ class Result:
         else:
             m["internal_force_settled_error"] = None
         m["max_closure_residual"] = _max(self.closure_residual)
+        for name in ("payload_mass_estimate", "payload_inertia_estimate"):
+            if name in self.signals and n:
+                m[f"{name}_final"] = [float(x) for x in self.signals[name][-1]]
         return m
 
     def _require_collective(self, what: str) -> None:

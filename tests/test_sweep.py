@@ -1,0 +1,123 @@
+"""nhwmm.sweep: one row per run (parameters, metrics, error), the same table whatever the executor
+(a local process pool, one thread, a local Dask cluster of two worker processes), diverged and
+invalid runs as rows, Ctrl-C keeping the finished rows; and the `nhwmm sweep` command."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import nhwmm
+from nhwmm.errors import ConfigError, RunInterrupted
+from nhwmm.sweep import TIMING_COLUMNS, sweep
+
+SHORT = {"duration": 0.5}
+
+
+def _base() -> nhwmm.Scenario:
+    return nhwmm.paper_case2().replace(**SHORT)
+
+
+def _strip(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=[c for c in TIMING_COLUMNS if c in df])
+
+
+def test_a_grid_gives_one_row_per_combination_with_its_parameters_and_metrics():
+    grid = {"payload.estimated_mass": [1.0, 2.0], "control.adaptation": ["off", "slotine_li"]}
+    df = sweep(_base(), grid=grid)
+    assert len(df) == 4
+    assert list(df.columns[:3]) == ["run", "payload.estimated_mass", "control.adaptation"]
+    assert df["payload.estimated_mass"].tolist() == [1.0, 1.0, 2.0, 2.0]
+    assert df["error"].isna().all()
+    # the metrics are Result.metrics() of each run: the fixed estimate stays at its value
+    fixed = df[df["control.adaptation"] == "off"]
+    assert fixed["payload_mass_estimate_final[0]"].tolist() == [1.0, 2.0]
+    one = nhwmm.simulate(_base().replace(**{"payload.estimated_mass": 2.0}), progress=False)
+    row = df.iloc[2]
+    assert row["payload_rms_error_after_4s"] == one.metrics()["payload_rms_error_after_4s"]
+    assert row["internal_force_peak_error"] == one.metrics()["internal_force_peak_error"]
+
+
+def test_the_same_seed_gives_the_same_table_whatever_the_executor():
+    samples = {"control.ee_kp": ("uniform", 60.0, 140.0), "payload.estimated_mass":
+               ("choice", [1.5, 2.5])}
+    args = dict(grid={"control.payload_kp": [20.0, 30.0]}, samples=samples, n=2, seed=7)
+    pooled = sweep(_base(), **args)
+    with cf.ThreadPoolExecutor(1) as one:
+        serial = sweep(_base(), executor=one, **args)
+    pd.testing.assert_frame_equal(_strip(pooled), _strip(serial))
+    assert len(pooled) == 4 and pooled["control.ee_kp"].nunique() == 4
+    other = sweep(_base(), **{**args, "seed": 8})
+    assert not other["control.ee_kp"].equals(pooled["control.ee_kp"])
+
+
+def test_a_local_dask_cluster_gives_the_same_table():
+    distributed = pytest.importorskip("distributed")
+    grid = {"payload.estimated_mass": [1.0, 1.5, 2.0]}
+    local = sweep(_base(), grid=grid)
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = sweep(_base(), grid=grid, executor=client.get_executor())
+    pd.testing.assert_frame_equal(_strip(local), _strip(remote))
+
+
+def test_a_diverged_or_invalid_run_is_a_row_with_its_error():
+    df = sweep(_base(), grid={"divergence_limit": [1e9, 0.1], "payload.estimated_mass": [2.0]})
+    assert df["error"].isna().tolist() == [True, False]
+    assert "diverged" in df["error"][1].lower() or "divergence" in df["error"][1].lower()
+    assert bool(df["diverged"][1])
+    bad = sweep(_base(), grid={"payload.estimated_mass": [-1.0, 2.0]})
+    assert bad["error"][0].startswith("ParameterError") and "estimated_mass" in bad["error"][0]
+    assert bad["error"].isna().tolist() == [False, True]
+
+
+def test_bad_axes_are_config_errors():
+    with pytest.raises(ConfigError, match="no axis"):
+        sweep(_base())
+    with pytest.raises(ConfigError, match="sweep.n"):
+        sweep(_base(), samples={"control.ee_kp": ("uniform", 1.0, 2.0)})
+    with pytest.raises(ConfigError, match="sweep.samples.control.ee_kp"):
+        sweep(_base(), samples={"control.ee_kp": ("gamma", 1.0, 2.0)}, n=2)
+
+
+class _StopsAtRun(cf.Executor):
+    """Runs each task at once; the future of task `stop` raises KeyboardInterrupt (Ctrl-C)."""
+
+    def __init__(self, stop: int) -> None:
+        self.stop = stop
+
+    def submit(self, fn, /, *args, **kwargs):  # type: ignore[no-untyped-def]
+        f: cf.Future = cf.Future()
+        if args[0][0] == self.stop:
+            f.set_exception(KeyboardInterrupt())
+        else:
+            f.set_result(fn(*args, **kwargs))
+        return f
+
+
+def test_ctrl_c_keeps_the_finished_rows():
+    with pytest.raises(RunInterrupted) as info:
+        sweep(_base(), grid={"payload.estimated_mass": [1.0, 1.5, 2.0, 2.5]},
+              executor=_StopsAtRun(2))
+    done = info.value.result
+    assert isinstance(done, pd.DataFrame)
+    assert sorted(done["run"].tolist()) == [0, 1, 3]
+
+
+def test_the_command_writes_the_table_and_plots(tmp_path: Path):
+    from nhwmm.cli import main
+
+    f = tmp_path / "mass.toml"
+    f.write_text('preset = "case2"\nduration = 0.5\n[sweep]\n'
+                 'grid = { "payload.estimated_mass" = [1.0, 1.5] }\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 0
+    df = pd.read_csv(tmp_path / "out" / "sweep.csv")
+    assert df["payload.estimated_mass"].tolist() == [1.0, 1.5]
+    assert (tmp_path / "out" / "sweep_payload_rms_error_after_4s_vs_payload.estimated_mass.png"
+            ).exists()
+    f.write_text('preset = "case2"\n[sweep]\ngrd = {}\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o2")]) == 2
