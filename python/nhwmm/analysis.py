@@ -9,6 +9,13 @@ observed by bisection on the simulation.
 ``python -m nhwmm.analysis cases`` prints case I and II's metrics for every null-space mode and
 both force forms, filtered (default) and unfiltered.
 
+``python -m nhwmm.analysis adaptive --out DIR`` runs case I, case II and case II adaptive, writes
+``DIR/adaptive_comparison.png`` (payload error, internal force, the estimates) and prints their
+metrics (the README's adaptive table). ``python -m nhwmm.analysis mass-sweep --out DIR`` sweeps
+the estimated payload mass from -50 % to +100 % of the truth with and without adaptation
+(:func:`nhwmm.sweep`), writes ``DIR/mass_sweep.png`` and ``DIR/mass_sweep.csv`` and prints the
+table and the time the sweep took.
+
 The physics is the core's: this module only runs scenarios and reads their records.
 """
 
@@ -170,6 +177,98 @@ def _cases(args: argparse.Namespace) -> int:
     return 0
 
 
+ADAPTIVE_METRICS = ("payload_rms_error_after_4s", "internal_force_peak_error",
+                    "internal_force_peak_error_after_4s", "internal_force_settled_error")
+
+
+def _window_rms(r: Result, t0: float, t1: float) -> float:
+    import numpy as np
+
+    sel = (r.t >= t0) & (r.t <= t1)
+    return float(np.sqrt(np.mean(r.payload_error()[sel] ** 2)))
+
+
+def _adaptive(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_case_comparison, plot_estimates
+    from .scenarios import paper_case1, paper_case2, paper_case2_adaptive
+
+    runs = [simulate(s(), progress=False) for s in (paper_case1, paper_case2,
+                                                     paper_case2_adaptive)]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 5, figsize=(25, 4.2), layout="constrained")
+    plot_case_comparison(runs, axes=axes[:3])
+    plot_estimates(runs, axes=axes[3:])
+    path = out / "adaptive_comparison.png"
+    fig.savefig(path, dpi=args.dpi)
+    plt.close(fig)
+    names = [r.name for r in runs]
+    print("| metric | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(runs))
+    for k in ADAPTIVE_METRICS:
+        print(f"| {k} | " + " | ".join(_fmt(r.metrics()[k]) for r in runs) + " |")
+    print("| payload RMS error 10-20 s (m) | "
+          + " | ".join(_fmt(_window_rms(r, 10.0, 20.0)) for r in runs) + " |")
+    for tc in (2.0, 5.0, 10.0, 20.0):
+        k = int(min(len(runs[2].t) - 1, max(0, (runs[2].t < tc - 1e-9).sum())))
+        vals = [r["payload_mass_estimate"][k] for r in runs]
+        print(f"| mass estimate at {tc:g} s (kg, agents 1/2) | "
+              + " | ".join(f"{v[0]:.4f} / {v[1]:.4f}" for v in vals) + " |")
+    print(f"wrote {path}")
+    return 0
+
+
+def _mass_sweep(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .plotting import plot_sweep
+    from .scenarios import paper_case2
+    from .sweep import sweep
+
+    truth = 2.0
+    errors = np.linspace(-0.5, 1.0, args.points)
+    grid = {"payload.estimated_mass": [float(truth * (1 + e)) for e in errors],
+            "control.adaptation": ["off", "desired_compensation"]}
+    start = time.perf_counter()
+    df = sweep(paper_case2(), grid=grid, progress=False)
+    elapsed = time.perf_counter() - start
+    df.insert(1, "mass_error", df["payload.estimated_mass"] / truth - 1.0)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / "mass_sweep.csv", index=False)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    mark = (1.5 / truth - 1.0, "paper's case II (1.5 kg)")
+    plot_sweep(df, "mass_error", "payload_rms_error_after_4s", by="control.adaptation",
+               mark=mark, ax=axes[0])
+    plot_sweep(df, "mass_error", "internal_force_peak_error_after_4s", by="control.adaptation",
+               mark=mark, ax=axes[1])
+    axes[0].set_xlabel("payload mass error (estimated / true - 1)")
+    axes[1].set_xlabel("payload mass error (estimated / true - 1)")
+    fig.suptitle(f"{len(df)} runs of 20 s, {elapsed:.1f} s wall time")
+    fig.savefig(out / "mass_sweep.png", dpi=args.dpi)
+    plt.close(fig)
+    cols = ["mass_error", "control.adaptation", "payload_rms_error_after_4s",
+            "internal_force_peak_error_after_4s", "payload_mass_estimate_final[0]", "error"]
+    print(df[cols].to_string(index=False))
+    print(f"{len(df)} runs in {elapsed:.1f} s on this machine (process pool, one worker per core)")
+    print(f"wrote {out / 'mass_sweep.png'}, {out / 'mass_sweep.csv'}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m nhwmm.analysis", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(required=True)
@@ -182,6 +281,16 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("cases", help="case I and II metrics for every null-space mode and form")
     c.add_argument("--filter-times", type=float, nargs="+", default=[0.01, 0.0])
     c.set_defaults(command=_cases)
+    a = sub.add_parser("adaptive", help="case I, case II and case II adaptive side by side")
+    a.add_argument("--out", default="docs/figures")
+    a.add_argument("--dpi", type=int, default=90)
+    a.set_defaults(command=_adaptive)
+    m = sub.add_parser("mass-sweep", help="payload error and internal force versus mass error, "
+                                          "with and without adaptation")
+    m.add_argument("--out", default="docs/figures")
+    m.add_argument("--points", type=int, default=13, help="mass errors from -50 % to +100 %")
+    m.add_argument("--dpi", type=int, default=90)
+    m.set_defaults(command=_mass_sweep)
     return p
 
 

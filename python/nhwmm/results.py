@@ -227,7 +227,8 @@ class Result:
             ``payload_error_4s`` (m), ``payload_error_2s_fraction``,
             ``payload_error_4s_fraction`` (of the initial error), ``payload_rms_error_after_4s``
             (m), ``internal_force_peak_error`` (max over members and time of
-            ``|F_int - F_int^d|``, N), ``internal_force_settled_error`` (mean of that over the
+            ``|F_int - F_int^d|``, N), ``internal_force_peak_error_after_4s`` (the same from 4 s
+            on, past the start-up transient, N), ``internal_force_settled_error`` (mean of that over the
             last 25 % of the run, N), ``max_closure_residual`` (m),
             ``payload_mass_estimate_final`` (kg), ``payload_inertia_estimate_final`` (kg m^2,
             each agent's last estimate).
@@ -269,6 +270,7 @@ class Result:
         )
         f_err = np.abs(self.internal_force_error())
         m["internal_force_peak_error"] = _max(f_err)
+        m["internal_force_peak_error_after_4s"] = _max(f_err[late]) if late.any() else None
         if n:
             tail = t >= t[-1] - SETTLED_FRACTION * (t[-1] - t[0])
             m["internal_force_settled_error"] = float(np.mean(f_err[tail]))

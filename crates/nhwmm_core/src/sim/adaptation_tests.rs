@@ -72,8 +72,8 @@ fn case2_adaptive_finds_the_mass_and_tracks_like_case1() {
     assert!(signal(&c2, "payload_mass_estimate").iter().all(|m| *m == 1.5));
 }
 
-#[test]
-fn a_sinusoidal_heading_makes_the_inertia_estimate_converge() {
+/// Case II adaptive with the heading `0.3 sin(0.4 pi t)` rad and the inertia believed 40 % low.
+fn heading_excited() -> Scenario {
     let mut s = Scenario::paper_case2_adaptive();
     let ts: Vec<f64> = (0..=220).map(|k| k as f64 * 0.1).collect();
     let psi: Vec<f64> = ts
@@ -81,18 +81,50 @@ fn a_sinusoidal_heading_makes_the_inertia_estimate_converge() {
         .map(|t| 0.3 * (0.4 * std::f64::consts::PI * t).sin())
         .collect();
     s.reference.heading = Heading::Sampled(CubicSpline::new(&ts, &psi, EndCondition::Natural));
+    s.payload_estimate.inertia *= 0.6;
+    s
+}
+
+#[test]
+fn a_sinusoidal_heading_makes_the_inertia_estimate_converge() {
+    let s = heading_excited();
     let truth = s.payload.inertia;
-    s.payload_estimate.inertia = 0.6 * truth;
     let rec = run(&s);
     let (m, i) = estimate_at(&rec, 15.0);
-    // reached: m 2.0072 kg; I 0.0304 kg m^2 against 0.0267 (+14 %, from -40 %): a bias the
-    // unmodelled arm dynamics leave (docs/control.md), not noise
+    println!("heading excited: m^ {m:.4} kg, I^ {i:.5} kg m^2 (truth {truth:.5}) at 15 s");
+    // reached: m 2.0072 kg; I 0.0304 kg m^2 against 0.0267 (+14 %, from -40 %): the bias of
+    // the low-level force tracking (next test), not noise
     assert!((m - 2.0).abs() <= 0.02 * 2.0, "mass {m}");
     assert!((i - truth).abs() <= 0.2 * truth, "inertia {i} vs {truth}");
     // without heading excitation the inertia estimate stays where it started
     let flat = run(&Scenario::paper_case2_adaptive());
     let (_, i0) = estimate_at(&flat, 15.0);
     assert!((i0 - truth).abs() < 1e-3 * truth, "{i0}");
+}
+
+#[test]
+fn the_inertia_estimates_bias_is_the_force_loops_tracking_error() {
+    // the law assumes the agents exert the commanded F_o; the wrist filter (T_f) and the force
+    // gain k_f of eq. (15) set how far they do. A faster filter or a softer k_f shrinks the bias
+    let truth = heading_excited().payload.inertia;
+    let bias = |f: &dyn Fn(&mut Scenario)| {
+        let mut s = heading_excited();
+        f(&mut s);
+        let (m, i) = estimate_at(&run(&s), 15.0);
+        println!(
+            "T_f {} s, k_f {}: m^ {m:.4} kg, I^ {i:.5} kg m^2 ({:+.1} %)",
+            s.agent_gains.force_filter_time,
+            s.agent_gains.ee.kf,
+            100.0 * (i / truth - 1.0)
+        );
+        (i / truth - 1.0).abs()
+    };
+    let default = bias(&|_| {});
+    let fast_filter = bias(&|s| s.agent_gains.force_filter_time = 0.002);
+    let soft_kf = bias(&|s| s.agent_gains.ee.kf = 0.1);
+    // reached: 14.0 %, 3.8 %, 3.5 %
+    assert!(fast_filter < 0.5 * default && soft_kf < 0.5 * default);
+    assert!(fast_filter < 0.1 && soft_kf < 0.1);
 }
 
 #[test]
