@@ -110,7 +110,8 @@ def simulate(
     elbow, base, base_desired, grasp_force, grasp_force_desired, wrist_force (filtered),
     wrist_force_raw (T, N, 2); internal_force, internal_force_desired (T, M); closure_residual,
     ee_condition, base_condition, grasp_angle, grasp_rate, ee_inertia_along_grasp,
-    payload_mass_estimate, payload_inertia_estimate (T, N); kinetic_energy (T,).
+    payload_mass_estimate, payload_inertia_estimate (T, N); kinetic_energy (T,); with motor
+    torque limits also tau_commanded, saturated (T, N, 4) (``tau`` is then the applied torque).
     ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), linkage_condition
     (cond(E) of the virtual truss), linkage_min_bracing_sine (least |sin| between the two members
     bracing a node), dt, steps, record_every, scenario (the resolved dict), agent_params (N dicts

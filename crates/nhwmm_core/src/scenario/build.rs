@@ -77,6 +77,8 @@ impl Scenario {
             plan,
             x0,
             run: self.run,
+            sensors: self.sensors,
+            motors: self.motors,
         })
     }
 }

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
 use crate::payload::PayloadInertia;
-use crate::sim::settings::{RunSettings, SettingsKeys};
+use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings, SettingsKeys};
 
 pub(crate) fn vec2(a: [f64; 2]) -> Vec2 {
     Vec2::new(a[0], a[1])
@@ -250,6 +250,15 @@ impl Scenario {
             }
             t.finish()?;
         }
+        // ---- realistic sensors and motors (sim::sensing) ----
+        if let Some(mut t) = r.table("sensors")? {
+            s.sensors = SensorSettings::read(&mut t, s.sensors)?;
+            t.finish()?;
+        }
+        if let Some(mut t) = r.table("motors")? {
+            s.motors = MotorSettings::read(&mut t, s.motors)?;
+            t.finish()?;
+        }
         if let Some(mut t) = r.table("closure")? {
             s.baumgarte.alpha = t.f64_or("alpha", s.baumgarte.alpha)?;
             s.baumgarte.beta = t.f64_or("beta", s.baumgarte.beta)?;
@@ -397,6 +406,8 @@ impl Scenario {
                     .with("beta", self.baumgarte.beta),
             )
             .with("agents", agents)
+            .with("sensors", self.sensors.write())
+            .with("motors", self.motors.write())
     }
 }
 

@@ -24,7 +24,7 @@ use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
 use crate::plant::{Baumgarte, Collective};
-use crate::sim::settings::RunSettings;
+use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings};
 use std::sync::Arc;
 
 /// One agent of a scenario.
@@ -75,6 +75,10 @@ pub struct Scenario {
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
+    /// `[sensors]`: noise, bias and sample period of the agents' sensors (off by default).
+    pub sensors: SensorSettings,
+    /// `[motors]`: the motors' torque limits (none by default).
+    pub motors: MotorSettings,
 }
 
 impl Scenario {
@@ -98,4 +102,7 @@ pub struct Setup {
     pub x0: Vec<f64>,
     /// The run settings, validated.
     pub run: RunSettings,
+    /// The sensors' and motors' settings, validated.
+    pub sensors: SensorSettings,
+    pub motors: MotorSettings,
 }

@@ -9,7 +9,7 @@ use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
 use crate::plant::Baumgarte;
 use crate::reference::LineSine;
-use crate::sim::settings::RunSettings;
+use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings};
 
 /// Length of the paper's payload, m (Table 1).
 pub const PAPER_PAYLOAD_LENGTH: f64 = 0.4;
@@ -64,6 +64,8 @@ impl Scenario {
             squeeze: None,
             baumgarte: Baumgarte::default(),
             agents: vec![agent(1.0), agent(-1.0)],
+            sensors: SensorSettings::default(),
+            motors: MotorSettings::default(),
         }
     }
 

@@ -31,6 +31,8 @@ impl Scenario {
             })?;
         self.payload_gains.validate()?;
         self.adaptation.validate(&self.payload_estimate)?;
+        self.sensors.validate(self.run.dt)?;
+        self.motors.validate()?;
         self.agent_gains.validate()?;
         // the other kinds and the sampled or tangent heading are checked when read
         if let Path::LineSine(l) = &self.reference.position {

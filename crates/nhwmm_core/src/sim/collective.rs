@@ -52,7 +52,8 @@ impl Simulation<ClosedChain, Cooperative> {
             agents: setup.agents,
             plan: setup.plan,
         };
-        Simulation::from_parts(plant, controllers, setup.run)
+        Simulation::from_parts(plant, controllers, setup.run)?
+            .with_sensing(setup.sensors, setup.motors)
     }
 }
 
@@ -118,10 +119,11 @@ pub fn simulate_many_counted(
 }
 
 /// Bytes of the record a run of `s` reserves (without building the plant: the signal layout
-/// depends only on N).
+/// depends only on N and on whether the motors are limited).
 pub fn record_bytes(s: &Scenario) -> u64 {
     let n = s.agents.len();
     let mut rec = Record::new(s.run.record_capacity());
-    Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)));
+    let motors = s.motors.torque_limit.is_some();
+    Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)), motors);
     rec.bytes()
 }

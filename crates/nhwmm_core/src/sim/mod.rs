@@ -9,6 +9,7 @@ pub mod controllers;
 pub mod meta;
 pub mod monitor;
 mod recording;
+pub mod sensing;
 pub mod settings;
 pub mod simulation;
 pub mod single;
@@ -51,3 +52,6 @@ mod loop_tests;
 
 #[cfg(test)]
 mod adaptation_tests;
+
+#[cfg(test)]
+mod sensing_tests;

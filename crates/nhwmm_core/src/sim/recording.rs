@@ -54,6 +54,36 @@ impl EstimateSignals {
     }
 }
 
+/// The torques of a period: applied (after the motors' limits), commanded, and the saturation
+/// flags (1 where a motor clipped its command).
+pub(crate) struct Torques<'a> {
+    pub applied: &'a [crate::math::Nu],
+    pub commanded: &'a [crate::math::Nu],
+    pub saturated: &'a [crate::math::Nu],
+}
+
+/// The motors' signals (sim::sensing), recorded when the motors have torque limits:
+/// `tau_commanded` (the controller's torques; `tau` is then what the motors applied) and
+/// `saturated` (1 where a motor clipped its command, else 0), both (N, 4) / (4).
+struct MotorSignals {
+    tau_commanded: SignalId,
+    saturated: SignalId,
+}
+
+impl MotorSignals {
+    fn declare(rec: &mut Record, shape: &[usize]) -> Self {
+        MotorSignals {
+            tau_commanded: rec.add("tau_commanded", shape),
+            saturated: rec.add("saturated", shape),
+        }
+    }
+
+    fn record(&self, rec: &mut Record, torques: &Torques<'_>, i: usize) {
+        rec.push(self.tau_commanded, torques.commanded[i].as_slice());
+        rec.push(self.saturated, torques.saturated[i].as_slice());
+    }
+}
+
 /// Signal ids of a run.
 pub(crate) struct Signals {
     t: SignalId,
@@ -69,12 +99,18 @@ pub(crate) struct Signals {
     base_condition: SignalId,
     payload: Option<PayloadSignals>,
     estimates: Option<EstimateSignals>,
+    motors: Option<MotorSignals>,
 }
 
 impl Signals {
     /// Declares the signals of a run of `n` agents; `internal` is `Some(M)` (the number of
-    /// virtual members) when they carry a payload.
-    pub(crate) fn declare(rec: &mut Record, n: usize, internal: Option<usize>) -> Self {
+    /// virtual members) when they carry a payload; `motors` when the motors have torque limits.
+    pub(crate) fn declare(
+        rec: &mut Record,
+        n: usize,
+        internal: Option<usize>,
+        motors: bool,
+    ) -> Self {
         // the agent axis: (N, ...) for a collective, none for one agent alone
         let axis: &[usize] = if internal.is_some() { &[n] } else { &[] };
         let sh = |tail: &[usize]| [axis, tail].concat();
@@ -130,6 +166,7 @@ impl Signals {
             base_condition: rec.add("base_condition", axis),
             payload,
             estimates: internal.map(|_| EstimateSignals::declare(rec, n)),
+            motors: motors.then(|| MotorSignals::declare(rec, &sh(&[4]))),
         }
     }
 
@@ -138,9 +175,10 @@ impl Signals {
         rec: &mut Record,
         plant: &P,
         controllers: &C,
+        motors: bool,
     ) -> Self {
         let internal = controllers.plan().map(|p| p.linkage.n_internal());
-        Signals::declare(rec, plant.layout().agents, internal)
+        Signals::declare(rec, plant.layout().agents, internal, motors)
     }
 
     /// Records the period start `t`: the plant's truth (after its `begin`), what each agent
@@ -151,6 +189,7 @@ impl Signals {
         t: f64,
         plant: &P,
         outputs: &[O],
+        torques: &Torques<'_>,
         plan: Option<&SharedPlan>,
         internal: &mut [f64],
     ) {
@@ -189,7 +228,11 @@ impl Signals {
             }
             rec.push(self.q, truth.q.as_slice());
             rec.push(self.nu, truth.nu.as_slice());
-            rec.push(self.tau, control.tau.as_slice());
+            // the applied torque: the controller's command unless a motor saturated it
+            rec.push(self.tau, torques.applied[i].as_slice());
+            if let Some(sig) = &self.motors {
+                sig.record(rec, torques, i);
+            }
             rec.push(self.ee, truth.ee.as_slice());
             rec.push(self.ee_desired, command.ee.position.as_slice());
             rec.push(self.base, truth.lookahead.as_slice());

@@ -166,6 +166,187 @@ impl RunSettings {
     }
 }
 
+// ---- realistic sensors and motors (sim::sensing): the `[sensors]` and `[motors]` tables ----
+
+/// The agents' sensors between the plant and the controllers (`[sensors]`): Gaussian noise and
+/// bias on the wrist force sensors and the joint encoders, and a sample period (zero-order
+/// hold) below the control rate. All off by default: a reading is then the plant's, bitwise.
+/// The noise is seeded (one stream per agent), so a run is repeatable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorSettings {
+    /// `sensors.wrist_force_noise`: standard deviation per axis of the wrist force reading, N.
+    /// Default 0.
+    pub wrist_force_noise: f64,
+    /// `sensors.wrist_force_bias`: a constant offset of the wrist force reading, world frame,
+    /// [N, N]. Default [0, 0].
+    pub wrist_force_bias: [f64; 2],
+    /// `sensors.encoder_noise`: standard deviation of every joint encoder (both wheels, both arm
+    /// joints, the passive grasp joint), rad. Default 0.
+    pub encoder_noise: f64,
+    /// `sensors.encoder_bias`: a constant offset of every joint encoder, rad. Default 0.
+    pub encoder_bias: f64,
+    /// `sensors.rate_noise`: standard deviation of every joint rate reading (wheels, arm joints,
+    /// grasp joint), rad/s. Default 0.
+    pub rate_noise: f64,
+    /// `sensors.sample_period`: the sensors are read every `sample_period` s and held in between
+    /// (a whole multiple of `dt`; 0: every control period). Default 0.
+    pub sample_period: f64,
+    /// `sensors.seed`: the noise's seed (agent i draws from its own stream). Default 0.
+    pub seed: u64,
+}
+
+impl Default for SensorSettings {
+    fn default() -> Self {
+        SensorSettings {
+            wrist_force_noise: 0.0,
+            wrist_force_bias: [0.0; 2],
+            encoder_noise: 0.0,
+            encoder_bias: 0.0,
+            rate_noise: 0.0,
+            sample_period: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The motors between the controllers and the plant (`[motors]`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotorSettings {
+    /// `motors.torque_limit`: the largest torque magnitude of each motor `[right wheel, left
+    /// wheel, shoulder, elbow]`, N m (one number for all); a command beyond it is saturated
+    /// (clipped) and recorded as such. Default: none (the key absent).
+    pub torque_limit: Option<[f64; 4]>,
+}
+
+impl SensorSettings {
+    /// Does any sensor differ from the plant's exact, every-period reading?
+    pub fn is_active(&self) -> bool {
+        *self != SensorSettings {
+            seed: self.seed,
+            ..SensorSettings::default()
+        }
+    }
+
+    /// Every value finite, noises non-negative, magnitudes at most 1e12, the sample period a
+    /// whole multiple of `dt` (or 0).
+    pub fn validate(&self, dt: f64) -> Result<()> {
+        let big = crate::model::params::MAX_PARAM_MAGNITUDE;
+        for (name, v) in [
+            ("sensors.wrist_force_noise", self.wrist_force_noise),
+            ("sensors.encoder_noise", self.encoder_noise),
+            ("sensors.rate_noise", self.rate_noise),
+            ("sensors.sample_period", self.sample_period),
+        ] {
+            if !(v.is_finite() && (0.0..=big).contains(&v)) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "finite, non-negative and at most 1e12",
+                });
+            }
+        }
+        for (name, v) in [
+            ("sensors.wrist_force_bias", self.wrist_force_bias[0]),
+            ("sensors.wrist_force_bias", self.wrist_force_bias[1]),
+            ("sensors.encoder_bias", self.encoder_bias),
+        ] {
+            if !(v.is_finite() && v.abs() <= big) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "finite and at most 1e12 in magnitude",
+                });
+            }
+        }
+        let k = self.sample_period / dt;
+        if self.sample_period > 0.0 && !(k >= 0.5 && (k - k.round()).abs() <= 1e-6 * k.max(1.0)) {
+            return Err(Error::InvalidParameter {
+                name: "sensors.sample_period".into(),
+                value: self.sample_period,
+                requirement: "0 or a whole multiple of dt",
+            });
+        }
+        Ok(())
+    }
+
+    /// The sample period in control periods (1: every period).
+    pub fn hold_steps(&self, dt: f64) -> usize {
+        if self.sample_period > 0.0 {
+            ((self.sample_period / dt).round() as usize).max(1)
+        } else {
+            1
+        }
+    }
+
+    /// Reads the `[sensors]` table over `base`.
+    pub fn read(t: &mut TableReader<'_>, base: SensorSettings) -> Result<Self> {
+        let mut s = base;
+        s.wrist_force_noise = t.f64_or("wrist_force_noise", s.wrist_force_noise)?;
+        s.wrist_force_bias = t.array_or("wrist_force_bias", s.wrist_force_bias, true)?;
+        s.encoder_noise = t.f64_or("encoder_noise", s.encoder_noise)?;
+        s.encoder_bias = t.f64_or("encoder_bias", s.encoder_bias)?;
+        s.rate_noise = t.f64_or("rate_noise", s.rate_noise)?;
+        s.sample_period = t.f64_or("sample_period", s.sample_period)?;
+        let seed = t.f64_or("seed", s.seed as f64)?;
+        if !(seed.is_finite() && seed >= 0.0 && seed.fract() == 0.0 && seed <= 9.0e15) {
+            return Err(Error::Config {
+                key: t.path("seed"),
+                message: format!("expected a whole number from 0 to 9e15, got {seed}"),
+            });
+        }
+        s.seed = seed as u64;
+        Ok(s)
+    }
+
+    /// The `[sensors]` table.
+    pub fn write(&self) -> Value {
+        Value::table()
+            .with("wrist_force_noise", self.wrist_force_noise)
+            .with("wrist_force_bias", self.wrist_force_bias)
+            .with("encoder_noise", self.encoder_noise)
+            .with("encoder_bias", self.encoder_bias)
+            .with("rate_noise", self.rate_noise)
+            .with("sample_period", self.sample_period)
+            .with("seed", self.seed as f64)
+    }
+}
+
+impl MotorSettings {
+    /// Limits positive and finite (at most 1e12).
+    pub fn validate(&self) -> Result<()> {
+        for v in self.torque_limit.iter().flatten() {
+            if !(v.is_finite() && *v > 0.0 && *v <= crate::model::params::MAX_PARAM_MAGNITUDE) {
+                return Err(Error::InvalidParameter {
+                    name: "motors.torque_limit".into(),
+                    value: *v,
+                    requirement: "positive, finite and at most 1e12 (N m)",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads the `[motors]` table over `base`.
+    pub fn read(t: &mut TableReader<'_>, base: MotorSettings) -> Result<Self> {
+        let limit = match base.torque_limit {
+            Some(l) => Some(t.array_or("torque_limit", l, true)?),
+            None if t.has("torque_limit") => Some(t.array_or("torque_limit", [0.0; 4], true)?),
+            None => None,
+        };
+        Ok(MotorSettings {
+            torque_limit: limit,
+        })
+    }
+
+    /// The `[motors]` table (empty without limits).
+    pub fn write(&self) -> Value {
+        match self.torque_limit {
+            Some(l) => Value::table().with("torque_limit", l.to_vec()),
+            None => Value::table(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,8 +2,9 @@
 //! control period `[t_k, t_k + dt]`:
 //!
 //! ```text
-//! sense        s_i = plant.sensors(i)                 each agent's own reading
+//! sense        s_i = sensing.read(plant.sensors(i))   each agent's own reading (noise, hold)
 //! control      out_i = controllers.control(i, t_k, s_i)   payload law + agent law -> tau_i
+//! motors       tau_i = sensing.saturate(tau_i)        torque limits
 //! evaluate     plant.begin(t_k, dt, tau)              truth at x_k (RK4's first stage)
 //! check        plant.closure_violation(closure_limit)
 //! record       every record_every-th period and the last: truth + outputs -> Record
@@ -21,8 +22,9 @@
 
 use super::controllers::{AgentOutput, Controllers};
 use super::monitor::{Monitor, Progress, Unmonitored};
-use super::recording::Signals;
-use super::settings::RunSettings;
+use super::recording::{Signals, Torques};
+use super::sensing::Sensing;
+use super::settings::{MotorSettings, RunSettings, SensorSettings};
 use super::{check_state, Outcome};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2};
@@ -40,7 +42,13 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
     pub t: f64,
     /// Steps done.
     pub step: usize,
+    /// The torques the motors apply (the commands, saturated at the motors' limits).
     tau: Vec<Nu>,
+    /// The controllers' commanded torques and, per motor, 1 where the motor saturated them.
+    commanded: Vec<Nu>,
+    saturated: Vec<Nu>,
+    /// Sensors (noise, bias, sample-and-hold) and motors (torque limits); off by default.
+    sensing: Sensing,
     outputs: Vec<C::Output>,
     /// Scratch of the recorded internal forces (one per virtual member).
     internal: Vec<f64>,
@@ -93,11 +101,22 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             t: 0.0,
             step: 0,
             tau: vec![Nu::zeros(); n],
+            commanded: vec![Nu::zeros(); n],
+            saturated: vec![Nu::zeros(); n],
+            sensing: Sensing::off(n),
             outputs: Vec::with_capacity(n),
             internal: vec![0.0; m],
             finished: false,
             diverged: None,
         })
+    }
+
+    /// This run with realistic sensors and motors ([`Sensing`]; validated here).
+    pub fn with_sensing(mut self, sensors: SensorSettings, motors: MotorSettings) -> Result<Self> {
+        sensors.validate(self.settings.dt)?;
+        motors.validate()?;
+        self.sensing = Sensing::new(sensors, motors, self.settings.dt, self.tau.len());
+        Ok(self)
     }
 
     /// Errors of the plant name no agent, unless it has only one.
@@ -110,12 +129,14 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
         let (t, step) = (self.t, self.step);
         self.outputs.clear();
         for i in 0..self.tau.len() {
-            let s = self.plant.sensors(i);
+            let s = self.sensing.read(i, step, self.plant.sensors(i));
             let out = self
                 .controllers
                 .control(i, t, &s)
                 .map_err(|e| diverged(t, step, e, Some(i)))?;
-            self.tau[i] = out.control().tau;
+            let tau = out.control().tau;
+            self.commanded[i] = tau;
+            self.tau[i] = self.sensing.saturate(tau, &mut self.saturated[i]);
             self.outputs.push(out);
         }
         Ok(())
@@ -140,11 +161,17 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             });
         }
         if let Some((rec, sig)) = record {
+            let torques = Torques {
+                applied: &self.tau,
+                commanded: &self.commanded,
+                saturated: &self.saturated,
+            };
             sig.sample(
                 rec,
                 t,
                 &self.plant,
                 &self.outputs,
+                &torques,
                 self.controllers.plan(),
                 &mut self.internal,
             );
@@ -196,7 +223,12 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     /// The record a run fills, declared but not yet reserved.
     fn declare_record(&self) -> (Record, Signals) {
         let mut rec = Record::new(self.settings.record_capacity());
-        let sig = Signals::declare_for(&mut rec, &self.plant, &self.controllers);
+        let sig = Signals::declare_for(
+            &mut rec,
+            &self.plant,
+            &self.controllers,
+            self.sensing.motors_active(),
+        );
         (rec, sig)
     }
 
