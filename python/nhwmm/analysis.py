@@ -217,8 +217,8 @@ def _adaptive(args: argparse.Namespace) -> int:
     print("| payload RMS error 10-20 s (m) | "
           + " | ".join(_fmt(_window_rms(r, 10.0, 20.0)) for r in runs) + " |")
     for tc in (2.0, 5.0, 10.0, 20.0):
-        k = int(min(len(runs[2].t) - 1, max(0, (runs[2].t < tc - 1e-9).sum())))
-        vals = [r["payload_mass_estimate"][k] for r in runs]
+        at = int(min(len(runs[2].t) - 1, max(0, (runs[2].t < tc - 1e-9).sum())))
+        vals = [r["payload_mass_estimate"][at] for r in runs]
         print(f"| mass estimate at {tc:g} s (kg, agents 1/2) | "
               + " | ".join(f"{v[0]:.4f} / {v[1]:.4f}" for v in vals) + " |")
     print(f"wrote {path}")
@@ -241,8 +241,10 @@ def _mass_sweep(args: argparse.Namespace) -> int:
 
     truth = 2.0
     errors = np.linspace(-0.5, 1.0, args.points)
-    grid = {"payload.estimated_mass": [float(truth * (1 + e)) for e in errors],
-            "control.adaptation": ["off", "desired_compensation"]}
+    grid: dict[str, list[Any]] = {
+        "payload.estimated_mass": [float(truth * (1 + e)) for e in errors],
+        "control.adaptation": ["off", "desired_compensation"],
+    }
     start = time.perf_counter()
     df = sweep(paper_case2(), grid=grid, progress=False)
     elapsed = time.perf_counter() - start

@@ -442,7 +442,7 @@ def _sweep(args: argparse.Namespace) -> int:
     paths = [out / "sweep.csv"]
     df.to_csv(paths[0], index=False)
     try:
-        import pyarrow  # noqa: F401
+        import pyarrow  # type: ignore[import-untyped]  # noqa: F401
 
         df.to_parquet(out / "sweep.parquet", index=False)
         paths.append(out / "sweep.parquet")
