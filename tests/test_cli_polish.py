@@ -32,7 +32,7 @@ def test_presets_lists_every_target_one_line_each(tmp_path):
 def test_an_unknown_preset_lists_the_presets(tmp_path):
     p = _cli("run", "case3", cwd=tmp_path)
     assert p.returncode == 2
-    assert "case1, case2, paper, formation" in p.stderr and "nhwmm presets" in p.stderr
+    assert "case1, case2, case2_adaptive, paper, formation" in p.stderr and "nhwmm presets" in p.stderr
     assert "No such file" not in p.stderr and "Traceback" not in p.stderr
 
 
@@ -105,7 +105,15 @@ def _examples(sub):
 def test_every_help_example_is_valid_for_its_subcommand(tmp_path):
     parser = _parser()
     subs = parser._subparsers._group_actions[0].choices  # type: ignore[union-attr]
-    assert set(subs) == {"run", "single", "presets", "view"}
+    assert set(subs) == {"run", "single", "presets", "view", "sweep"}
+    # the sweep example's scenario file is part of its help text: write it, then run the example
+    help_text = subs["sweep"].format_help()
+    toml = help_text.split("# mass.toml:", 1)[1].split("\n", 1)[1]
+    (tmp_path / "mass.toml").write_text("\n".join(line.strip() for line in toml.splitlines()))
+    for example in _examples(subs["sweep"]):
+        p = _cli(*shlex.split(example)[1:], cwd=tmp_path)
+        assert p.returncode == 0, (example, p.stderr)
+    assert (tmp_path / "out" / "mass-sweep" / "sweep.csv").is_file()
     pytest.importorskip("rerun")
     for name in ("run", "single", "presets", "view"):  # `view` reads what `run` wrote
         examples = _examples(subs[name])

@@ -81,9 +81,9 @@ PRESET_LINES = {
              "payload model (Figures 7-8)",
     "case2": "the paper's case study II: as case1 with the payload mass under-estimated "
              "(1.5 of 2 kg; Figures 9-10)",
-    "paper": "case1 and case2 in parallel, into OUT/case1, OUT/case2, with their overlay",
     "case2_adaptive": "case2 with the adaptive payload estimate on (mass and yaw inertia "
                       "estimated online by each agent)",
+    "paper": "case1 and case2 in parallel, into OUT/case1, OUT/case2, with their overlay",
     "formation": "N agents (--agents, default 3) evenly around a disc payload",
 }
 
