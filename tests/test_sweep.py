@@ -75,6 +75,12 @@ def test_a_diverged_or_invalid_run_is_a_row_with_its_error():
     assert bad["error"].isna().tolist() == [False, True]
 
 
+def test_a_partial_base_lets_the_number_of_agents_vary():
+    df = sweep({"preset": "formation", "duration": 0.2}, grid={"agents": [2, 4]})
+    assert df["error"].isna().all()
+    assert df["initial_base_error[3]"].isna().tolist() == [True, False]
+
+
 def test_bad_axes_are_config_errors():
     with pytest.raises(ConfigError, match="no axis"):
         sweep(_base())

@@ -22,6 +22,7 @@ timing columns :data:`TIMING_COLUMNS`.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import copy
 import itertools
 import math
 import os
@@ -35,7 +36,7 @@ from . import _core
 from .errors import ConfigError, DivergenceError, NhwmmError, RunInterrupted
 from .progress import ProgressBar, progress_enabled
 from .results import Result
-from .scenarios import Scenario
+from .scenarios import Scenario, _set_path
 from .simulate import ScenarioLike, scenario_config
 
 if TYPE_CHECKING:
@@ -65,7 +66,11 @@ def sweep(
     Parameters
     ----------
     base_scenario : Scenario, Mapping, str or os.PathLike
-        The scenario every run starts from (as for :func:`nhwmm.simulate`).
+        The scenario every run starts from (as for :func:`nhwmm.simulate`). Each run sets its
+        keys into a copy of this dict and resolves it: a partial dict (or a TOML file) lets the
+        core derive what depends on them, e.g. ``{"preset": "formation"}`` with
+        ``grid={"agents": [2, 4, 8]}`` varies N; a resolved :class:`Scenario` keeps its other
+        values (as :meth:`Scenario.replace` does).
     grid : Mapping of str to sequence, optional
         ``{dotted key: values}``: every combination of the values (a Cartesian product, the first
         key varying slowest).
@@ -102,7 +107,7 @@ def sweep(
 
     points = _points(grid, samples, n, seed)
     base = scenario_config(base_scenario)
-    base = Scenario(base).to_dict()
+    Scenario(base)  # an invalid base raises here, before anything runs
     tasks = [(i, p, base) for i, p in enumerate(points)]
     rows: dict[int, dict[str, Any]] = {}
     own = executor is None
@@ -149,7 +154,10 @@ def run_row(task: tuple[int, Mapping[str, Any], Mapping[str, Any]]) -> dict[str,
     row.update(params)
     start = time.perf_counter()
     try:
-        scenario = Scenario(base).replace(dict(params))
+        config = copy.deepcopy(dict(base))
+        for key, value in params.items():
+            _set_path(config, key, value)
+        scenario = Scenario(config)
         try:
             result = Result.from_core(_core.simulate(scenario.to_dict()))
             error = None
@@ -160,7 +168,7 @@ def run_row(task: tuple[int, Mapping[str, Any], Mapping[str, Any]]) -> dict[str,
         row.update(_flat(result.metrics()))
         row.pop("name", None)
         row["error"] = error
-    except NhwmmError as e:
+    except (NhwmmError, ValueError) as e:
         row["error"] = f"{type(e).__name__}: {e}"
     row["wall_time"] = time.perf_counter() - start
     return row

@@ -53,6 +53,23 @@ fn stepping_allocates_nothing() {
 }
 
 #[test]
+fn stepping_with_adaptation_noisy_held_sensors_and_torque_limits_allocates_nothing() {
+    let mut s = Scenario::paper_case2_adaptive();
+    s.sensors.wrist_force_noise = 0.1;
+    s.sensors.encoder_noise = 1e-5;
+    s.sensors.sample_period = 3.0 * s.run.dt;
+    s.motors.torque_limit = Some([3.0; 4]);
+    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+    sim.step().unwrap();
+    let n = allocations_of(|| {
+        for _ in 0..2000 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+}
+
+#[test]
 fn single_agent_stepping_allocates_nothing() {
     let mut sim = SingleScenario::default().build().unwrap();
     sim.step().unwrap();

@@ -92,7 +92,11 @@ impl Adaptation {
         }
         for (name, b, x0) in [
             ("payload.mass_bounds", self.mass_bounds, initial.mass),
-            ("payload.inertia_bounds", self.inertia_bounds, initial.inertia),
+            (
+                "payload.inertia_bounds",
+                self.inertia_bounds,
+                initial.inertia,
+            ),
         ] {
             for &v in &b {
                 if !(v.is_finite() && v > 0.0 && v <= bounded) {
@@ -336,7 +340,10 @@ mod tests {
         let mut est = PayloadEstimator::new(m0, &gains, &Adaptation::default(), 1e-3);
         let (pose, twist) = (Vec3::new(0.55, 0.14, 0.15), Vec3::new(0.12, -0.02, 0.1));
         let f = est.wrench_and_update(&gains, &reference(), &pose, &twist);
-        assert_eq!(f, resultant_wrench(&m0, &gains, &reference(), &pose, &twist));
+        assert_eq!(
+            f,
+            resultant_wrench(&m0, &gains, &reference(), &pose, &twist)
+        );
         assert_eq!(est.estimate(), m0);
     }
 

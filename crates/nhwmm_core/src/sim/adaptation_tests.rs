@@ -57,11 +57,17 @@ fn case2_adaptive_finds_the_mass_and_tracks_like_case1() {
     let a = run(&Scenario::paper_case2_adaptive());
     let (m10, _) = estimate_at(&a, 10.0);
     // reached: 2.0071 kg (0.36 %)
-    assert!((m10 - 2.0).abs() <= 0.02 * 2.0, "mass estimate at 10 s: {m10}");
+    assert!(
+        (m10 - 2.0).abs() <= 0.02 * 2.0,
+        "mass estimate at 10 s: {m10}"
+    );
     let c1 = run(&Scenario::paper_case1());
     let (ea, e1) = (rms_error(&a, 10.0, 20.0), rms_error(&c1, 10.0, 20.0));
     // reached: 2.81e-6 m against case I's 2.61e-6 m (1.08x); case II: 1.39e-4 m
-    assert!(ea <= 1.5 * e1, "RMS 10-20 s: adaptive {ea:e}, case I {e1:e}");
+    assert!(
+        ea <= 1.5 * e1,
+        "RMS 10-20 s: adaptive {ea:e}, case I {e1:e}"
+    );
     // each agent adapts from its own payload estimate: reached 1.4e-10 kg, 0 kg m^2
     let d = disagreement(&a, "payload_mass_estimate");
     assert!(d < 1e-9, "agents' mass estimates differ by {d:e}");
@@ -69,7 +75,9 @@ fn case2_adaptive_finds_the_mass_and_tracks_like_case1() {
     // the shape is (T, N) and the fixed estimate is constant in case II
     let c2 = run(&Scenario::paper_case2());
     assert_eq!(c2.get("payload_mass_estimate").unwrap().shape, vec![2]);
-    assert!(signal(&c2, "payload_mass_estimate").iter().all(|m| *m == 1.5));
+    assert!(signal(&c2, "payload_mass_estimate")
+        .iter()
+        .all(|m| *m == 1.5));
 }
 
 /// Case II adaptive with the heading `0.3 sin(0.4 pi t)` rad and the inertia believed 40 % low.

@@ -54,9 +54,10 @@ impl EstimateSignals {
     }
 }
 
-/// The torques of a period: applied (after the motors' limits), commanded, and the saturation
-/// flags (1 where a motor clipped its command).
-pub(crate) struct Torques<'a> {
+/// What the controllers and motors gave in a period: each agent's output, the torques applied
+/// (after the motors' limits), commanded, and the saturation flags (1 where a motor clipped).
+pub(crate) struct Torques<'a, O> {
+    pub outputs: &'a [O],
     pub applied: &'a [crate::math::Nu],
     pub commanded: &'a [crate::math::Nu],
     pub saturated: &'a [crate::math::Nu],
@@ -78,7 +79,7 @@ impl MotorSignals {
         }
     }
 
-    fn record(&self, rec: &mut Record, torques: &Torques<'_>, i: usize) {
+    fn record<O>(&self, rec: &mut Record, torques: &Torques<'_, O>, i: usize) {
         rec.push(self.tau_commanded, torques.commanded[i].as_slice());
         rec.push(self.saturated, torques.saturated[i].as_slice());
     }
@@ -188,8 +189,7 @@ impl Signals {
         rec: &mut Record,
         t: f64,
         plant: &P,
-        outputs: &[O],
-        torques: &Torques<'_>,
+        torques: &Torques<'_, O>,
         plan: Option<&SharedPlan>,
         internal: &mut [f64],
     ) {
@@ -206,7 +206,7 @@ impl Signals {
                 plan.reference.at(t).pose.as_slice(),
             );
         }
-        for (i, o) in outputs.iter().enumerate() {
+        for (i, o) in torques.outputs.iter().enumerate() {
             let truth = plant.truth(i);
             let (control, command) = (o.control(), o.command());
             if let (Some((sig, ..)), Some(c)) = (payload, o.cooperative()) {

@@ -104,7 +104,8 @@ impl Sensing {
             for k in 3..7 {
                 m.own.q[k] += s.encoder_bias + s.encoder_noise * r.normal();
             }
-            m.grasp_angle = wrap_angle(m.grasp_angle + s.encoder_bias + s.encoder_noise * r.normal());
+            m.grasp_angle =
+                wrap_angle(m.grasp_angle + s.encoder_bias + s.encoder_noise * r.normal());
             for k in 0..4 {
                 m.own.nu[k] += s.rate_noise * r.normal();
             }
@@ -145,7 +146,10 @@ mod tests {
         let mean = x.iter().sum::<f64>() / n as f64;
         let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
         // reached: |mean| 1e-3, |var - 1| 3e-3 (standard errors 2.2e-3, 3.2e-3)
-        assert!(mean.abs() < 0.01 && (var - 1.0).abs() < 0.02, "{mean} {var}");
+        assert!(
+            mean.abs() < 0.01 && (var - 1.0).abs() < 0.02,
+            "{mean} {var}"
+        );
         let (mut b, mut c) = (NoiseStream::new(7, 1), NoiseStream::new(7, 0));
         assert_ne!(NoiseStream::new(7, 0).next_u64(), b.next_u64());
         assert_eq!(NoiseStream::new(7, 0).next_u64(), c.next_u64());

@@ -17,7 +17,11 @@ fn data<'a>(r: &'a Record, name: &str) -> &'a [f64] {
 }
 
 fn rms_after(r: &Record, t0: f64) -> f64 {
-    let (t, p, d) = (data(r, "t"), data(r, "payload_pose"), data(r, "payload_pose_desired"));
+    let (t, p, d) = (
+        data(r, "t"),
+        data(r, "payload_pose"),
+        data(r, "payload_pose_desired"),
+    );
     let (mut s, mut n) = (0.0, 0.0);
     for k in (0..t.len()).filter(|&k| t[k] >= t0) {
         s += (p[3 * k] - d[3 * k]).powi(2) + (p[3 * k + 1] - d[3 * k + 1]).powi(2);
@@ -81,7 +85,9 @@ fn a_sample_period_holds_the_readings() {
     let mut bad = Scenario::paper_case1();
     bad.sensors.sample_period = 2.5e-3;
     match bad.validate() {
-        Err(crate::Error::InvalidParameter { name, .. }) => assert_eq!(name, "sensors.sample_period"),
+        Err(crate::Error::InvalidParameter { name, .. }) => {
+            assert_eq!(name, "sensors.sample_period")
+        }
         other => panic!("{other:?}"),
     }
 }
@@ -91,12 +97,18 @@ fn torque_limits_saturate_and_are_recorded() {
     let mut s = Scenario::paper_case1();
     s.run.duration = 4.0;
     let free = run(&s);
-    let peak = data(&free, "tau").iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let peak = data(&free, "tau")
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(free.get("saturated").is_none(), "recorded only with limits");
     let limit = 0.5 * peak;
     s.motors.torque_limit = Some([limit; 4]);
     let r = run(&s);
-    let (tau, cmd, sat) = (data(&r, "tau"), data(&r, "tau_commanded"), data(&r, "saturated"));
+    let (tau, cmd, sat) = (
+        data(&r, "tau"),
+        data(&r, "tau_commanded"),
+        data(&r, "saturated"),
+    );
     assert_eq!(r.get("saturated").unwrap().shape, vec![2, 4]);
     let mut clipped = 0;
     for ((t, c), f) in tau.iter().zip(cmd).zip(sat) {
@@ -104,6 +116,9 @@ fn torque_limits_saturate_and_are_recorded() {
         assert_eq!(*f == 1.0, c.abs() > limit);
         clipped += (*f == 1.0) as usize;
     }
-    println!("peak |tau| {peak:.2} N m; limit {limit:.2}: {clipped} of {} torques clipped", sat.len());
+    println!(
+        "peak |tau| {peak:.2} N m; limit {limit:.2}: {clipped} of {} torques clipped",
+        sat.len()
+    );
     assert!(clipped > 0);
 }

@@ -221,10 +221,11 @@ pub struct MotorSettings {
 impl SensorSettings {
     /// Does any sensor differ from the plant's exact, every-period reading?
     pub fn is_active(&self) -> bool {
-        *self != SensorSettings {
-            seed: self.seed,
-            ..SensorSettings::default()
-        }
+        *self
+            != SensorSettings {
+                seed: self.seed,
+                ..SensorSettings::default()
+            }
     }
 
     /// Every value finite, noises non-negative, magnitudes at most 1e12, the sample period a

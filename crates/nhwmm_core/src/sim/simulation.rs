@@ -162,6 +162,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
         }
         if let Some((rec, sig)) = record {
             let torques = Torques {
+                outputs: &self.outputs,
                 applied: &self.tau,
                 commanded: &self.commanded,
                 saturated: &self.saturated,
@@ -170,7 +171,6 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 rec,
                 t,
                 &self.plant,
-                &self.outputs,
                 &torques,
                 self.controllers.plan(),
                 &mut self.internal,

@@ -378,12 +378,10 @@ fn check_shares_against_central(scenario: Scenario) {
                 "agent {i} estimate off by {d}"
             );
             // a copy: `command` advances the agent's inertia estimator (fixed here)
-            let (cmd, _) = agent.clone().command(
-                &sim.controllers.plan.reference.at(t),
-                &p_est,
-                &tw_est,
-                t,
-            );
+            let (cmd, _) =
+                agent
+                    .clone()
+                    .command(&sim.controllers.plan.reference.at(t), &p_est, &tw_est, t);
             worst.1 = worst.1.max((cmd.ee_force - central[i]).norm());
             assert!(
                 (cmd.ee_force - central[i]).norm() < 3e-10, // measured: 2.2e-11
