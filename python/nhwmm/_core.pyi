@@ -7,20 +7,25 @@ arrays are float64. Errors are the classes of :mod:`nhwmm.errors`.
 Scenario dict schema (every key optional; absent keys take the defaults of the preset named by
 ``preset``, ``"case1"`` when absent)::
 
-    preset: "case1" | "case2" | "formation"
+    preset: "case1" | "case2" | "case2_adaptive" | "formation"
     name: str
     dt, duration, divergence_limit: float
     record_every: int
     payload: {mass, inertia, estimated_mass, estimated_inertia: float,
-              initial_offset: [dx, dy, dpsi]}
+              initial_offset: [dx, dy, dpsi], mass_bounds, inertia_bounds: [min, max]}
     reference: {origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
                 omega, phase, heading, heading_rate: float}
     control: {payload_kp, payload_kv: [3] | float, ee_kp, ee_kv, ee_kf, base_kp, base_kv: float,
               null_space: "prioritized" | "paper" | "paper_inertial",
               force_feedforward: "desired" | "measured",
               force_filter_time, singularity_threshold: float,
-              internal_force: float | list of 2N-3 floats}
+              internal_force: float | list of 2N-3 floats,
+              adaptation: "off" | "desired_compensation" | "slotine_li",
+              adaptation_gain: [gamma_m, gamma_I]}
     closure: {alpha, beta: float}
+    sensors: {wrist_force_noise, encoder_noise, encoder_bias, rate_noise, sample_period: float,
+              wrist_force_bias: [fx, fy], seed: int}
+    motors: {torque_limit: float | [4]}
     agents: [{grasp, base_start, base_velocity, initial_base_offset: [x, y],
               initial_heading: float, elbow: 1 | -1,
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
