@@ -70,6 +70,7 @@ fn case2_adaptive_finds_the_mass_and_tracks_like_case1() {
     );
     // each agent adapts from its own payload estimate: reached 1.4e-10 kg, 0 kg m^2
     let d = disagreement(&a, "payload_mass_estimate");
+    println!("case II adaptive: m^ {m10:.4} kg at 10 s; RMS 10-20 s {ea:.2e} m (case I {e1:.2e} m); agents differ by at most {d:.1e} kg");
     assert!(d < 1e-9, "agents' mass estimates differ by {d:e}");
     assert!(disagreement(&a, "payload_inertia_estimate") < 1e-9);
     // the shape is (T, N) and the fixed estimate is constant in case II
@@ -162,6 +163,23 @@ fn a_reference_without_acceleration_leaves_the_estimates_bounded_and_tracking_as
     let mut sl = still(Scenario::paper_case2_adaptive());
     sl.adaptation.law = AdaptationLaw::SlotineLi;
     let b = run(&sl);
+    println!(
+        "no acceleration: desired compensation m^ {:.4} kg, RMS after 4 s {ea:.2e} m (case II \
+         {e2:.2e} m); slotine_li m^ {:.4} kg at 10 s, RMS {:.2e} m",
+        estimate_at(&a, 10.0).0,
+        estimate_at(&b, 10.0).0,
+        rms_error(&b, 4.0, 20.0)
+    );
     assert!(estimate_at(&b, 10.0).0 > 10.0);
     assert!(rms_error(&b, 4.0, 20.0) > 1e3 * e2);
+    // on the paper's reference the Slotine-Li regressor finds the mass too (2.0071 kg at 10 s)
+    let mut paper = Scenario::paper_case2_adaptive();
+    paper.adaptation.law = AdaptationLaw::SlotineLi;
+    let p = run(&paper);
+    println!(
+        "paper reference, slotine_li: m^ {:.4} kg at 10 s, RMS 10-20 s {:.2e} m",
+        estimate_at(&p, 10.0).0,
+        rms_error(&p, 10.0, 20.0)
+    );
+    assert!((estimate_at(&p, 10.0).0 - 2.0).abs() < 0.04);
 }
