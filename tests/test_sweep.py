@@ -127,3 +127,16 @@ def test_the_command_writes_the_table_and_plots(tmp_path: Path):
             ).exists()
     f.write_text('preset = "case2"\n[sweep]\ngrd = {}\n')
     assert main(["sweep", str(f), "--out", str(tmp_path / "o2")]) == 2
+
+
+def test_the_readme_commands_write_their_figures(tmp_path: Path, capsys):
+    from nhwmm.analysis import main as analysis
+
+    assert analysis(["adaptive", "--out", str(tmp_path), "--dpi", "40"]) == 0
+    out = capsys.readouterr().out
+    assert "| payload RMS error 10-20 s (m) | 2.6e-06 | 0.00014 | 2.8e-06 |" in out
+    assert (tmp_path / "adaptive_comparison.png").stat().st_size > 0
+    assert analysis(["mass-sweep", "--out", str(tmp_path), "--points", "2", "--dpi", "40"]) == 0
+    table = pd.read_csv(tmp_path / "mass_sweep.csv")
+    assert table["mass_error"].tolist() == [-0.5, -0.5, 1.0, 1.0]
+    assert (tmp_path / "mass_sweep.png").stat().st_size > 0
