@@ -36,9 +36,10 @@ from .errors import (
     SingularError,
 )
 from .results import Result
-from .scenarios import Scenario, formation, paper_case1, paper_case2
+from .scenarios import Scenario, formation, paper_case1, paper_case2, paper_case2_adaptive
 from .simulate import simulate, simulate_many, simulate_single
 from .simulation import Simulation
+from .sweep import sweep
 from .tables import units_table
 from .viewer import view
 
@@ -60,11 +61,13 @@ __all__ = [
     "Scenario",
     "paper_case1",
     "paper_case2",
+    "paper_case2_adaptive",
     "formation",
     "simulate",
     "simulate_many",
     "simulate_single",
     "Simulation",
+    "sweep",
     "Result",
     "units_table",
     "view",

@@ -7,20 +7,25 @@ arrays are float64. Errors are the classes of :mod:`nhwmm.errors`.
 Scenario dict schema (every key optional; absent keys take the defaults of the preset named by
 ``preset``, ``"case1"`` when absent)::
 
-    preset: "case1" | "case2" | "formation"
+    preset: "case1" | "case2" | "case2_adaptive" | "formation"
     name: str
     dt, duration, divergence_limit: float
     record_every: int
     payload: {mass, inertia, estimated_mass, estimated_inertia: float,
-              initial_offset: [dx, dy, dpsi]}
+              initial_offset: [dx, dy, dpsi], mass_bounds, inertia_bounds: [min, max]}
     reference: {origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
                 omega, phase, heading, heading_rate: float}
     control: {payload_kp, payload_kv: [3] | float, ee_kp, ee_kv, ee_kf, base_kp, base_kv: float,
               null_space: "prioritized" | "paper" | "paper_inertial",
               force_feedforward: "desired" | "measured",
               force_filter_time, singularity_threshold: float,
-              internal_force: float | list of 2N-3 floats}
+              internal_force: float | list of 2N-3 floats,
+              adaptation: "off" | "desired_compensation" | "slotine_li",
+              adaptation_gain: [gamma_m, gamma_I]}
     closure: {alpha, beta: float}
+    sensors: {wrist_force_noise, encoder_noise, encoder_bias, rate_noise, sample_period: float,
+              wrist_force_bias: [fx, fy], seed: int}
+    motors: {torque_limit: float | [4]}
     agents: [{grasp, base_start, base_velocity, initial_base_offset: [x, y],
               initial_heading: float, elbow: 1 | -1,
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
@@ -109,8 +114,9 @@ def simulate(
     payload_pose_estimate (T, N, 3); q (T, N, 7); nu, tau (T, N, 4); ee, ee_desired, shoulder,
     elbow, base, base_desired, grasp_force, grasp_force_desired, wrist_force (filtered),
     wrist_force_raw (T, N, 2); internal_force, internal_force_desired (T, M); closure_residual,
-    ee_condition, base_condition, grasp_angle, grasp_rate, ee_inertia_along_grasp (T, N);
-    kinetic_energy (T,).
+    ee_condition, base_condition, grasp_angle, grasp_rate, ee_inertia_along_grasp,
+    payload_mass_estimate, payload_inertia_estimate (T, N); kinetic_energy (T,); with motor
+    torque limits also tau_commanded, saturated (T, N, 4) (``tau`` is then the applied torque).
     ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), linkage_condition
     (cond(E) of the virtual truss), linkage_min_bracing_sine (least |sin| between the two members
     bracing a node), dt, steps, record_every, scenario (the resolved dict), agent_params (N dicts

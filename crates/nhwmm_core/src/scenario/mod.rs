@@ -17,12 +17,14 @@ pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, ve
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
 pub(crate) use validate::prefix;
 
-use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan};
+use crate::control::{
+    Adaptation, AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan,
+};
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
 use crate::plant::{Baumgarte, Collective};
-use crate::sim::settings::RunSettings;
+use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings};
 use std::sync::Arc;
 
 /// One agent of a scenario.
@@ -60,6 +62,9 @@ pub struct Scenario {
     pub initial_payload_offset: Vec3,
     pub reference: PayloadReference,
     pub payload_gains: PayloadGains,
+    /// `control.adaptation`, `control.adaptation_gain`, `payload.mass_bounds`,
+    /// `payload.inertia_bounds`: the online estimate of M^_o (off by default).
+    pub adaptation: Adaptation,
     pub agent_gains: AgentGains,
     /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes. Used when
     /// `squeeze` is `None`.
@@ -70,6 +75,10 @@ pub struct Scenario {
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
+    /// `[sensors]`: noise, bias and sample period of the agents' sensors (off by default).
+    pub sensors: SensorSettings,
+    /// `[motors]`: the motors' torque limits (none by default).
+    pub motors: MotorSettings,
 }
 
 impl Scenario {
@@ -93,4 +102,7 @@ pub struct Setup {
     pub x0: Vec<f64>,
     /// The run settings, validated.
     pub run: RunSettings,
+    /// The sensors' and motors' settings, validated.
+    pub sensors: SensorSettings,
+    pub motors: MotorSettings,
 }
