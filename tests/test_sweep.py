@@ -5,12 +5,14 @@ invalid runs as rows, Ctrl-C keeping the finished rows; and the `nhwmm sweep` co
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 import nhwmm
+from nhwmm import Scenario
 from nhwmm.errors import ConfigError, RunInterrupted
 from nhwmm.sweep import TIMING_COLUMNS, sweep
 
@@ -125,6 +127,18 @@ def test_the_command_writes_the_table_and_plots(tmp_path: Path):
     assert df["payload.estimated_mass"].tolist() == [1.0, 1.5]
     assert (tmp_path / "out" / "sweep_payload_rms_error_after_4s_vs_payload.estimated_mass.png"
             ).exists()
+    # provenance: the version, the sweep table, the resolved base scenario and the files written
+    prov = json.loads((tmp_path / "out" / "sweep.json").read_text())
+    assert prov["nhwmm_version"] == nhwmm.__version__ and prov["runs"] == 2
+    assert prov["sweep"] == {"grid": {"payload.estimated_mass": [1.0, 1.5]}}
+    assert Scenario.from_dict(prov["base_scenario"]) == Scenario.from_dict(
+        {"preset": "case2", "duration": 0.5})
+    assert set(prov["files"]) == {p.name for p in (tmp_path / "out").iterdir()}
+    # a second sweep into the same folder is refused, --force replaces the first one's files
+    (tmp_path / "out" / "mine.txt").write_text("kept")
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 2
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out"), "--force"]) == 0
+    assert (tmp_path / "out" / "mine.txt").read_text() == "kept"
     f.write_text('preset = "case2"\n[sweep]\ngrd = {}\n')
     assert main(["sweep", str(f), "--out", str(tmp_path / "o2")]) == 2
 

@@ -219,6 +219,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="output directory (default: ./nhwmm-sweep-<file stem>)")
     sw.add_argument("--workers", type=_int_at_least(1), default=None,
                     help="local worker processes (default: one per core)")
+    sw.add_argument("--force", action="store_true",
+                    help="write into an --out folder that holds another run's or sweep's files, "
+                         "replacing them; without it such a folder is refused")
     sw.set_defaults(command=_sweep)
 
     view = sub.add_parser("view", help="show a written result.npz in the Rerun viewer "
@@ -316,8 +319,9 @@ def _writable_out(out: Path) -> Path:
     return out
 
 
-_RUN_MARKERS = ("metrics.json", "result.npz")
-"""Files whose presence says a folder holds a run's output."""
+_RUN_MARKERS = ("metrics.json", "result.npz", "sweep.json", "sweep.csv")
+"""Files whose presence says a folder holds a run's (or a sweep's) output; ``metrics.json`` and
+``sweep.json`` list under ``files`` what that run or sweep wrote."""
 
 
 def _output_folder(out: Path, force: bool) -> Path:
@@ -334,12 +338,13 @@ def _output_folder(out: Path, force: bool) -> Path:
         raise ValueError(f"--out {out} holds another run's files ({', '.join(found)}); "
                          f"choose another --out, or give --force to replace them")
     listed: list[str] = []
-    try:
-        previous = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    for manifest in ("metrics.json", "sweep.json"):
+        try:
+            previous = json.loads((out / manifest).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue  # absent, unreadable or foreign: only the marker files are removed
         if isinstance(previous, dict) and isinstance(previous.get("files"), list):
-            listed = [f for f in previous["files"] if isinstance(f, str)]
-    except (OSError, ValueError):
-        pass  # unreadable or foreign metrics.json: only the marker files are removed
+            listed += [f for f in previous["files"] if isinstance(f, str)]
     for name in [*listed, *_RUN_MARKERS]:
         target = out / name
         # only plain files directly inside `out`: a listed name cannot reach elsewhere
@@ -467,7 +472,8 @@ def _sweep(args: argparse.Namespace) -> int:
     if unknown:
         raise ConfigError(f"sweep.{unknown[0]}: unknown key; known: {', '.join(SWEEP_KEYS)}")
     base = Scenario(config)
-    out = args.out or Path(f"nhwmm-sweep-{_folder_name(args.file.stem)}")
+    out = _output_folder(args.out or Path(f"nhwmm-sweep-{_folder_name(args.file.stem)}"),
+                         args.force)
     out.mkdir(parents=True, exist_ok=True)
     executor = cf.ProcessPoolExecutor(args.workers) if args.workers else None
     start = time.perf_counter()
@@ -495,6 +501,12 @@ def _sweep(args: argparse.Namespace) -> int:
     mark = {"payload.estimated_mass": (1.5, "paper's case II (1.5 kg)")}
     paths += save_sweep_figures(df, out, metrics=metrics, mark=mark)
     failed = int(df["error"].notna().sum()) if "error" in df else 0
+    paths.append(out / "sweep.json")
+    provenance = {"nhwmm_version": __version__, "runs": len(df), "failed": failed,
+                  "seconds": elapsed, "sweep": table, "base_scenario": base.to_dict(),
+                  "files": sorted(p.name for p in paths)}
+    paths[-1].write_text(json.dumps(provenance, indent=2, default=_json_default) + "\n",
+                         encoding="utf-8")
     print(f"{len(df)} runs in {elapsed:.1f} s ({failed} diverged or failed)")
     print("wrote:")
     for p in paths:
