@@ -90,7 +90,7 @@ def test_bad_scenarios() -> None:
     with pytest.raises(nhwmm.ScenarioError, match="coincide"):
         nhwmm.paper_case1().replace({"agents.1.grasp": [0.0, 0.2]})
     with pytest.raises(nhwmm.ScenarioError, match="agent 1"):
-        nhwmm.paper_case1().replace({"agents.1.base_start": [0.0, -3.0]})
+        nhwmm.paper_case1().replace({"agents.1.base_offset": [-0.5, -3.5]})
     with pytest.raises(nhwmm.ConfigError, match="payload.mas"):
         nhwmm.Scenario.from_dict({"payload": {"mas": 2.0}})
     with pytest.raises(nhwmm.ConfigError, match="dt"):

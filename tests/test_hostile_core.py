@@ -226,7 +226,9 @@ def test_zero_steps_and_bad_thread_counts_are_refused() -> None:
 
 @pytest.mark.parametrize("config, match", [
     ({"agents": [{"initial_heading": float("nan")}, {}]}, r"agents\[0\].initial_heading"),
-    ({"agents": [{"base_velocity": [float("nan"), 0.0]}, {}]}, r"agents\[0\].base_velocity"),
+    ({"agents": [{"base_path": "line", "base_velocity": [float("nan"), 0.0]}, {}]},
+     r"agents\[0\].base_velocity"),
+    ({"agents": [{"base_offset": [float("nan"), 0.0]}, {}]}, r"agents\[0\].base_offset"),
     ({"payload": {"mass": 1e300}}, r"`payload.mass`"),
     ({"agents": [{"params": {"base_inertia": 1e300}}, {}]}, r"agents\[0\].params.base_inertia"),
 ])

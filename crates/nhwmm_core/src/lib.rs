@@ -23,6 +23,7 @@
 // `!(x > 0.0)` is how this crate rejects NaN together with non-positive values: keep it.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod base_path;
 pub mod config;
 pub mod control;
 pub mod error;

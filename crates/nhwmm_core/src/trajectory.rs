@@ -391,6 +391,28 @@ impl Path {
     }
 }
 
+impl Path {
+    /// The carrier: the part of the payload's path the bases follow (`crate::base_path`). For
+    /// [`Path::LineSine`] it is the line `origin + velocity t`: the sinusoid about it is what the
+    /// arms absorb, as in the paper's case studies, where the bases drive straight lines while
+    /// the payload weaves. For the other kinds the carrier is the path itself.
+    pub fn carrier(&self) -> Path {
+        match self {
+            Path::LineSine(l) => Path::LineSine(LineSine::line(l.origin, l.velocity)),
+            other => other.clone(),
+        }
+    }
+
+    /// `(origin, velocity)` of a straight line at constant speed (a [`Path::LineSine`] of zero
+    /// amplitude), `None` for any other path.
+    pub fn as_line(&self) -> Option<(Vec2, Vec2)> {
+        match self {
+            Path::LineSine(l) if l.amplitude == Vec2::zeros() => Some((l.origin, l.velocity)),
+            _ => None,
+        }
+    }
+}
+
 /// Speed below which the tangent direction is undefined (m/s).
 const TANGENT_MIN_SPEED: f64 = 1e-9;
 
@@ -439,6 +461,18 @@ impl Heading {
                     cross(v, j) / v2 - 2.0 * va * v.dot(&a) / (v2 * v2),
                 ]
             }
+        }
+    }
+}
+
+impl Heading {
+    /// The heading's value when it is constant along `path` (a rate of zero, or the tangent of a
+    /// straight line at constant speed), else `None`.
+    pub fn constant_on(&self, path: &Path) -> Option<f64> {
+        match self {
+            Heading::Rate { heading, rate } if *rate == 0.0 => Some(*heading),
+            Heading::Tangent { .. } if path.as_line().is_some() => Some(self.at(path, 0.0)[0]),
+            _ => None,
         }
     }
 }

@@ -9,7 +9,7 @@ use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::reference::LineSine;
+use crate::base_path::BasePath;
 use crate::signals::{AgentCommand, AgentSensors};
 use std::sync::Arc;
 
@@ -32,8 +32,8 @@ pub struct CooperativeAgent {
     pub index: usize,
     pub plan: Arc<SharedPlan>,
     pub low_level: AgentController,
-    /// Desired path of this agent's look-ahead point.
-    pub base_reference: LineSine,
+    /// Desired path of this agent's look-ahead point (derived from the payload's or a line).
+    pub base_reference: BasePath,
 }
 
 /// Everything one agent computed in one period.

@@ -2,20 +2,42 @@
 //! and the initial state (payload offset from its reference, bases offset from their paths, arms
 //! by inverse kinematics, at rest).
 
-use super::{Scenario, Setup};
+use super::{BasePathSpec, Scenario, Setup};
+use crate::base_path::{BasePath, Carrier};
 use crate::control::{AgentController, CooperativeAgent, SharedPlan};
 use crate::error::Result;
 use crate::math::{rotate, unit, Vec2};
 use crate::model::arm_inverse_kinematics;
 use crate::payload::VirtualLinkage;
 use crate::plant::{Collective, StateLayout};
-use crate::reference::LineSine;
 use std::sync::Arc;
 
+/// Step of the search for the first motion of a base path that starts at rest, s.
+const HEADING_SEARCH_STEP: f64 = 0.01;
+
 impl Scenario {
+    /// The desired path of every agent's look-ahead point: derived from the payload's carrier
+    /// ([`crate::base_path`]) or the agent's straight line.
+    pub fn base_paths(&self) -> Vec<BasePath> {
+        let carrier = Arc::new(Carrier::of(
+            &self.reference.position,
+            &self.reference.heading,
+        ));
+        self.agents
+            .iter()
+            .map(|a| match a.base_path {
+                BasePathSpec::Derived { offset } => BasePath::derived(&carrier, offset),
+                BasePathSpec::Line { start, velocity } => {
+                    BasePath::Line(crate::reference::LineSine::line(start, velocity))
+                }
+            })
+            .collect()
+    }
+
     /// Builds the plant, the controllers and the initial state.
     pub fn build(&self) -> Result<Setup> {
         self.validate()?;
+        let base_paths = self.base_paths();
         let grasps: Vec<Vec2> = self.agents.iter().map(|a| a.grasp).collect();
         let linkage = VirtualLinkage::new(&grasps)?;
         let collective = Collective {
@@ -42,15 +64,11 @@ impl Scenario {
         let pose0 = self.reference.at(0.0).pose + self.initial_payload_offset;
         x0[0..3].copy_from_slice(pose0.as_slice());
         let mut controllers = Vec::with_capacity(n);
-        for (i, a) in self.agents.iter().enumerate() {
-            let heading = a.initial_heading.unwrap_or_else(|| {
-                if a.base_velocity.norm() > 0.0 {
-                    a.base_velocity.y.atan2(a.base_velocity.x)
-                } else {
-                    0.0
-                }
-            });
-            let pa = a.base_start + a.initial_base_offset;
+        for ((i, a), base) in self.agents.iter().enumerate().zip(base_paths) {
+            let heading = a
+                .initial_heading
+                .unwrap_or_else(|| base.initial_heading(self.run.duration, HEADING_SEARCH_STEP));
+            let pa = base.at(0.0).position + a.initial_base_offset;
             let cm = pa - unit(heading) * a.params.lookahead;
             let target = Vec2::new(pose0.x, pose0.y) + rotate(pose0.z, a.grasp);
             let (t1, t2) =
@@ -61,7 +79,7 @@ impl Scenario {
                 index: i,
                 plan: plan.clone(),
                 low_level: AgentController::new(a.model, self.agent_gains, self.run.dt)?,
-                base_reference: LineSine::line(a.base_start, a.base_velocity),
+                base_reference: base,
             });
         }
         Ok(Setup {

@@ -1,7 +1,7 @@
 //! Scenarios to and from the [`Value`] tree (TOML files, Python dicts): keys absent keep the
 //! preset's values, unknown keys and wrong types are errors naming the key.
 
-use super::{AgentSpec, Scenario};
+use super::{AgentSpec, BasePathSpec, Scenario};
 use crate::config::{TableReader, Value};
 use crate::control::{AgentGains, BaseGains, ForceFeedforward, ImpedanceGains, NullSpaceMode};
 use crate::error::{Error, Result};
@@ -101,6 +101,73 @@ pub(crate) use super::reference_keys::read_line_sine;
 
 /// The most agents a scenario may have (`agents = N` or a list).
 pub const MAX_FORMATION_AGENTS: usize = 10_000;
+
+/// Reads an agent's `base_path` (`"derived"` with `base_offset`, or `"line"` with
+/// `base_start` and `base_velocity`) over `base`. The keys of the other form are refused by
+/// name. Switching form, the defaults keep the start: a derived path's offset from a line's
+/// start (`R(psi_c(0))^T (start - p_c(0))`), a line from the derived path's start and the
+/// carrier's velocity at t = 0.
+fn read_base_path(
+    t: &mut TableReader<'_>,
+    base: &BasePathSpec,
+    carrier: &crate::base_path::Carrier,
+) -> Result<BasePathSpec> {
+    let kind = t.text_or(
+        "base_path",
+        match base {
+            BasePathSpec::Derived { .. } => "derived",
+            BasePathSpec::Line { .. } => "line",
+        },
+    )?;
+    let (c0, [psi0, ..]) = carrier.at(0.0);
+    let rot0 = crate::math::Rot2::new(psi0);
+    let refuse = |t: &TableReader<'_>, keys: &[&str], why: &str| -> Result<()> {
+        match keys.iter().find(|k| t.has(k)) {
+            Some(k) => Err(Error::Config {
+                key: t.path(k),
+                message: format!("is read only for base_path = {why}"),
+            }),
+            None => Ok(()),
+        }
+    };
+    match kind.as_str() {
+        "derived" => {
+            refuse(
+                t,
+                &["base_start", "base_velocity"],
+                "\"line\" (this agent's base path is derived from the payload's: move it with                  base_offset, or set base_path = \"line\")",
+            )?;
+            let offset = match base {
+                BasePathSpec::Derived { offset } => *offset,
+                BasePathSpec::Line { start, .. } => rot0.apply_inverse(start - c0.position),
+            };
+            Ok(BasePathSpec::Derived {
+                offset: vec2(t.array_or("base_offset", arr2(&offset), false)?),
+            })
+        }
+        "line" => {
+            refuse(
+                t,
+                &["base_offset"],
+                "\"derived\" (this agent's base path is the line base_start + base_velocity t)",
+            )?;
+            let (start, velocity) = match base {
+                BasePathSpec::Line { start, velocity } => (*start, *velocity),
+                BasePathSpec::Derived { offset } => {
+                    (c0.position + rot0.apply(*offset), c0.velocity)
+                }
+            };
+            Ok(BasePathSpec::Line {
+                start: vec2(t.array_or("base_start", arr2(&start), false)?),
+                velocity: vec2(t.array_or("base_velocity", arr2(&velocity), false)?),
+            })
+        }
+        other => Err(Error::Config {
+            key: t.path("base_path"),
+            message: format!("unknown base path `{other}`; known: derived, line"),
+        }),
+    }
+}
 
 fn params_diff(p: &WmmParams, base: &WmmParams) -> Value {
     let mut t = Value::table();
@@ -228,19 +295,16 @@ impl Scenario {
         };
         if let Some(list) = listed {
             let defaults = s.agents.clone();
-            // extra agents' bases drive the line's velocity (other kinds: the initial velocity)
-            let v_ref = match &s.reference.position {
-                crate::trajectory::Path::LineSine(l) => l.velocity,
-                _ => s.reference.at(0.0).twist.xy(),
-            };
+            let carrier = crate::base_path::Carrier::of(&s.reference.position, &s.reference.heading);
             let mut agents = Vec::with_capacity(list.len());
             for (i, mut t) in list.into_iter().enumerate() {
                 let d = defaults.get(i).cloned().unwrap_or(AgentSpec {
                     params: WmmParams::default(),
                     model: WmmParams::default(),
                     grasp: Vec2::zeros(),
-                    base_start: Vec2::zeros(),
-                    base_velocity: v_ref,
+                    base_path: BasePathSpec::Derived {
+                        offset: Vec2::zeros(),
+                    },
                     initial_base_offset: Vec2::zeros(),
                     initial_heading: None,
                     elbow: 1.0,
@@ -256,12 +320,7 @@ impl Scenario {
                     params,
                     model,
                     grasp: vec2(t.array_or("grasp", arr2(&d.grasp), false)?),
-                    base_start: vec2(t.array_or("base_start", arr2(&d.base_start), false)?),
-                    base_velocity: vec2(t.array_or(
-                        "base_velocity",
-                        arr2(&d.base_velocity),
-                        false,
-                    )?),
+                    base_path: read_base_path(&mut t, &d.base_path, &carrier)?,
                     initial_base_offset: vec2(t.array_or(
                         "initial_base_offset",
                         arr2(&d.initial_base_offset),
@@ -301,10 +360,17 @@ impl Scenario {
             .agents
             .iter()
             .map(|a| {
-                let mut t = Value::table()
-                    .with("grasp", arr2(&a.grasp))
-                    .with("base_start", arr2(&a.base_start))
-                    .with("base_velocity", arr2(&a.base_velocity))
+                let t = Value::table().with("grasp", arr2(&a.grasp));
+                let mut t = match a.base_path {
+                    BasePathSpec::Derived { offset } => t
+                        .with("base_path", "derived")
+                        .with("base_offset", arr2(&offset)),
+                    BasePathSpec::Line { start, velocity } => t
+                        .with("base_path", "line")
+                        .with("base_start", arr2(&start))
+                        .with("base_velocity", arr2(&velocity)),
+                };
+                t = t
                     .with("initial_base_offset", arr2(&a.initial_base_offset))
                     .with("elbow", a.elbow)
                     .with("params", params_diff(&a.params, &def))

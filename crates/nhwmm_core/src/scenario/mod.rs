@@ -34,16 +34,27 @@ pub struct AgentSpec {
     pub model: WmmParams,
     /// rho_i: grasp point in the payload frame, m.
     pub grasp: Vec2,
-    /// Desired look-ahead point at t = 0, m.
-    pub base_start: Vec2,
-    /// Desired look-ahead point velocity (a straight line), m/s.
-    pub base_velocity: Vec2,
+    /// The desired path of the look-ahead point P_a (`base_path`, `base_offset` or
+    /// `base_start`, `base_velocity`).
+    pub base_path: BasePathSpec,
     /// Actual minus desired look-ahead point at t = 0, m.
     pub initial_base_offset: Vec2,
-    /// Base heading at t = 0, rad (default: the direction of `base_velocity`).
+    /// Base heading at t = 0, rad (default: the direction the base path starts in,
+    /// [`crate::base_path::BasePath::initial_heading`]).
     pub initial_heading: Option<f64>,
     /// Arm branch at t = 0: +1 or -1 (sign of theta_2).
     pub elbow: f64,
+}
+
+/// How an agent's base path is given: `agents[i].base_path`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BasePathSpec {
+    /// `"derived"` (the default): the payload's carrier with the look-ahead point at `offset`
+    /// (`base_offset`: look-ahead point minus payload centre in the payload frame, m); see
+    /// [`crate::base_path`].
+    Derived { offset: Vec2 },
+    /// `"line"`: `start + velocity t` (`base_start`, m; `base_velocity`, m/s).
+    Line { start: Vec2, velocity: Vec2 },
 }
 
 /// A complete simulation scenario. Defaults: `docs/parameters.md`.

@@ -1,7 +1,7 @@
 //! The preset scenarios: the paper's two case studies and N-agent formations, and the dispatch
 //! by name that scenario files (`preset = "..."`) and the Python bindings share.
 
-use super::{AgentSpec, Scenario};
+use super::{AgentSpec, BasePathSpec, Scenario};
 use crate::control::{AgentGains, PayloadGains, PayloadReference};
 use crate::error::{Error, Result};
 use crate::math::{unit, Vec2, Vec3};
@@ -38,13 +38,15 @@ impl Scenario {
         let l = PAPER_PAYLOAD_LENGTH;
         let payload = PayloadInertia::bar(2.0, l);
         let reference = PayloadReference::paper();
-        let v = LineSine::paper().velocity;
+        let origin = LineSine::paper().origin;
+        // the paper's r_base = [0.1 t, +-(0.3 + l/2)], derived from the reference's line
         let agent = |side: f64| AgentSpec {
             params: WmmParams::default(),
             model: WmmParams::default(),
             grasp: Vec2::new(0.0, side * l / 2.0),
-            base_start: Vec2::new(0.0, side * (0.3 + l / 2.0)),
-            base_velocity: v,
+            base_path: BasePathSpec::Derived {
+                offset: Vec2::new(0.0, side * (0.3 + l / 2.0)) - origin,
+            },
             initial_base_offset: Vec2::new(-0.05, side * 0.02),
             initial_heading: None,
             elbow: -side,
@@ -88,8 +90,6 @@ impl Scenario {
         let spacing = 0.6;
         let radius = (spacing * n as f64 / std::f64::consts::TAU - reach).max(0.3);
         let payload = PayloadInertia::disc(n as f64, radius);
-        let v = LineSine::paper().velocity;
-        let center0 = LineSine::paper().origin;
         let agents = (0..n)
             .map(|i| {
                 let dir =
@@ -99,8 +99,9 @@ impl Scenario {
                     params: WmmParams::default(),
                     model: WmmParams::default(),
                     grasp,
-                    base_start: center0 + dir * (radius + reach),
-                    base_velocity: v,
+                    base_path: BasePathSpec::Derived {
+                        offset: dir * (radius + reach),
+                    },
                     initial_base_offset: Vec2::zeros(),
                     initial_heading: None,
                     elbow: 1.0,

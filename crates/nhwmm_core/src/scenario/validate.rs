@@ -1,6 +1,7 @@
 //! Checking a scenario: everything that can be checked without building it.
 
-use super::Scenario;
+use super::{BasePathSpec, Scenario};
+use crate::math::Vec2;
 use crate::error::{Error, Result};
 use crate::trajectory::{Heading, Path};
 
@@ -92,12 +93,15 @@ impl Scenario {
             a.model
                 .validate()
                 .map_err(|e| prefix(e, &format!("agents[{i}].model")))?;
-            let fields = [
-                ("grasp", a.grasp),
-                ("base_start", a.base_start),
-                ("base_velocity", a.base_velocity),
-                ("initial_base_offset", a.initial_base_offset),
-            ];
+            let (path_fields, path_values): (&[&str], [Vec2; 2]) = match a.base_path {
+                BasePathSpec::Derived { offset } => (&["base_offset"], [offset, offset]),
+                BasePathSpec::Line { start, velocity } => {
+                    (&["base_start", "base_velocity"], [start, velocity])
+                }
+            };
+            let fields = [("grasp", a.grasp), ("initial_base_offset", a.initial_base_offset)]
+                .into_iter()
+                .chain(path_fields.iter().copied().zip(path_values));
             for (name, v) in fields {
                 crate::error::check_finite(&format!("agents[{i}].{name}"), v.iter())?;
             }

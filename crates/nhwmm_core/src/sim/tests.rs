@@ -506,7 +506,9 @@ fn bad_scenarios_are_rejected_with_names() {
         Err(crate::Error::DegenerateGrasp { .. })
     ));
     let mut s = Scenario::paper_case1();
-    s.agents[1].base_start.y -= 3.0;
+    if let crate::scenario::BasePathSpec::Derived { offset } = &mut s.agents[1].base_path {
+        offset.y -= 3.0;
+    }
     assert!(matches!(
         s.build(),
         Err(crate::Error::Unreachable { agent: 1, .. })
