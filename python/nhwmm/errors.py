@@ -73,6 +73,15 @@ class LinkageWarning(UserWarning):
     measure and the threshold."""
 
 
+class ReachWarning(UserWarning):
+    """Along a collective run's reference an arm comes near its singularity: the least
+    ``|sin theta_2|`` of the inverse kinematics of the desired poses (``meta["reach_min_arm_sine"]``,
+    the reach check's, for agent ``meta["reach_min_arm_sine_agent"]`` at
+    ``meta["reach_min_arm_sine_time"]`` s) is below ``nhwmm.simulate.REACH_MIN_ARM_SINE`` (0.5:
+    the elbow within 30 degrees of straight or folded), where the arm's own operational-space
+    inertia becomes singular. The run completes; the message names the agent and the time."""
+
+
 class RunInterrupted(KeyboardInterrupt):
     """A run was stopped by Ctrl-C (SIGINT) within about 50 ms; ``except KeyboardInterrupt``
     catches it. Not an :class:`NhwmmError`, so ``except Exception`` does not swallow Ctrl-C.

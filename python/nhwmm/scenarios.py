@@ -37,7 +37,7 @@ from .errors import ConfigError, NonFiniteError, ParameterError, ScenarioError, 
 
 __all__ = [
     "Scenario", "PRESETS", "MAX_TOML_BYTES", "MAX_NESTING", "paper_case1", "paper_case2",
-    "formation",
+    "formation", "EXAMPLES", "waypoint_turn", "turn_in_place", "circle", "formation_north",
 ]
 
 PRESETS = ("case1", "case2", "formation")
@@ -329,6 +329,80 @@ def formation(n: int) -> Scenario:
         ``n < 2``.
     """
     return Scenario.from_preset("formation", n)
+
+
+def waypoint_turn() -> Scenario:
+    """Five agents carry an 8 kg disc along waypoints with a 90 degree turn
+    (``(0.5, 0) -> (1.5, 0) -> (1.5, 1)``, 0.1 m/s and 0.1 m/s^2 at most), the payload's heading
+    fixed: each base follows the path at its offset and turns its own heading through the corner.
+
+    Returns
+    -------
+    Scenario
+    """
+    from . import trajectories
+
+    return formation(5).replace(
+        {"payload.mass": 8.0, "payload.estimated_mass": 8.0, "duration": 30.0,
+         "reference": trajectories.waypoints([(0.5, 0.0), (1.5, 0.0), (1.5, 1.0)])},
+        name="waypoint_turn")
+
+
+def turn_in_place(angle: float = math.pi / 2, turn_time: float = 10.0) -> Scenario:
+    """Four agents hold the payload in place and turn it by ``angle`` (rad) in ``turn_time``
+    (s): the heading is sampled every 0.25 s from a quintic smooth step (at rest at both ends),
+    the position fixed at (0.5, 0); each base drives on the circle of its offset about the
+    payload's centre. The run lasts ``turn_time + 10`` s.
+
+    Returns
+    -------
+    Scenario
+    """
+    from . import trajectories
+
+    duration = turn_time + 10.0
+    t = np.arange(0.0, duration + 0.25, 0.25)
+    u = np.clip(t / turn_time, 0.0, 1.0)
+    psi = angle * u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+    ref = trajectories.samples(t, np.full_like(t, 0.5), np.zeros_like(t), psi)
+    return formation(4).replace({"reference": ref, "duration": duration}, name="turn_in_place")
+
+
+def circle(radius: float = 1.5, speed: float = 0.1) -> Scenario:
+    """Three agents carry the payload once around a circle of ``radius`` (m) at ``speed``
+    (m/s), starting at (0.5, 0) heading along +x, the payload's heading along the tangent: the
+    formation turns with the circle (each agent 0.85 m from the centre, inside the radius, so
+    no base path cusps).
+
+    Returns
+    -------
+    Scenario
+    """
+    from . import trajectories
+
+    ref = trajectories.arc(center=(0.5, radius), radius=radius, start_angle=-math.pi / 2,
+                           speed=speed, heading="tangent")
+    duration = math.ceil(2 * math.pi * radius / speed)
+    return formation(3).replace({"reference": ref, "duration": float(duration)}, name="circle")
+
+
+def formation_north() -> Scenario:
+    """``formation(5)`` along the paper's reference turned north
+    (``reference.velocity = [0, 0.1]``): what
+    ``nhwmm run formation --agents 5 --set 'reference.velocity=[0,0.1]'`` runs. The derived base
+    paths follow the new line, the bases heading north.
+
+    Returns
+    -------
+    Scenario
+    """
+    return formation(5).replace({"reference.velocity": [0.0, 0.1]}, name="formation_north")
+
+
+EXAMPLES = {"waypoint_turn": waypoint_turn, "turn_in_place": turn_in_place, "circle": circle,
+            "formation_north": formation_north}
+"""The scenarios of the README's "Scenarios of your own" by name (``python -m nhwmm.analysis
+examples`` runs them and draws their figures)."""
 
 
 def _is_table_list(v: Any) -> bool:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import ConfigError, DivergenceError, LinkageWarning, RunInterrupted
+from .errors import ConfigError, DivergenceError, LinkageWarning, ReachWarning, RunInterrupted
 from .progress import ProgressBar, progress_enabled
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
@@ -42,6 +42,11 @@ LINKAGE_MIN_BRACING_SINE = 0.05
 """Below this least sine between a member and the members bracing it (the result's
 ``meta["linkage_min_bracing_sine"]``, about 3 degrees) a run emits
 :class:`~nhwmm.errors.LinkageWarning`."""
+
+REACH_MIN_ARM_SINE = 0.5
+"""Below this least ``|sin theta_2|`` along the reference (the result's
+``meta["reach_min_arm_sine"]``, from the core's reach check, ``ARM_SINE_WARNING`` in
+``scenario/reach.rs``) a run emits :class:`~nhwmm.errors.ReachWarning`."""
 
 
 def simulate(
@@ -343,6 +348,14 @@ def _warn_linkage(meta: Mapping[str, Any], where: str = "", stacklevel: int = 4)
             f"{where}the grasps are badly braced ({'; '.join(problems)}): the internal forces "
             "are poorly determined by the layout; spread the grasp points off a line",
             LinkageWarning, stacklevel=stacklevel)
+    sine = meta.get("reach_min_arm_sine")
+    if isinstance(sine, (int, float)) and not sine >= REACH_MIN_ARM_SINE:
+        warnings.warn(
+            f"{where}agent {meta.get('reach_min_arm_sine_agent')}: at t = "
+            f"{meta.get('reach_min_arm_sine_time'):.4g} s its arm comes near its singularity "
+            f"along the reference (|sin theta_2| = {sine:.3g} < {REACH_MIN_ARM_SINE:g}: the elbow "
+            "nearly straight or folded); move its base_offset toward the middle of the arm's reach",
+            ReachWarning, stacklevel=stacklevel)
 
 
 def _wrap_divergence(e: DivergenceError, wall_time: float) -> None:

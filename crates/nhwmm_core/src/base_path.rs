@@ -70,9 +70,10 @@ impl BasePath {
             carrier.path.as_line(),
             carrier.heading.constant_on(&carrier.path),
         ) {
-            (Some((origin, velocity)), Some(psi)) => {
-                BasePath::Line(LineSine::line(origin + Rot2::new(psi).apply(offset), velocity))
-            }
+            (Some((origin, velocity)), Some(psi)) => BasePath::Line(LineSine::line(
+                origin + Rot2::new(psi).apply(offset),
+                velocity,
+            )),
             _ => BasePath::Carried {
                 carrier: carrier.clone(),
                 offset,
@@ -141,7 +142,11 @@ mod tests {
         let a = (p.velocity - m.velocity) / (2.0 * h);
         // central differences: error ~ h^2 |jerk| (measured below 1e-9)
         assert!((v - c.velocity).norm() < 1e-7, "{v} vs {}", c.velocity);
-        assert!((a - c.acceleration).norm() < 1e-7, "{a} vs {}", c.acceleration);
+        assert!(
+            (a - c.acceleration).norm() < 1e-7,
+            "{a} vs {}",
+            c.acceleration
+        );
     }
 
     #[test]
@@ -201,7 +206,10 @@ mod tests {
         let o = Vec2::new(-0.5, 0.5);
         let b = BasePath::derived(&c, o);
         // bitwise the paper's r_base = [0.1 t, 0.3 + l/2]
-        assert_eq!(b, BasePath::Line(LineSine::line(Vec2::new(0.0, 0.5), r.velocity)));
+        assert_eq!(
+            b,
+            BasePath::Line(LineSine::line(Vec2::new(0.0, 0.5), r.velocity))
+        );
         assert_eq!(b.initial_heading(20.0, 0.01), 0.0);
     }
 

@@ -31,6 +31,24 @@ pub enum Error {
         min: f64,
         max: f64,
     },
+    /// Along the reference, a desired end-effector leaves its arm's reachable annulus (kept
+    /// `margin` m inside its edges) around the desired base path, at `time` s.
+    OutOfReach {
+        agent: usize,
+        time: f64,
+        distance: f64,
+        min: f64,
+        max: f64,
+        margin: f64,
+    },
+    /// A derived base path reverses direction (a cusp) at `time` s: the payload's carrier turns
+    /// with `turn_radius` m (`|v_c| / |psi_c'|`), tighter than the agent's `offset` m from it.
+    BaseCusp {
+        agent: usize,
+        time: f64,
+        turn_radius: f64,
+        offset: f64,
+    },
     /// A matrix that must be invertible is not (to the stated tolerance).
     Singular { what: String },
     /// The simulation produced a non-finite or huge value.
@@ -83,6 +101,40 @@ impl fmt::Display for Error {
             Error::DegenerateGrasp { agents, reason } => {
                 write!(f, "degenerate grasp (agents {agents:?}): {reason}")
             }
+            Error::OutOfReach {
+                agent,
+                time,
+                distance,
+                min,
+                max,
+                margin,
+            } => write!(
+                f,
+                "agent {agent}: at t = {} s the desired end-effector (its grasp point on the \
+                 payload reference) is {} m from the arm's shoulder on the desired base path, \
+                 outside the reachable annulus [{}, {}] m kept {} m inside its edges; change the \
+                 agent's base_offset or grasp, or the reference",
+                float4(*time),
+                float4(*distance),
+                float4(*min),
+                float4(*max),
+                float4(*margin)
+            ),
+            Error::BaseCusp {
+                agent,
+                time,
+                turn_radius,
+                offset,
+            } => write!(
+                f,
+                "agent {agent}: its base path reverses direction at t = {} s (a cusp: the \
+                 payload's carrier turns with radius {} m, tighter than the agent's offset {} m \
+                 from it); widen the turn, slow the heading, or give the agent \
+                 base_path = \"line\"",
+                float4(*time),
+                float4(*turn_radius),
+                float4(*offset)
+            ),
             Error::Unreachable {
                 agent,
                 distance,

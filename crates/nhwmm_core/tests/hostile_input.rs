@@ -76,11 +76,17 @@ fn nan_base_velocity_names_the_field() {
             .with("base_path", "line")
             .with("base_velocity", [f64::NAN, 0.0]),
     )));
-    assert!(m.contains("agents[0].base_velocity") && m.contains("NaN"), "{m}");
+    assert!(
+        m.contains("agents[0].base_velocity") && m.contains("NaN"),
+        "{m}"
+    );
     let m = message(scenario(agents(
         Value::table().with("base_offset", [0.0, f64::NAN]),
     )));
-    assert!(m.contains("agents[0].base_offset") && m.contains("NaN"), "{m}");
+    assert!(
+        m.contains("agents[0].base_offset") && m.contains("NaN"),
+        "{m}"
+    );
 }
 
 #[test]

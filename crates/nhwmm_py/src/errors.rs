@@ -11,9 +11,11 @@ fn class_name(e: &Error) -> &'static str {
         Error::NonFinite { .. } => "NonFiniteError",
         Error::SizeMismatch { .. } => "ShapeError",
         Error::Config { .. } => "ConfigError",
-        Error::TooFewAgents { .. } | Error::DegenerateGrasp { .. } | Error::Unreachable { .. } => {
-            "ScenarioError"
-        }
+        Error::TooFewAgents { .. }
+        | Error::DegenerateGrasp { .. }
+        | Error::Unreachable { .. }
+        | Error::OutOfReach { .. }
+        | Error::BaseCusp { .. } => "ScenarioError",
         Error::Singular { .. } => "SingularError",
         Error::Diverged { .. } => "DivergenceError",
         Error::Interrupted { .. } => "RunInterrupted",

@@ -73,6 +73,12 @@ fn meta_dict<'py>(py: Python<'py>, m: &ResultMeta) -> PyResult<Bound<'py, PyDict
         meta.set_item("n_agents", c.grasps.len())?;
         meta.set_item("linkage_condition", c.linkage_condition)?;
         meta.set_item("linkage_min_bracing_sine", c.linkage_min_bracing_sine)?;
+        if let Some(r) = &c.reach {
+            meta.set_item("reach_min_arm_sine", r.min_arm_sine)?;
+            meta.set_item("reach_min_arm_sine_agent", r.agent)?;
+            meta.set_item("reach_min_arm_sine_time", r.time)?;
+            meta.set_item("reach_min_clearance", r.min_clearance)?;
+        }
         meta.set_item("n_internal", c.members.len())?;
         let members = Array2::from_shape_fn((c.members.len(), 2), |(r, k)| {
             let (a, b) = c.members[r];

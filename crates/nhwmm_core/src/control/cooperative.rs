@@ -5,11 +5,11 @@
 
 use super::agent::{AgentController, ControlOutput};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
+use crate::base_path::BasePath;
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::base_path::BasePath;
 use crate::signals::{AgentCommand, AgentSensors};
 use std::sync::Arc;
 

@@ -34,10 +34,26 @@ impl Scenario {
             .collect()
     }
 
-    /// Builds the plant, the controllers and the initial state.
+    /// Each agent's base heading at t = 0: its `initial_heading`, else the direction its base
+    /// path starts in ([`BasePath::initial_heading`]).
+    pub fn initial_headings(&self, paths: &[BasePath]) -> Vec<f64> {
+        self.agents
+            .iter()
+            .zip(paths)
+            .map(|(a, b)| {
+                a.initial_heading
+                    .unwrap_or_else(|| b.initial_heading(self.run.duration, HEADING_SEARCH_STEP))
+            })
+            .collect()
+    }
+
+    /// Builds the plant, the controllers and the initial state, after the reach check
+    /// ([`Scenario::check_reach`]).
     pub fn build(&self) -> Result<Setup> {
         self.validate()?;
         let base_paths = self.base_paths();
+        let headings = self.initial_headings(&base_paths);
+        self.check_reach(&base_paths, &headings)?;
         let grasps: Vec<Vec2> = self.agents.iter().map(|a| a.grasp).collect();
         let linkage = VirtualLinkage::new(&grasps)?;
         let collective = Collective {
@@ -64,10 +80,9 @@ impl Scenario {
         let pose0 = self.reference.at(0.0).pose + self.initial_payload_offset;
         x0[0..3].copy_from_slice(pose0.as_slice());
         let mut controllers = Vec::with_capacity(n);
-        for ((i, a), base) in self.agents.iter().enumerate().zip(base_paths) {
-            let heading = a
-                .initial_heading
-                .unwrap_or_else(|| base.initial_heading(self.run.duration, HEADING_SEARCH_STEP));
+        for (((i, a), base), heading) in
+            self.agents.iter().enumerate().zip(base_paths).zip(headings)
+        {
             let pa = base.at(0.0).position + a.initial_base_offset;
             let cm = pa - unit(heading) * a.params.lookahead;
             let target = Vec2::new(pose0.x, pose0.y) + rotate(pose0.z, a.grasp);

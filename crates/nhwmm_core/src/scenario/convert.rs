@@ -295,7 +295,8 @@ impl Scenario {
         };
         if let Some(list) = listed {
             let defaults = s.agents.clone();
-            let carrier = crate::base_path::Carrier::of(&s.reference.position, &s.reference.heading);
+            let carrier =
+                crate::base_path::Carrier::of(&s.reference.position, &s.reference.heading);
             let mut agents = Vec::with_capacity(list.len());
             for (i, mut t) in list.into_iter().enumerate() {
                 let d = defaults.get(i).cloned().unwrap_or(AgentSpec {

@@ -9,12 +9,14 @@
 mod build;
 mod convert;
 mod presets;
+mod reach;
 mod reference_keys;
 mod validate;
 
 pub use convert::agent_gains_from_value;
 pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
+pub use reach::{ReachReport, REACH_CHECK_STEP, REACH_MARGIN};
 pub(crate) use validate::prefix;
 
 use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan};

@@ -1,8 +1,8 @@
 //! Checking a scenario: everything that can be checked without building it.
 
 use super::{BasePathSpec, Scenario};
-use crate::math::Vec2;
 use crate::error::{Error, Result};
+use crate::math::Vec2;
 use crate::trajectory::{Heading, Path};
 
 impl Scenario {
@@ -99,9 +99,12 @@ impl Scenario {
                     (&["base_start", "base_velocity"], [start, velocity])
                 }
             };
-            let fields = [("grasp", a.grasp), ("initial_base_offset", a.initial_base_offset)]
-                .into_iter()
-                .chain(path_fields.iter().copied().zip(path_values));
+            let fields = [
+                ("grasp", a.grasp),
+                ("initial_base_offset", a.initial_base_offset),
+            ]
+            .into_iter()
+            .chain(path_fields.iter().copied().zip(path_values));
             for (name, v) in fields {
                 crate::error::check_finite(&format!("agents[{i}].{name}"), v.iter())?;
             }

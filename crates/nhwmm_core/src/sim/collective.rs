@@ -38,6 +38,11 @@ impl Scenario {
                 linkage_condition: linkage.as_ref().map(|l| l.condition_number()),
                 linkage_min_bracing_sine: linkage.as_ref().map(|l| l.min_bracing_sine()),
                 grasps,
+                reach: {
+                    let paths = self.base_paths();
+                    self.check_reach(&paths, &self.initial_headings(&paths))
+                        .ok()
+                },
                 scenario: self.to_value(),
             }),
         }

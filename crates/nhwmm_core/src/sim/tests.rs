@@ -511,7 +511,7 @@ fn bad_scenarios_are_rejected_with_names() {
     }
     assert!(matches!(
         s.build(),
-        Err(crate::Error::Unreachable { agent: 1, .. })
+        Err(crate::Error::OutOfReach { agent: 1, time, .. }) if time == 0.0
     ));
     let mut s = Scenario::paper_case1();
     s.payload.mass = -2.0;
