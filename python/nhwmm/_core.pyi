@@ -21,7 +21,9 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
               force_filter_time, singularity_threshold: float,
               internal_force: float | list of 2N-3 floats}
     closure: {alpha, beta: float}
-    agents: [{grasp, base_start, base_velocity, initial_base_offset: [x, y],
+    agents: [{grasp, initial_base_offset: [x, y],
+              base_path: "derived" | "line", base_offset: [x, y] (derived only),
+              base_start, base_velocity: [x, y] ("line" only),
               initial_heading: float, elbow: 1 | -1,
               params: {WmmParams field: float}, model: {WmmParams field: float}}]
 """
@@ -113,8 +115,9 @@ def simulate(
     kinetic_energy (T,).
     ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), linkage_condition
     (cond(E) of the virtual truss), linkage_min_bracing_sine (least |sin| between the two members
-    bracing a node), dt, steps, record_every, scenario (the resolved dict), agent_params (N dicts
-    of WmmParams fields).
+    bracing a node), reach_min_arm_sine, reach_min_arm_sine_agent, reach_min_arm_sine_time,
+    reach_min_clearance (the reach check along the reference, docs/scenarios.md), dt, steps,
+    record_every, scenario (the resolved dict), agent_params (N dicts of WmmParams fields).
 
     Raises DivergenceError(message, time, step, quantity, agent, result) with ``result`` the same
     dict holding everything recorded before the divergence; RunInterrupted(message, time, step,

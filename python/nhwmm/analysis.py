@@ -9,6 +9,12 @@ observed by bisection on the simulation.
 ``python -m nhwmm.analysis cases`` prints case I and II's metrics for every null-space mode and
 both force forms, filtered (default) and unfiltered.
 
+``python -m nhwmm.analysis examples [--out DIR]`` runs the scenarios of
+``nhwmm.scenarios.EXAMPLES`` (derived base paths: a waypoint turn, a turn in place, a circle, the
+formation heading north), prints each one's payload RMS error after 4 s and the least distance
+between bases, and with ``--out`` writes ``DIR/own_NAME.png`` (the payload path with the bases'
+paths, and the payload error).
+
 The physics is the core's: this module only runs scenarios and reads their records.
 """
 
@@ -16,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import math
+
+import numpy as np
 from collections.abc import Sequence
 from typing import Any
 
@@ -31,6 +39,7 @@ __all__ = [
     "observed_threshold",
     "is_stable",
     "case_table",
+    "example_table",
     "NULL_SPACE_MODES",
     "FORCE_FORMS",
 ]
@@ -170,6 +179,52 @@ def _cases(args: argparse.Namespace) -> int:
     return 0
 
 
+def _min_base_distance(r: Result) -> float:
+    q = r.q[:, :, :2]
+    n = q.shape[1]
+    return min(float(np.linalg.norm(q[:, i] - q[:, j], axis=1).min())
+               for i in range(n) for j in range(i))
+
+
+def example_table(out: str | None = None) -> list[dict[str, Any]]:
+    """Runs ``nhwmm.scenarios.EXAMPLES``: per example its name, N, the payload RMS error after
+    4 s (m) and the least distance between base CMs (m); with ``out`` a directory, writes
+    ``own_NAME.png`` there (payload and base paths, payload error)."""
+    from .scenarios import EXAMPLES
+
+    rows = []
+    for name, build in EXAMPLES.items():
+        r = simulate(build())
+        rows.append({"name": name, "n_agents": r.n_agents,
+                     "payload_rms_error_after_4s": r.metrics()["payload_rms_error_after_4s"],
+                     "min_base_distance": _min_base_distance(r)})
+        if out is not None:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from pathlib import Path
+
+            from .plotting import plot_payload
+
+            fig, (a, _) = plot_payload(r)
+            for i in range(r.n_agents):
+                a.plot(r.base[:, i, 0], r.base[:, i, 1], lw=0.8, color="C1",
+                       label="bases (look-ahead points)" if i == 0 else None)
+            a.legend(loc="best")
+            fig.suptitle(f"{name}: {r.n_agents} agents")
+            Path(out).mkdir(parents=True, exist_ok=True)
+            fig.savefig(Path(out) / f"own_{name}.png", dpi=90)
+    return rows
+
+
+def _examples(args: argparse.Namespace) -> int:
+    print(f"{'example':16} {'N':>3} {'payload RMS after 4 s (m)':>26} {'closest bases (m)':>18}")
+    for row in example_table(args.out):
+        print(f"{row['name']:16} {row['n_agents']:>3} {row['payload_rms_error_after_4s']:>26.2e} "
+              f"{row['min_base_distance']:>18.3f}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m nhwmm.analysis", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(required=True)
@@ -182,6 +237,9 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("cases", help="case I and II metrics for every null-space mode and form")
     c.add_argument("--filter-times", type=float, nargs="+", default=[0.01, 0.0])
     c.set_defaults(command=_cases)
+    e = sub.add_parser("examples", help="the own-scenario examples: metrics and figures")
+    e.add_argument("--out", default=None, help="directory for the figures (own_NAME.png)")
+    e.set_defaults(command=_examples)
     return p
 
 

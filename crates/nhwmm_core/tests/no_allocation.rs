@@ -53,6 +53,34 @@ fn stepping_allocates_nothing() {
 }
 
 #[test]
+fn stepping_with_derived_base_paths_on_waypoints_allocates_nothing() {
+    use nhwmm_core::config::Value;
+    let v = Value::table()
+        .with("preset", "formation")
+        .with("agents", 4.0)
+        .with(
+            "reference",
+            Value::table().with("kind", "waypoints").with(
+                "points",
+                Value::from(vec![
+                    Value::from([0.5, 0.0]),
+                    Value::from([1.5, 0.0]),
+                    Value::from([1.5, 1.0]),
+                ]),
+            ),
+        );
+    let s = Scenario::from_value(&v).unwrap();
+    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+    sim.step().unwrap();
+    let n = allocations_of(|| {
+        for _ in 0..2000 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+}
+
+#[test]
 fn single_agent_stepping_allocates_nothing() {
     let mut sim = SingleScenario::default().build().unwrap();
     sim.step().unwrap();

@@ -51,9 +51,6 @@ impl Scenario {
     /// ([`Scenario::check_reach`]).
     pub fn build(&self) -> Result<Setup> {
         self.validate()?;
-        let base_paths = self.base_paths();
-        let headings = self.initial_headings(&base_paths);
-        self.check_reach(&base_paths, &headings)?;
         let grasps: Vec<Vec2> = self.agents.iter().map(|a| a.grasp).collect();
         let linkage = VirtualLinkage::new(&grasps)?;
         let collective = Collective {
@@ -63,6 +60,9 @@ impl Scenario {
             baumgarte: self.baumgarte,
         };
         collective.validate()?;
+        let base_paths = self.base_paths();
+        let headings = self.initial_headings(&base_paths);
+        self.check_reach(&base_paths, &headings)?;
         let plan = Arc::new(SharedPlan {
             payload_model: self.payload_estimate,
             gains: self.payload_gains,

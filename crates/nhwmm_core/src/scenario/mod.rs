@@ -16,7 +16,10 @@ mod validate;
 pub use convert::agent_gains_from_value;
 pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
-pub use reach::{ReachReport, REACH_CHECK_STEP, REACH_MARGIN};
+pub use reach::{
+    ReachReport, ARM_SINE_WARNING, CUSP_MIN_SPEED, REACH_CHECK_MAX_SAMPLES, REACH_CHECK_STEP,
+    REACH_MARGIN,
+};
 pub(crate) use validate::prefix;
 
 use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan};
