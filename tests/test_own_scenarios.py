@@ -90,3 +90,21 @@ def test_an_arm_near_its_singularity_warns() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", ReachWarning)
         nhwmm.simulate(nhwmm.paper_case1().replace(duration=0.1))
+
+
+def test_the_bug_report_commands_run(tmp_path) -> None:
+    # `nhwmm run formation --agents 5 --set 'reference.velocity=[0,0.1]'` diverged at t = 2.0 s
+    # and `--set 'reference.origin=[2,1]'` was refused; both run now (the example's metric
+    # is checked above, here the command line's path to it over 3 s)
+    import json
+    import subprocess
+    import sys
+
+    for i, change in enumerate(["reference.velocity=[0,0.1]", "reference.origin=[2,1]"]):
+        p = subprocess.run([sys.executable, "-m", "nhwmm", "run", "formation", "--agents", "5",
+                            "--set", change, "--duration", "5", "--no-animation", "--out",
+                            f"o{i}"], capture_output=True, text=True, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+        metrics = json.loads((tmp_path / f"o{i}" / "metrics.json").read_text())
+        # measured: 1.1e-6 m and 1.0e-6 m over 4 s to 5 s
+        assert metrics["payload_rms_error_after_4s"] < 1e-3, change

@@ -38,10 +38,14 @@ impl Scenario {
                 linkage_condition: linkage.as_ref().map(|l| l.condition_number()),
                 linkage_min_bracing_sine: linkage.as_ref().map(|l| l.min_bracing_sine()),
                 grasps,
-                reach: {
+                // a finished run's only: an interrupted run's result is made without this pass
+                // along the whole reference (56 ms for a 3600 s case I)
+                reach: if steps >= self.run.steps() {
                     let paths = self.base_paths();
                     self.check_reach(&paths, &self.initial_headings(&paths))
                         .ok()
+                } else {
+                    None
                 },
                 scenario: self.to_value(),
             }),

@@ -33,7 +33,8 @@ pub struct CollectiveMeta {
     pub linkage_condition: Option<f64>,
     /// The smallest bracing sine of the linkage (`None` if it cannot be built).
     pub linkage_min_bracing_sine: Option<f64>,
-    /// What the reach check found along the reference (`None` if it failed).
+    /// What the reach check found along the reference (a finished run's; `None` for a run
+    /// stopped early, or if the check failed).
     pub reach: Option<crate::scenario::ReachReport>,
     /// The resolved scenario, as [`crate::scenario::Scenario::from_value`] reads it back.
     pub scenario: Value,
