@@ -99,6 +99,10 @@ pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
 
 pub(crate) use super::reference_keys::read_line_sine;
 
+/// An agent listed beyond its preset's has its base this far outside its grasp point, along the
+/// grasp's direction from the payload's centre (behind the centre for a grasp at it), m.
+pub const EXTRA_AGENT_REACH: f64 = 0.55;
+
 /// The most agents a scenario may have (`agents = N` or a list).
 pub const MAX_FORMATION_AGENTS: usize = 10_000;
 
@@ -317,11 +321,26 @@ impl Scenario {
                 } else {
                     d.model
                 };
+                let grasp = vec2(t.array_or("grasp", arr2(&d.grasp), false)?);
+                // an agent beyond the preset's: its base EXTRA_AGENT_REACH m outside its grasp,
+                // away from the payload's centre (as in the formations)
+                let base_default = if i < defaults.len() {
+                    d.base_path
+                } else {
+                    let n = grasp.norm();
+                    BasePathSpec::Derived {
+                        offset: if n > 0.0 {
+                            grasp * ((n + EXTRA_AGENT_REACH) / n)
+                        } else {
+                            Vec2::new(-EXTRA_AGENT_REACH, 0.0)
+                        },
+                    }
+                };
                 let a = AgentSpec {
                     params,
                     model,
-                    grasp: vec2(t.array_or("grasp", arr2(&d.grasp), false)?),
-                    base_path: read_base_path(&mut t, &d.base_path, &carrier)?,
+                    grasp,
+                    base_path: read_base_path(&mut t, &base_default, &carrier)?,
                     initial_base_offset: vec2(t.array_or(
                         "initial_base_offset",
                         arr2(&d.initial_base_offset),
