@@ -49,6 +49,18 @@ pub struct PayloadTruth {
     pub twist: Vec3,
 }
 
+/// One agent's wheel-ground contacts, for plants that model them (the rapier plant): per wheel,
+/// right then left.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WheelContacts {
+    /// Velocity of the wheel's material point at its contact relative to the ground, m/s:
+    /// `[rolling, lateral]` (along the base's heading, and to its left). Zero when the wheel
+    /// rolls without slipping, as the analytic plant's constraints make it.
+    pub slip: [[f64; 2]; 2],
+    /// The ground's normal force on the wheel, N.
+    pub normal_force: [f64; 2],
+}
+
 /// A simulated plant of N agents (and maybe a payload), advanced one control period at a time
 /// with zero-order-hold torques. Static dispatch: the loop is generic over it, and none of these
 /// methods may allocate (the loop's no-allocation test runs through them).
@@ -97,6 +109,17 @@ pub trait Plant {
     /// that just ended still acting: `F(x_{k+1}, tau_k)`. The next [`sensors`](Self::sensors)
     /// read this sample.
     fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()>;
+
+    /// Does the plant model wheel-ground contacts ([`wheel_contacts`](Self::wheel_contacts))?
+    /// The record then holds `wheel_slip` and `wheel_normal_force`. Default: no.
+    fn reports_wheel_contacts(&self) -> bool {
+        false
+    }
+
+    /// Agent i's wheel contacts at `x_k` (`None` for a plant without contact physics).
+    fn wheel_contacts(&self, _i: usize) -> Option<WheelContacts> {
+        None
+    }
 }
 
 /// Agent i's `q` and `nu` of a flat state (a helper for plants).

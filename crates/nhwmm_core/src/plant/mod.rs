@@ -1,6 +1,7 @@
 //! Plants: the simulated physics, behind one interface ([`Plant`]) that the simulation loop
 //! drives. `collective.rs` holds the closed chain's equations, `closed_chain.rs` makes them a
-//! plant, `free.rs` is one agent without payload, `layout.rs` the flat state of both. They fill
+//! plant, `free.rs` is one agent without payload, `layout.rs` the flat state of both, `rapier/` the second plant (a multibody contact model on
+//! the rapier engine, behind the `rapier` cargo feature). They fill
 //! the sensor readings of [`crate::signals`] and never import the controllers (`crate::control`).
 
 pub mod closed_chain;
@@ -9,6 +10,7 @@ pub mod free;
 pub mod integrator;
 pub mod interface;
 pub mod layout;
+pub mod rapier;
 
 /// Defined in [`crate::signals`]; re-exported here for compatibility.
 pub use crate::signals::AgentSensors;
@@ -16,7 +18,10 @@ pub use closed_chain::ClosedChain;
 pub use collective::{Baumgarte, Collective, Workspace};
 pub use free::FreeAgent;
 pub use integrator::Rk4;
-pub use interface::{AgentTruth, PayloadTruth, Plant};
+pub use interface::{AgentTruth, PayloadTruth, Plant, WheelContacts};
+#[cfg(feature = "rapier")]
+pub use rapier::RapierPlant;
+pub use rapier::{PlantChoice, RapierSettings};
 pub use layout::{StateLayout, AGENT_STATE, PAYLOAD_STATE};
 
 #[cfg(test)]

@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
 use crate::payload::PayloadInertia;
+use crate::plant::PlantChoice;
 use crate::sim::settings::{RunSettings, SettingsKeys};
 
 pub(crate) fn vec2(a: [f64; 2]) -> Vec2 {
@@ -275,6 +276,7 @@ impl Scenario {
             }
             s.agents = agents;
         }
+        s.plant = read_plant(&mut r, s.plant)?;
         let m = (2 * s.agents.len()).saturating_sub(3);
         if squeeze.is_some() {
             s.squeeze = squeeze;
@@ -359,6 +361,61 @@ impl Scenario {
                     .with("beta", self.baumgarte.beta),
             )
             .with("agents", agents)
+            .with_plant(&self.plant)
+    }
+}
+
+/// Reads the root key `plant` and the `[rapier]` table over `base`. A `[rapier]` table with
+/// `plant = "analytic"` is an error (it would be silently unused).
+fn read_plant(r: &mut TableReader<'_>, base: PlantChoice) -> Result<PlantChoice> {
+    let name = r.text_or("plant", base.name())?;
+    let mut settings = base.rapier_settings();
+    let table = r.table("rapier")?;
+    let given = table.is_some();
+    if let Some(mut t) = table {
+        settings.friction = t.f64_or("friction", settings.friction)?;
+        settings.substeps = t.usize_or("substeps", settings.substeps)?;
+        settings.iterations = t.usize_or("iterations", settings.iterations)?;
+        t.finish()?;
+    }
+    let plant = match name.as_str() {
+        "analytic" if given => {
+            return Err(Error::Config {
+                key: "rapier".into(),
+                message: "a [rapier] table needs plant = \"rapier\"".into(),
+            })
+        }
+        "analytic" => PlantChoice::Analytic,
+        "rapier" => PlantChoice::Rapier(settings),
+        other => {
+            return Err(Error::Config {
+                key: "plant".into(),
+                message: format!("unknown plant `{other}`; known: analytic, rapier"),
+            })
+        }
+    };
+    plant.validate()?;
+    Ok(plant)
+}
+
+/// Writing the plant's keys: `plant`, and the `[rapier]` table for the rapier plant.
+trait WithPlant {
+    fn with_plant(self, p: &PlantChoice) -> Self;
+}
+
+impl WithPlant for Value {
+    fn with_plant(self, p: &PlantChoice) -> Value {
+        let v = self.with("plant", p.name());
+        match p {
+            PlantChoice::Analytic => v,
+            PlantChoice::Rapier(s) => v.with(
+                "rapier",
+                Value::table()
+                    .with("friction", s.friction)
+                    .with("substeps", s.substeps)
+                    .with("iterations", s.iterations),
+            ),
+        }
     }
 }
 

@@ -21,7 +21,7 @@ use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReferenc
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
-use crate::plant::{Baumgarte, Collective};
+use crate::plant::{Baumgarte, Collective, PlantChoice};
 use crate::sim::settings::RunSettings;
 use std::sync::Arc;
 
@@ -70,6 +70,9 @@ pub struct Scenario {
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
+    /// Which plant runs the scenario (`plant = "analytic" | "rapier"`, the `[rapier]` table).
+    /// Default: the analytic closed chain.
+    pub plant: PlantChoice,
 }
 
 impl Scenario {

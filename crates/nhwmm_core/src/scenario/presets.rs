@@ -62,6 +62,7 @@ impl Scenario {
             squeeze: None,
             baumgarte: Baumgarte::default(),
             agents: vec![agent(1.0), agent(-1.0)],
+            plant: crate::plant::PlantChoice::Analytic,
         }
     }
 

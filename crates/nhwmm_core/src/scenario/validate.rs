@@ -9,6 +9,7 @@ impl Scenario {
     /// memory is checked when the run starts, on the settings it runs with.)
     pub fn validate(&self) -> Result<()> {
         self.run.validate()?;
+        self.plant.validate()?;
         if self.agents.len() < 2 {
             return Err(Error::TooFewAgents {
                 got: self.agents.len(),

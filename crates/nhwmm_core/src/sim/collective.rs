@@ -9,12 +9,14 @@
 use super::controllers::Cooperative;
 use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
-use super::recording::Signals;
+use super::recording::{Signals, WheelSignals};
 use super::simulation::{Simulation, RECORD_REMEDY};
 use super::Outcome;
 use crate::error::Result;
 use crate::payload::VirtualLinkage;
-use crate::plant::ClosedChain;
+use crate::plant::{ClosedChain, PlantChoice};
+#[cfg(feature = "rapier")]
+use crate::plant::{RapierPlant, RapierSettings};
 use crate::record::Record;
 use crate::scenario::{Scenario, Setup};
 use rayon::prelude::*;
@@ -61,9 +63,40 @@ pub fn simulate(s: &Scenario) -> Result<Outcome> {
     simulate_monitored(s, &mut Unmonitored)
 }
 
-/// [`simulate`], polling `monitor` after every step (see [`Simulation::run_monitored`]).
+#[cfg(feature = "rapier")]
+impl Simulation<RapierPlant, Cooperative> {
+    /// Prepares a run of `setup` on the rapier plant with `settings` (the same controllers).
+    pub fn new_rapier(setup: Setup, settings: RapierSettings) -> Result<Self> {
+        let plant = RapierPlant::new(setup.collective, &setup.x0, setup.run.dt, settings)?;
+        let controllers = Cooperative {
+            agents: setup.agents,
+            plan: setup.plan,
+        };
+        Simulation::from_parts(plant, controllers, setup.run)
+    }
+}
+
+/// [`simulate`], polling `monitor` after every step (see [`Simulation::run_monitored`]). The
+/// scenario's `plant` picks the plant; the loop, controllers and record are the same.
 pub fn simulate_monitored(s: &Scenario, monitor: &mut impl Monitor) -> Result<Outcome> {
-    Simulation::new(s.build()?)?.run_monitored(monitor)
+    match s.plant {
+        PlantChoice::Analytic => Simulation::new(s.build()?)?.run_monitored(monitor),
+        #[cfg(feature = "rapier")]
+        PlantChoice::Rapier(settings) => {
+            Simulation::new_rapier(s.build()?, settings)?.run_monitored(monitor)
+        }
+        #[cfg(not(feature = "rapier"))]
+        PlantChoice::Rapier(_) => Err(rapier_unavailable()),
+    }
+}
+
+/// The error of a scenario asking for the rapier plant in a build without it.
+#[cfg(not(feature = "rapier"))]
+pub fn rapier_unavailable() -> crate::Error {
+    crate::Error::Config {
+        key: "plant".into(),
+        message: "this build of nhwmm has no rapier plant (cargo feature `rapier`)".into(),
+    }
 }
 
 /// Runs scenarios in parallel (rayon); each result is bitwise what [`simulate`] gives alone.
@@ -118,10 +151,13 @@ pub fn simulate_many_counted(
 }
 
 /// Bytes of the record a run of `s` reserves (without building the plant: the signal layout
-/// depends only on N).
+/// depends only on N and the plant).
 pub fn record_bytes(s: &Scenario) -> u64 {
     let n = s.agents.len();
     let mut rec = Record::new(s.run.record_capacity());
     Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)));
+    if matches!(s.plant, PlantChoice::Rapier(_)) {
+        WheelSignals::declare(&mut rec, n);
+    }
     rec.bytes()
 }

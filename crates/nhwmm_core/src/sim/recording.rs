@@ -46,6 +46,34 @@ pub(crate) struct Signals {
     ee_condition: SignalId,
     base_condition: SignalId,
     payload: Option<PayloadSignals>,
+    wheels: Option<WheelSignals>,
+}
+
+/// The wheel-contact signals of a plant that models them ([`Plant::reports_wheel_contacts`]):
+/// `wheel_slip` (N, 2, 2), m/s, per wheel (right, left) its rolling and lateral slip velocity,
+/// and `wheel_normal_force` (N, 2), N.
+pub(crate) struct WheelSignals {
+    slip: SignalId,
+    normal_force: SignalId,
+}
+
+impl WheelSignals {
+    /// Declares the wheel signals of `n` agents.
+    pub(crate) fn declare(rec: &mut Record, n: usize) -> Self {
+        WheelSignals {
+            slip: rec.add("wheel_slip", &[n, 2, 2]),
+            normal_force: rec.add("wheel_normal_force", &[n, 2]),
+        }
+    }
+
+    /// Records every agent's wheel contacts at the period start.
+    fn sample<P: Plant>(&self, rec: &mut Record, plant: &P, n: usize) {
+        for i in 0..n {
+            let c = plant.wheel_contacts(i).unwrap_or_default();
+            rec.push(self.slip, &[c.slip[0][0], c.slip[0][1], c.slip[1][0], c.slip[1][1]]);
+            rec.push(self.normal_force, &c.normal_force);
+        }
+    }
 }
 
 impl Signals {
@@ -106,6 +134,7 @@ impl Signals {
             ee_condition: rec.add("ee_condition", axis),
             base_condition: rec.add("base_condition", axis),
             payload,
+            wheels: None,
         }
     }
 
@@ -116,7 +145,12 @@ impl Signals {
         controllers: &C,
     ) -> Self {
         let internal = controllers.plan().map(|p| p.linkage.n_internal());
-        Signals::declare(rec, plant.layout().agents, internal)
+        let n = plant.layout().agents;
+        let mut signals = Signals::declare(rec, n, internal);
+        if plant.reports_wheel_contacts() {
+            signals.wheels = Some(WheelSignals::declare(rec, n));
+        }
+        signals
     }
 
     /// Records the period start `t`: the plant's truth (after its `begin`), what each agent
@@ -177,5 +211,8 @@ impl Signals {
             rec.push(sig.internal_force_desired, &plan.internal_desired);
         }
         rec.push1(self.kinetic_energy, plant.kinetic_energy());
+        if let Some(w) = &self.wheels {
+            w.sample(rec, plant, plant.layout().agents);
+        }
     }
 }
