@@ -132,6 +132,24 @@ def bench_case1(reps):
     ]
 
 
+RAPIER_AGENTS = (2, 8)
+"""Sizes at which the rapier plant is timed (column [c] of table 2)."""
+
+
+def bench_rapier(reps, quick):
+    """us per agent-step of the rapier plant (default settings: 4 substeps, 20 iterations) on
+    formation(N) for N in RAPIER_AGENTS, same loop and controllers as the analytic rows."""
+    out = {}
+    for n in RAPIER_AGENTS:
+        cfg = core.preset("formation", n_agents=n)
+        cfg["plant"] = "rapier"
+        cfg["duration"] = 0.1 if quick else 0.3
+        cfg["record_every"] = 10**9
+        (wall,), (run,) = median_walls([lambda cfg=cfg: core.simulate(cfg)], reps)
+        out[n] = 1e6 * wall / run["meta"]["steps"] / n
+    return out
+
+
 def bench_scaling(reps, quick):
     """Per-N results of table 2 (nhwmm columns) and the fitted exponent k."""
     results = []
@@ -361,7 +379,8 @@ def _mujoco_cells(mujoco_results, n, solver):
     return [_fmt(result["us_step"]), f"{result['rtf']:,.2f}x"]
 
 
-def scaling_lines(results, k, pin_us, mujoco_results, markdown):
+def scaling_lines(results, k, pin_us, mujoco_results, markdown, rapier=None):
+    rapier = rapier or {}
     headers = [
         "N",
         "steps",
@@ -369,6 +388,7 @@ def scaling_lines(results, k, pin_us, mujoco_results, markdown):
         "us/step",
         "us/agent-step",
         "RTF",
+        "rapier plant us/agent-step [c]",
         "Pinocchio us/agent-step [a]",
         "MuJoCo Newton us/step [b]",
         "MuJoCo Newton RTF",
@@ -384,6 +404,7 @@ def scaling_lines(results, k, pin_us, mujoco_results, markdown):
             _fmt(r["us_step"]),
             _fmt(r["us_agent_step"], 2),
             f"{r['rtf']:,.1f}x",
+            _fmt(rapier[r["n"]], 1) if r["n"] in rapier else "-",
             pin_cell,
             *_mujoco_cells(mujoco_results, r["n"], "Newton"),
             *_mujoco_cells(mujoco_results, r["n"], "CG"),
@@ -408,6 +429,9 @@ def scaling_lines(results, k, pin_us, mujoco_results, markdown):
             "(simulation cost only). Its N = 2 is the case I bar payload, nhwmm's N = 2 row "
             f"the formation disc. '-': not run (--quick, or the solver exceeded "
             f"{MUJOCO_STOP_US / 1e3:.0f} ms per step at a smaller N).",
+            "[c] the same formation, loop and controllers on the rapier plant (plant = "
+            "\"rapier\", docs/rapier.md: 3D contact physics, 4 rapier steps of 20 solver "
+            f"iterations per 1 ms), N in {RAPIER_AGENTS}, 0.3 s (--quick 0.1 s) per run.",
         ],
         markdown,
     )
@@ -543,6 +567,7 @@ def main():
     start = time.perf_counter()
     case1 = bench_case1(reps)
     results, k = bench_scaling(reps, args.quick)
+    rapier = bench_rapier(reps, args.quick)
     batch = bench_batch(reps)
     pin_us = bench_pinocchio(reps)
     mujoco_results = bench_mujoco(reps, args.quick)
@@ -551,7 +576,7 @@ def main():
 
     lines = header_lines(args.quick, reps, args.markdown)
     lines += case1_lines(case1, args.markdown)
-    lines += scaling_lines(results, k, pin_us, mujoco_results, args.markdown)
+    lines += scaling_lines(results, k, pin_us, mujoco_results, args.markdown, rapier)
     lines += batch_lines(batch, args.markdown)
     lines += results_lines(res, args.markdown)
     lines += [""]

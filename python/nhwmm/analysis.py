@@ -9,6 +9,11 @@ observed by bisection on the simulation.
 ``python -m nhwmm.analysis cases`` prints case I and II's metrics for every null-space mode and
 both force forms, filtered (default) and unfiltered.
 
+``python -m nhwmm.analysis rapier --out docs/figures`` runs case I on both plants, writes the
+comparison figure (``rapier_case1.png``: payload paths overlaid, wheel slip, internal forces) and
+prints the table of the RMS path difference against the rapier substeps and the friction
+coefficient (docs/rapier.md).
+
 The physics is the core's: this module only runs scenarios and reads their records.
 """
 
@@ -17,12 +22,15 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .errors import DivergenceError
 from .results import Result
 from .scenarios import Scenario
-from .simulate import simulate
+from .simulate import simulate, simulate_many
 
 __all__ = [
     "main",
@@ -33,7 +41,14 @@ __all__ = [
     "case_table",
     "NULL_SPACE_MODES",
     "FORCE_FORMS",
+    "rapier_comparison",
+    "path_difference",
+    "RAPIER_SUBSTEPS",
+    "RAPIER_FRICTIONS",
 ]
+
+RAPIER_SUBSTEPS = (1, 2, 4)
+RAPIER_FRICTIONS = (1.0, 0.7, 0.5, 0.3, 0.05)
 
 NULL_SPACE_MODES = ("prioritized", "paper", "paper_inertial")
 FORCE_FORMS = ("desired", "measured")
@@ -170,6 +185,66 @@ def _cases(args: argparse.Namespace) -> int:
     return 0
 
 
+def path_difference(a: Result, b: Result, after: float = 0.0) -> float:
+    """RMS distance between the payload positions of two runs over their common samples at
+    ``t >= after``, m."""
+    n = min(len(a.t), len(b.t))
+    keep = a.t[:n] >= after - 1e-9
+    d = a.payload_pose[:n, :2][keep] - b.payload_pose[:n, :2][keep]
+    return float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) if d.size else math.nan
+
+
+def rapier_comparison(duration: float | None = None,
+                      substeps: Sequence[int] = RAPIER_SUBSTEPS,
+                      frictions: Sequence[float] = RAPIER_FRICTIONS,
+                      ) -> tuple[Result, Result, list[dict[str, Any]]]:
+    """Case I on the analytic plant and on rapier (default settings), and one rapier run per
+    (substeps, friction): the rows give the RMS payload-path difference to the analytic run
+    after 4 s and over the whole run, the peak wheel slip, and where a run diverged."""
+    base = Scenario.from_preset("case1")
+    if duration is not None:
+        base = base.replace(duration=duration)
+    grid = [(k, mu) for k in substeps for mu in frictions]
+    runs = simulate_many([base, base.replace(plant="rapier")] + [
+        base.replace({"plant": "rapier", "rapier": {"substeps": k, "friction": mu}})
+        for k, mu in grid])
+    analytic, rapier = runs[0], runs[1]
+    rows = []
+    for (k, mu), r in zip(grid, runs[2:]):
+        rows.append({"substeps": k, "friction": mu, "diverged": r.diverged,
+                     "diverged_at": r.error["time"] if r.diverged else None,
+                     "rms_after_4s": path_difference(analytic, r, 4.0),
+                     "rms_whole": path_difference(analytic, r),
+                     "peak_slip": float(np.abs(r.wheel_slip).max())})
+    return analytic, rapier, rows
+
+
+def _rapier(args: argparse.Namespace) -> int:
+    analytic, rapier, rows = rapier_comparison(args.duration)
+    print(f"case I, rapier (friction 1.0, 4 substeps, 20 iterations) vs analytic: payload paths "
+          f"differ by {path_difference(analytic, rapier, 4.0):.2g} m RMS after 4 s, "
+          f"{path_difference(analytic, rapier):.2g} m over the whole run; peak wheel slip "
+          f"{np.abs(rapier.wheel_slip).max():.2g} m/s")
+    print()
+    print("| substeps | friction | RMS difference after 4 s (m) | whole run (m) "
+          "| peak wheel slip (m/s) | outcome |")
+    print("|---|---|---|---|---|---|")
+    for row in rows:
+        outcome = (f"diverges at t = {row['diverged_at']:.3f} s" if row["diverged"]
+                   else "completes")
+        rms4 = "-" if row["diverged"] else _fmt(row["rms_after_4s"])
+        print(f"| {row['substeps']} | {row['friction']:g} | {rms4} | "
+              f"{_fmt(row['rms_whole'])} | {_fmt(row['peak_slip'])} | {outcome} |")
+    if args.out is not None:
+        from .plotting import plot_plant_comparison
+        args.out.mkdir(parents=True, exist_ok=True)
+        fig, _ = plot_plant_comparison(analytic, rapier)
+        path = args.out / "rapier_case1.png"
+        fig.savefig(path, dpi=110)
+        print(f"\nwrote {path}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m nhwmm.analysis", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(required=True)
@@ -182,6 +257,11 @@ def _parser() -> argparse.ArgumentParser:
     c = sub.add_parser("cases", help="case I and II metrics for every null-space mode and form")
     c.add_argument("--filter-times", type=float, nargs="+", default=[0.01, 0.0])
     c.set_defaults(command=_cases)
+    r = sub.add_parser("rapier", help="case I on the analytic and the rapier plant: figure and "
+                                      "substeps x friction table")
+    r.add_argument("--out", type=Path, default=None, help="folder for rapier_case1.png")
+    r.add_argument("--duration", type=float, default=None, help="run length, s (default: 20)")
+    r.set_defaults(command=_rapier)
     return p
 
 

@@ -142,6 +142,7 @@ examples:
   nhwmm run paper --duration 1 --no-animation --out out/paper
   nhwmm run formation --agents 4 --duration 1 --max-record-mb 1 --no-animation
   nhwmm run case1 --duration 1 --no-animation --rrd out/case1.rrd
+  nhwmm run case1 --plant rapier --duration 1 --no-animation --out out/case1_rapier
 """
 _SINGLE_EXAMPLES = """\
 examples:
@@ -176,6 +177,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="number of agents of `formation` (default 3) or of a TOML file with "
                           "preset = \"formation\" (replacing its agents)")
     _common_options(run, "payload.estimated_mass=1.5 or control.null_space=paper")
+    run.add_argument("--plant", choices=("analytic", "rapier"), default=None,
+                     help="the plant to run on: the analytic closed chain or the rapier "
+                          "contact model (default: the scenario's `plant`, analytic for the "
+                          "presets; docs/rapier.md)")
     run.add_argument("--no-animation", action="store_true",
                      help="do not write animation.gif (nor animation.mp4)")
     run.add_argument("--rrd", type=Path, default=None, metavar="FILE.rrd",
@@ -456,7 +461,8 @@ def _scenario(args: argparse.Namespace) -> tuple[Scenario, str | None]:
 def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     """The scenario keys set on the command line (``--duration``, ``--record-every``, ``--set``),
     by dotted path."""
-    given = {"duration": args.duration, "record_every": args.record_every}
+    given = {"duration": args.duration, "record_every": args.record_every,
+             "plant": getattr(args, "plant", None)}
     changes = {k: v for k, v in given.items() if v is not None}
     for item in args.settings:
         key, sep, text = item.partition("=")

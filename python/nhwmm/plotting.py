@@ -33,6 +33,7 @@ __all__ = [
     "save_agent_figures",
     "plot_errors_case2",
     "plot_case_comparison",
+    "plot_plant_comparison",
     "save_paper_figures",
     "save_case_comparison",
     "save_overview_figures",
@@ -419,6 +420,54 @@ def plot_case_comparison(
     for ax in (a, b, c):
         ax.legend(loc="best")
     return fig, [a, b, c]
+
+
+def plot_plant_comparison(
+    analytic: Result, rapier: Result, fig: Figure | None = None,
+    axes: Sequence[Axes] | None = None,
+) -> tuple[Figure, list[Axes]]:
+    """One scenario on the analytic and the rapier plant: (a) the payload paths overlaid with
+    the reference, (b) their distance ``|x_o^rapier - x_o^analytic|`` (log scale), (c) the rapier
+    run's wheel slip (rolling and lateral, every wheel), (d) the internal forces of both.
+
+    Parameters
+    ----------
+    analytic, rapier : Result
+        Runs of the same scenario; ``rapier`` must have ``wheel_slip``.
+    fig : Figure, optional
+        Figure to draw the four panels in.
+    axes : sequence of 4 Axes, optional
+        Axes to draw in (takes precedence over ``fig``).
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 4 Axes
+    """
+    fig, (a, b, c, d) = _panels(4, fig, axes)
+    a.plot(analytic.payload_pose_desired[:, 0], analytic.payload_pose_desired[:, 1], "k--",
+           lw=1, label="reference")
+    for r, color, name in ((analytic, "C0", "analytic"), (rapier, "C1", "rapier")):
+        a.plot(r.payload_pose[:, 0], r.payload_pose[:, 1], color=color, label=name)
+        for m in range(r.internal_force.shape[1]):
+            d.plot(r.t, r.internal_force[:, m], color=color, label=name if m == 0 else None)
+    d.plot(analytic.t, analytic.internal_force_desired, "k--", lw=1, label="set point")
+    n = min(len(analytic.t), len(rapier.t))
+    gap = np.linalg.norm(rapier.payload_pose[:n, :2] - analytic.payload_pose[:n, :2], axis=1)
+    b.plot(analytic.t[:n], np.maximum(gap, 1e-12), color="C1")
+    b.set_yscale("log")
+    slip = rapier.wheel_slip
+    for i in range(slip.shape[1]):
+        for w, wheel in enumerate(("R", "L")):
+            c.plot(rapier.t, slip[:, i, w, 0], lw=1, label=f"agent {i} {wheel} rolling")
+            c.plot(rapier.t, slip[:, i, w, 1], lw=1, ls=":", label=f"agent {i} {wheel} lateral")
+    _plane(a, "(a) payload paths")
+    _time(b, "(b) distance between the payload paths", "|x_o^rapier - x_o^analytic| (m)")
+    _time(c, "(c) wheel slip on rapier", "slip velocity (m/s)")
+    _time(d, "(d) internal force", "tension (N)  (< 0: squeeze)")
+    for ax in (a, c, d):
+        ax.legend(loc="best", fontsize="small")
+    return fig, [a, b, c, d]
 
 
 def save_paper_figures(

@@ -37,7 +37,7 @@ from .errors import ConfigError, NonFiniteError, ParameterError, ScenarioError, 
 
 __all__ = [
     "Scenario", "PRESETS", "MAX_TOML_BYTES", "MAX_NESTING", "paper_case1", "paper_case2",
-    "formation",
+    "formation", "PLANTS",
 ]
 
 PRESETS = ("case1", "case2", "formation")
@@ -290,34 +290,56 @@ class Scenario:
         )
 
 
-def paper_case1() -> Scenario:
+PLANTS = ("analytic", "rapier")
+"""The plants a scenario can run on (its ``plant`` key): the analytic closed chain the
+controllers were derived from, and the multibody contact model on rapier (docs/rapier.md)."""
+
+
+def _on_plant(s: Scenario, plant: str) -> Scenario:
+    """``s`` on ``plant`` (the core checks the name: an unknown one is a ConfigError)."""
+    return s if plant == "analytic" else s.replace(plant=plant)
+
+
+def paper_case1(plant: str = "analytic") -> Scenario:
     """Case study I of the paper: two NH-WMMs carry a 2 kg, 0.4 m bar along
     ``[0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`` with an exact payload model.
 
+    Parameters
+    ----------
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
+
     Returns
     -------
     Scenario
     """
-    return Scenario.from_preset("case1")
+    return _on_plant(Scenario.from_preset("case1"), plant)
 
 
-def paper_case2() -> Scenario:
+def paper_case2(plant: str = "analytic") -> Scenario:
     """Case study II of the paper: case I with the payload mass underestimated (1.5 kg for 2 kg).
 
+    Parameters
+    ----------
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
+
     Returns
     -------
     Scenario
     """
-    return Scenario.from_preset("case2")
+    return _on_plant(Scenario.from_preset("case2"), plant)
 
 
-def formation(n: int) -> Scenario:
+def formation(n: int, plant: str = "analytic") -> Scenario:
     """``n`` agents spread evenly around a disc payload, following the paper's reference.
 
     Parameters
     ----------
     n : int
         Number of agents, at least 2.
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
 
     Returns
     -------
@@ -328,7 +350,7 @@ def formation(n: int) -> Scenario:
     ScenarioError
         ``n < 2``.
     """
-    return Scenario.from_preset("formation", n)
+    return _on_plant(Scenario.from_preset("formation", n), plant)
 
 
 def _is_table_list(v: Any) -> bool:

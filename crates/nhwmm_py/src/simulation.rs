@@ -221,12 +221,21 @@ impl PySimulation {
     fn new(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Self> {
         let s = scenario_from(config)?;
         let run = py
-            .detach(|| -> Result<_, Error> {
-                let sim = Simulation::new(s.build()?)?;
-                Run::new(sim, Source::Collective(Box::new(s)))
+            .detach(|| -> Result<Box<dyn Stepped>, Error> {
+                // the scenario's plant; the loop, controllers and record are the same
+                Ok(match s.plant {
+                    nhwmm_core::plant::PlantChoice::Analytic => {
+                        let sim = Simulation::new(s.build()?)?;
+                        Box::new(Run::new(sim, Source::Collective(Box::new(s)))?)
+                    }
+                    nhwmm_core::plant::PlantChoice::Rapier(settings) => {
+                        let sim = Simulation::new_rapier(s.build()?, settings)?;
+                        Box::new(Run::new(sim, Source::Collective(Box::new(s)))?)
+                    }
+                })
             })
             .py_err()?;
-        Ok(Self::new_run(Box::new(run)))
+        Ok(Self::new_run(run))
     }
 
     /// A run of one WMM alone (the keys of `simulate_single`).

@@ -19,10 +19,10 @@ pub use collective::{Baumgarte, Collective, Workspace};
 pub use free::FreeAgent;
 pub use integrator::Rk4;
 pub use interface::{AgentTruth, PayloadTruth, Plant, WheelContacts};
+pub use layout::{StateLayout, AGENT_STATE, PAYLOAD_STATE};
 #[cfg(feature = "rapier")]
 pub use rapier::RapierPlant;
 pub use rapier::{PlantChoice, RapierSettings};
-pub use layout::{StateLayout, AGENT_STATE, PAYLOAD_STATE};
 
 #[cfg(test)]
 mod tests;

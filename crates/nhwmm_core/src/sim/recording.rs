@@ -70,7 +70,10 @@ impl WheelSignals {
     fn sample<P: Plant>(&self, rec: &mut Record, plant: &P, n: usize) {
         for i in 0..n {
             let c = plant.wheel_contacts(i).unwrap_or_default();
-            rec.push(self.slip, &[c.slip[0][0], c.slip[0][1], c.slip[1][0], c.slip[1][1]]);
+            rec.push(
+                self.slip,
+                &[c.slip[0][0], c.slip[0][1], c.slip[1][0], c.slip[1][1]],
+            );
             rec.push(self.normal_force, &c.normal_force);
         }
     }

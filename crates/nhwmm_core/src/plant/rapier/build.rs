@@ -9,10 +9,12 @@
 //! contact each), two frictionless casters fixed to the base, link 1 on a revolute joint about
 //! the vertical at the shoulder, link 2 on one at the elbow. The payload hangs on every
 //! end-effector by a grasp joint that closes the loop: agent 0's a revolute joint about the
-//! vertical (it carries the payload's weight and tilt), every other agent's a vertical pin free
-//! to slide and tilt in its socket (horizontal force only), so the loop through the ground is not
-//! over-constrained vertically while every grasp is the planar pin of the analytic model. All
-//! joints are impulse joints (a rapier multibody is a tree and reports no loop reactions).
+//! vertical (it also fixes the payload's tilt), every other agent's a ball joint (free in every
+//! rotation), so that each grasp is the planar pin of the analytic model. Every grasp carries
+//! vertical load, so the loop through the ground is over-constrained vertically and the solver's
+//! compliance shares the payload's weight (with horizontal-only pins on agents 1.., agent 0 alone
+//! carried it and formation(8)'s 8 kg tipped its base over within 0.13 s). All joints are impulse
+//! joints (a rapier multibody is a tree and reports no loop reactions).
 
 use super::convert::{planar_at, vector, yaw_rotation};
 use super::RapierSettings;
@@ -24,7 +26,9 @@ use rapier3d_f64::dynamics::{
     JointAxesMask, MassProperties, RevoluteJointBuilder, RigidBodyBuilder, RigidBodyHandle,
     SpringCoefficients,
 };
-use rapier3d_f64::geometry::{ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode};
+use rapier3d_f64::geometry::{
+    ColliderBuilder, ColliderHandle, Group, InteractionGroups, InteractionTestMode,
+};
 use rapier3d_f64::math::{Pose, Vector};
 use rapier3d_f64::pipeline::PhysicsWorld;
 
@@ -62,7 +66,7 @@ pub const DIMENSIONS: Dimensions = Dimensions {
     casters: [[0.30, 0.15], [0.30, -0.15]],
     arm_height: 0.30,
     link_radius: 0.03,
-    contact_frequency: 500.0,
+    contact_frequency: 5000.0,
     contact_damping: 1.0,
 };
 
@@ -183,7 +187,8 @@ pub fn build(c: &Collective, x0: &[f64], dt: f64, s: &RapierSettings) -> Result<
         let q = layout.q(x0, i);
         let (cm, phi) = (Vec2::new(q[0], q[1]), q[2]);
         let (h, nrm) = (unit(phi), perp(unit(phi)));
-        let body_pose = |at: Vec2, z: f64, yaw: f64| Pose::from_parts(planar_at(at, z), yaw_rotation(yaw));
+        let body_pose =
+            |at: Vec2, z: f64, yaw: f64| Pose::from_parts(planar_at(at, z), yaw_rotation(yaw));
         let dynamic = |pose: Pose, com: Vector, mass: f64, inertia: Vector| {
             RigidBodyBuilder::dynamic()
                 .pose(pose)
@@ -220,7 +225,11 @@ pub fn build(c: &Collective, x0: &[f64], dt: f64, s: &RapierSettings) -> Result<
                 body_pose(at, p.wheel_radius, phi),
                 Vector::ZERO,
                 p.wheel_mass,
-                vector(p.wheel_diam_inertia, p.wheel_spin_inertia, p.wheel_diam_inertia),
+                vector(
+                    p.wheel_diam_inertia,
+                    p.wheel_spin_inertia,
+                    p.wheel_diam_inertia,
+                ),
             ));
             wheel_colliders[k] = w.insert_collider(
                 ColliderBuilder::ball(p.wheel_radius)
@@ -279,7 +288,7 @@ pub fn build(c: &Collective, x0: &[f64], dt: f64, s: &RapierSettings) -> Result<
                 .local_anchor2(Vector::ZERO)
                 .contacts_enabled(false),
         )?;
-        // the grasp: agent 0 a revolute joint, the others a vertical pin (horizontal force only)
+        // the grasp: agent 0 a revolute joint about the vertical, the others ball joints
         let (ee, rho) = (vector(p.link2_length, 0.0, 0.0), c.grasps[i]);
         let on_payload = vector(rho.x, rho.y, 0.0);
         let grasp = if i == 0 {
@@ -292,11 +301,10 @@ pub fn build(c: &Collective, x0: &[f64], dt: f64, s: &RapierSettings) -> Result<
                     .contacts_enabled(false),
             )
         } else {
-            // joint frame x is the vertical: lock the two horizontal translations only
             w.insert_impulse_joint(
                 link2,
                 payload,
-                GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::LIN_Z)
+                GenericJointBuilder::new(JointAxesMask::LOCKED_SPHERICAL_AXES)
                     .local_axis1(Vector::Z)
                     .local_axis2(Vector::Z)
                     .local_anchor1(ee)

@@ -73,8 +73,16 @@ mod tests {
             let t = twist_angle(&r, Vector::Y);
             assert!((crate::math::wrap_angle(t - a)).abs() < 1e-14, "{a} {t}");
             // a swing about another axis does not change the twist
-            let s = Rotation::from_axis_angle(Vector::X, 0.3) * Rotation::from_axis_angle(Vector::Z, a);
-            assert!((twist_angle(&(Rotation::from_axis_angle(Vector::X, 0.3).inverse() * s), Vector::Z) - a).abs() < 1e-12);
+            let s =
+                Rotation::from_axis_angle(Vector::X, 0.3) * Rotation::from_axis_angle(Vector::Z, a);
+            assert!(
+                (twist_angle(
+                    &(Rotation::from_axis_angle(Vector::X, 0.3).inverse() * s),
+                    Vector::Z
+                ) - a)
+                    .abs()
+                    < 1e-12
+            );
         }
         let p = planar(planar_at(Vec2::new(1.0, -2.0), 3.0));
         assert_eq!(p, Vec2::new(1.0, -2.0));

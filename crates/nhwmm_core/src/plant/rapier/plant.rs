@@ -279,4 +279,3 @@ impl Plant for RapierPlant {
         Some(self.contacts[i])
     }
 }
-

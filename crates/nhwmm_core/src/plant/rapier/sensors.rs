@@ -8,8 +8,8 @@ use crate::math::{wrap_angle, Nu, Vec2, Vec3, Q};
 use crate::model::WmmParams;
 use crate::plant::WheelContacts;
 use rapier3d_f64::dynamics::{ImpulseJointHandle, RigidBody};
-use rapier3d_f64::pipeline::PhysicsWorld;
 use rapier3d_f64::math::Vector;
+use rapier3d_f64::pipeline::PhysicsWorld;
 
 /// The angles read from rotations, each unwrapped continuously from the last reading:
 /// `[phi, theta_R, theta_L, theta_1, theta_2]`.
@@ -51,7 +51,9 @@ pub fn agent_state(w: &World, a: &AgentBodies, angles: &mut Angles) -> (Q, Nu) {
         *a = unwrap(*a, r);
     }
     let p = base.translation();
-    let q = Q::from_column_slice(&[p.x, p.y, angles[0], angles[1], angles[2], angles[3], angles[4]]);
+    let q = Q::from_column_slice(&[
+        p.x, p.y, angles[0], angles[1], angles[2], angles[3], angles[4],
+    ]);
     let wb = base.angvel();
     let nu = Nu::new(
         (wr.angvel() - wb).dot(axle),
@@ -74,15 +76,22 @@ pub fn payload_state(w: &World, psi_previous: f64) -> (Vec3, Vec3) {
 /// frame, projected on the plane.
 pub fn points(w: &World, a: &AgentBodies, p: &WmmParams) -> (Vec2, Vec2) {
     let b = &w.physics.bodies;
-    let ee = b[a.link2].position().transform_point(vector(p.link2_length, 0.0, 0.0));
-    let pa = b[a.base].position().transform_point(vector(p.lookahead, 0.0, 0.0));
+    let ee = b[a.link2]
+        .position()
+        .transform_point(vector(p.link2_length, 0.0, 0.0));
+    let pa = b[a.base]
+        .position()
+        .transform_point(vector(p.lookahead, 0.0, 0.0));
     (planar(ee), planar(pa))
 }
 
 /// The shoulder and elbow (the origins of links 1 and 2), projected on the plane.
 pub fn arm_joints(w: &World, a: &AgentBodies) -> (Vec2, Vec2) {
     let b = &w.physics.bodies;
-    (planar(b[a.link1].translation()), planar(b[a.link2].translation()))
+    (
+        planar(b[a.link1].translation()),
+        planar(b[a.link2].translation()),
+    )
 }
 
 /// The linear impulse the grasp joint applied to the payload, world frame, horizontal part, N s

@@ -109,13 +109,55 @@ mod tests {
     fn every_setting_out_of_range_is_named() {
         assert!(RapierSettings::default().validate().is_ok());
         let bad = [
-            (RapierSettings { friction: 0.0, ..Default::default() }, "rapier.friction"),
-            (RapierSettings { friction: f64::NAN, ..Default::default() }, "rapier.friction"),
-            (RapierSettings { friction: f64::INFINITY, ..Default::default() }, "rapier.friction"),
-            (RapierSettings { substeps: 0, ..Default::default() }, "rapier.substeps"),
-            (RapierSettings { substeps: 65, ..Default::default() }, "rapier.substeps"),
-            (RapierSettings { iterations: 0, ..Default::default() }, "rapier.iterations"),
-            (RapierSettings { iterations: 101, ..Default::default() }, "rapier.iterations"),
+            (
+                RapierSettings {
+                    friction: 0.0,
+                    ..Default::default()
+                },
+                "rapier.friction",
+            ),
+            (
+                RapierSettings {
+                    friction: f64::NAN,
+                    ..Default::default()
+                },
+                "rapier.friction",
+            ),
+            (
+                RapierSettings {
+                    friction: f64::INFINITY,
+                    ..Default::default()
+                },
+                "rapier.friction",
+            ),
+            (
+                RapierSettings {
+                    substeps: 0,
+                    ..Default::default()
+                },
+                "rapier.substeps",
+            ),
+            (
+                RapierSettings {
+                    substeps: 65,
+                    ..Default::default()
+                },
+                "rapier.substeps",
+            ),
+            (
+                RapierSettings {
+                    iterations: 0,
+                    ..Default::default()
+                },
+                "rapier.iterations",
+            ),
+            (
+                RapierSettings {
+                    iterations: 101,
+                    ..Default::default()
+                },
+                "rapier.iterations",
+            ),
         ];
         for (s, name) in bad {
             match s.validate() {

@@ -1,152 +1,352 @@
-//! Tests of the rapier plant.
+//! Tests of the rapier plant: the wrist-force read-out against Newton's law, rest, case I beside
+//! the analytic plant, low friction, formations, determinism. The measured values are in the
+//! comments; the bounds are the targets (#13) or about 10x above what the plant reaches.
 
-use crate::plant::{PlantChoice, RapierSettings};
+use super::plant::RapierPlant;
+use super::sensors::{internal_substep, joint_impulse};
+use crate::math::{Nu, Vec2};
+use crate::plant::rapier::build::integration_parameters;
+use crate::plant::rapier::convert::vector;
+use crate::plant::{Plant, PlantChoice, RapierSettings};
 use crate::scenario::Scenario;
 use crate::sim::{simulate, Outcome};
+use rapier3d_f64::dynamics::{
+    GenericJointBuilder, ImpulseJointHandle, JointAxesMask, MassProperties, RevoluteJointBuilder,
+    RigidBodyBuilder, RigidBodyHandle,
+};
+use rapier3d_f64::math::Vector;
+use rapier3d_f64::pipeline::PhysicsWorld;
 
-fn run(mut s: Scenario, duration: f64, settings: Option<RapierSettings>) -> Outcome {
+fn on_rapier(mut s: Scenario, duration: f64, settings: RapierSettings) -> Outcome {
     s.run.duration = duration;
-    if let Some(r) = settings {
-        s.plant = PlantChoice::Rapier(r);
-    }
+    s.plant = PlantChoice::Rapier(settings);
     simulate(&s).unwrap()
 }
 
-/// Payload position error |p - p_d| per sample, and t.
-fn payload_error(o: &Outcome) -> (Vec<f64>, Vec<f64>) {
-    let t = o.record.get("t").unwrap().data.clone();
-    let p = &o.record.get("payload_pose").unwrap().data;
-    let d = &o.record.get("payload_pose_desired").unwrap().data;
-    let e = (0..t.len())
-        .map(|k| ((p[3 * k] - d[3 * k]).powi(2) + (p[3 * k + 1] - d[3 * k + 1]).powi(2)).sqrt())
-        .collect();
-    (t, e)
+fn signal<'a>(o: &'a Outcome, name: &str) -> &'a [f64] {
+    &o.record.get(name).unwrap().data
 }
 
-#[test]
-fn explore_case1() {
-    let dur = 4.0;
-    let a = run(Scenario::paper_case1(), dur, None);
-    let v: Vec<f64> = std::env::var("NHWMM_EXPLORE").unwrap_or("1,4,4".into()).split(',').map(|x| x.parse().unwrap()).collect();
-    for (mu, sub, it) in [(v[0], v[1] as usize, v[2] as usize)] {
-        let r = run(Scenario::paper_case1(), dur, Some(RapierSettings { friction: mu, substeps: sub, iterations: it }));
-        println!("error: {:?} steps {}", r.error, r.steps);
-        let (t, er) = payload_error(&r);
-        let (_, ea) = payload_error(&a);
-        let pa = &a.record.get("payload_pose").unwrap().data;
-        let pr = &r.record.get("payload_pose").unwrap().data;
-        let n = er.len().min(ea.len());
-        let mut sum = 0.0;
-        let sum4 = (0.0, 0);
-        for k in 0..n {
-            let d2 = (pa[3 * k] - pr[3 * k]).powi(2) + (pa[3 * k + 1] - pr[3 * k + 1]).powi(2);
-            sum += d2;
+/// Payload position error |p - p_d| of every sample.
+fn payload_error(o: &Outcome) -> Vec<f64> {
+    let (p, d) = (signal(o, "payload_pose"), signal(o, "payload_pose_desired"));
+    (0..p.len() / 3)
+        .map(|k| (p[3 * k] - d[3 * k]).hypot(p[3 * k + 1] - d[3 * k + 1]))
+        .collect()
+}
+
+/// The largest payload error at t >= `from`.
+fn max_error_after(o: &Outcome, from: f64) -> f64 {
+    let t = signal(o, "t");
+    payload_error(o)
+        .iter()
+        .zip(t)
+        .filter(|(_, t)| **t >= from - 1e-9)
+        .fold(0.0, |m, (e, _)| m.max(*e))
+}
+
+/// RMS distance between two runs' payload positions over the samples at t >= `from`.
+fn rms_difference(a: &Outcome, b: &Outcome, from: f64) -> f64 {
+    let (pa, pb, t) = (
+        signal(a, "payload_pose"),
+        signal(b, "payload_pose"),
+        signal(a, "t"),
+    );
+    let (mut sum, mut n) = (0.0, 0);
+    for k in 0..t.len().min(pb.len() / 3) {
+        if t[k] >= from - 1e-9 {
+            sum += (pa[3 * k] - pb[3 * k]).powi(2) + (pa[3 * k + 1] - pb[3 * k + 1]).powi(2);
+            n += 1;
         }
-        for k in (0..n).step_by(200) {
-            let cl = &r.record.get("closure_residual").unwrap().data;
-            let gf = &r.record.get("grasp_force").unwrap().data;
-            let ga = &a.record.get("grasp_force").unwrap().data;
-            println!("t {:.2} err_r {:.5} err_a {:.5} closure {:.2e} {:.2e} F_r {:.2} {:.2} F_a {:.2} {:.2}", t[k], er[k], ea[k], cl[2*k], cl[2*k+1], gf[4*k], gf[4*k+1], ga[4*k], ga[4*k+1]);
-        }
-        let _ = sum4;
-        println!("mu {mu} sub {sub} it {it}: rms diff {:.5}", (sum / n as f64).sqrt());
     }
+    (sum / n as f64).sqrt()
 }
 
-#[test]
-fn explore_steps() {
-    use crate::sim::{Simulation};
-    use crate::plant::Plant;
-    let s = Scenario::paper_case1();
-    let v: Vec<f64> = std::env::var("NHWMM_EXPLORE").unwrap_or("1,4,4".into()).split(',').map(|x| x.parse().unwrap()).collect();
-    let set = RapierSettings { friction: v[0], substeps: v[1] as usize, iterations: v[2] as usize };
-    let mut sim = Simulation::new_rapier(s.build().unwrap(), set).unwrap();
-    for k in 0..12 {
-        let r = sim.step();
-        let p = &sim.plant;
-        let t0 = p.truth(0);
-        let t1 = p.truth(1);
-        println!("{k} {:?} cl {:.2e} {:.2e} q0 {:?} tau {:?} F {:?}", r.is_ok(), t0.closure_residual, t1.closure_residual, t0.q.as_slice(), sim.torques()[0].as_slice(), p.grasp_forces());
-        let w = p.world();
-        let b = &w.physics.bodies;
-        let a = &w.agents[0];
-        println!("   contacts {:?}", p.wheel_contacts(0));
-        println!("   base z {:.5} link2 z {:.5} payload z {:.5} wheel z {:.5}", b[a.base].translation().z, b[a.link2].translation().z, b[w.payload].translation().z, b[a.wheels[0]].translation().z);
-        if r.is_err() { break; }
-    }
+/// A payload of `m` kg held at its two ends by the plant's two kinds of grasp joint (a revolute
+/// joint about the vertical, and a ball joint) from a fixed or a free holder, both yawed and
+/// tilted (so that the joints' frames matter).
+struct Rig {
+    w: PhysicsWorld,
+    holder: RigidBodyHandle,
+    payload: RigidBodyHandle,
+    joints: [ImpulseJointHandle; 2],
 }
 
-/// A payload of mass m hung from a fixed "link" by the two grasp joints of the plant (a revolute
-/// joint at one end, a horizontal-only pin at the other), pushed by a known horizontal force.
-mod readout {
-    use crate::plant::rapier::build::integration_parameters;
-    use crate::plant::rapier::convert::vector;
-    use crate::plant::rapier::sensors::joint_impulse;
-    use crate::plant::RapierSettings;
-    use rapier3d_f64::dynamics::*;
-    use rapier3d_f64::math::Vector;
-    use rapier3d_f64::pipeline::PhysicsWorld;
-
-    pub struct Rig {
-        pub w: PhysicsWorld,
-        pub payload: RigidBodyHandle,
-        pub joints: [ImpulseJointHandle; 2],
-    }
-
-    /// `holder` dynamic-or-kinematic body at the origin; payload of `m` kg with grasps at +-0.4 m along x.
-    pub fn rig(m: f64, kinematic: bool, dt: f64, s: &RapierSettings) -> Rig {
-        let mut w = PhysicsWorld::new();
-        w.gravity = vector(0.0, 0.0, -9.81);
-        w.integration_parameters = integration_parameters(dt, s);
-        let holder = w.insert_body(if kinematic {
-            RigidBodyBuilder::kinematic_velocity_based()
-        } else {
-            RigidBodyBuilder::fixed()
-        });
-        let payload = w.insert_body(
-            RigidBodyBuilder::dynamic()
-                .translation(vector(0.0, 0.0, 0.3))
-                .additional_mass_properties(MassProperties::new(Vector::ZERO, m, vector(0.1, 0.1, 0.2)))
+/// `holder`: fixed (`None`) or free of that mass.
+fn rig(m: f64, holder_mass: Option<f64>, dt: f64, s: &RapierSettings) -> Rig {
+    // hanging 0.3 m below a fixed holder's frame; level with a free holder's CM
+    let z = if holder_mass.is_some() { 0.0 } else { 0.3 };
+    let mut w = PhysicsWorld::new();
+    w.gravity = vector(0.0, 0.0, -9.81);
+    w.integration_parameters = integration_parameters(dt, s);
+    let yaw = 0.7;
+    let holder = w.insert_body(
+        match holder_mass {
+            Some(mass) => RigidBodyBuilder::dynamic()
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    mass,
+                    vector(0.3, 0.3, 0.5),
+                ))
                 .can_sleep(false),
-        );
-        let j0 = w.insert_impulse_joint(
-            holder,
-            payload,
-            RevoluteJointBuilder::new(Vector::Z)
-                .local_anchor1(vector(0.4, 0.0, 0.3))
-                .local_anchor2(vector(0.4, 0.0, 0.0)),
-        );
-        let j1 = w.insert_impulse_joint(
-            holder,
-            payload,
-            GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::LIN_Z)
-                .local_axis1(Vector::Z)
-                .local_axis2(Vector::Z)
-                .local_anchor1(vector(-0.4, 0.0, 0.3))
-                .local_anchor2(vector(-0.4, 0.0, 0.0)),
-        );
-        Rig { w, payload, joints: [j0, j1] }
+            None => RigidBodyBuilder::fixed(),
+        }
+        .rotation(vector(0.05, 0.0, yaw)),
+    );
+    let payload = w.insert_body(
+        RigidBodyBuilder::dynamic()
+            .translation(vector(0.0, 0.0, z))
+            .rotation(vector(0.0, 0.0, yaw))
+            .additional_mass_properties(MassProperties::new(Vector::ZERO, m, vector(0.1, 0.1, 0.2)))
+            .can_sleep(false),
+    );
+    let j0 = w.insert_impulse_joint(
+        holder,
+        payload,
+        RevoluteJointBuilder::new(Vector::Z)
+            .local_anchor1(vector(0.4, 0.0, z))
+            .local_anchor2(vector(0.4, 0.0, 0.0)),
+    );
+    let j1 = w.insert_impulse_joint(
+        holder,
+        payload,
+        GenericJointBuilder::new(JointAxesMask::LOCKED_SPHERICAL_AXES)
+            .local_axis1(Vector::Z)
+            .local_axis2(Vector::Z)
+            .local_anchor1(vector(-0.4, 0.0, z))
+            .local_anchor2(vector(-0.4, 0.0, 0.0)),
+    );
+    Rig {
+        w,
+        holder,
+        payload,
+        joints: [j0, j1],
+    }
+}
+
+/// Steps the rig one control period with `push` on the payload; returns the joints' mean force
+/// on the payload over the period, as the plant reads it.
+fn period(r: &mut Rig, push: Vector, dt: f64, s: &RapierSettings) -> Vector {
+    let h = internal_substep(dt, s.substeps, s.iterations);
+    let mut f = Vector::ZERO;
+    for _ in 0..s.substeps {
+        r.w.bodies[r.payload].reset_forces(true);
+        r.w.bodies[r.payload].add_force(push, true);
+        r.w.step();
+        for j in r.joints {
+            f += joint_impulse(&r.w, j) / (h * s.substeps as f64);
+        }
+    }
+    f
+}
+
+#[test]
+fn wrist_force_readout_of_a_payload_held_still_balances_its_load() {
+    let (m, dt, push) = (2.0, 1e-3, vector(3.0, -5.0, 0.0));
+    for (substeps, iterations) in [(1, 1), (1, 20), (4, 4), (4, 20), (3, 7)] {
+        let s = RapierSettings {
+            substeps,
+            iterations,
+            ..Default::default()
+        };
+        let mut r = rig(m, None, dt, &s);
+        let mut f = Vector::ZERO;
+        for _ in 0..100 {
+            f = period(&mut r, push, dt, &s);
+        }
+        // Newton, payload at rest: joint forces + push + m g = 0 (reached 1e-6 N)
+        let residual = f + push + vector(0.0, 0.0, -m * 9.81);
+        assert!(residual.length() < 1e-4, "{substeps} x {iterations}: {f:?}");
     }
 }
 
 #[test]
-fn explore_readout() {
-    use crate::plant::rapier::sensors::joint_impulse;
-    use crate::plant::rapier::convert::vector;
-    for (sub, it) in [(1, 1), (1, 4), (4, 4), (4, 1), (2, 8)] {
-        let s = RapierSettings { friction: 1.0, substeps: sub, iterations: it };
-        let dt = 1e-3;
-        let mut r = readout::rig(2.0, false, dt, &s);
-        let mut last = [vector(0.0, 0.0, 0.0); 2];
+fn wrist_force_readout_of_an_accelerated_payload_is_m_a() {
+    // the payload hangs from a free holder of mass M pushed by P, their CMs level (so the push
+    // passes through the pair's CM and they translate without turning); both fall under
+    // gravity, so the joints' force on the payload is m P / (M + m), horizontal
+    let (m, big_m, dt, push) = (1.5, 4.0, 1e-3, vector(6.0, -2.5, 0.0));
+    for (substeps, iterations) in [(1, 20), (4, 20), (4, 4), (1, 1), (20, 1)] {
+        let s = RapierSettings {
+            substeps,
+            iterations,
+            ..Default::default()
+        };
+        let mut r = rig(m, Some(big_m), dt, &s);
+        let h = internal_substep(dt, s.substeps, s.iterations);
+        let mut worst: f64 = 0.0;
         for _ in 0..200 {
-            r.w.bodies[r.payload].reset_forces(true);
-            r.w.bodies[r.payload].add_force(vector(3.0, -5.0, 0.0), true);
-            for _ in 0..sub {
+            let mut f = Vector::ZERO;
+            for _ in 0..s.substeps {
+                r.w.bodies[r.holder].reset_forces(true);
+                r.w.bodies[r.holder].add_force(push, true);
                 r.w.step();
+                for j in r.joints {
+                    f += joint_impulse(&r.w, j) / (h * s.substeps as f64);
+                }
             }
-            last = [joint_impulse(&r.w, r.joints[0]), joint_impulse(&r.w, r.joints[1])];
+            worst = worst.max((f - push * (m / (m + big_m))).length());
         }
-        let hstep = dt / sub as f64;
-        println!("sub {sub} it {it}: J0/hstep {:?} J1/hstep {:?}  (expect sum (-3, 5, 19.62))", last[0] / hstep, last[1] / hstep);
+        // measured: 5e-9 N (1 x 20), 2e-8 N (4 x 20), 3e-8 N (4 x 4), 9e-4 N (1 x 1), 8e-7 N (20 x 1)
+        let bound = if substeps * iterations == 1 {
+            1e-2
+        } else {
+            1e-6
+        };
+        assert!(worst < bound, "{substeps} x {iterations}: worst {worst} N");
+        let a = r.w.bodies[r.payload].linvel() / (200.0 * dt);
+        let expected = push / (m + big_m) + vector(0.0, 0.0, -9.81);
+        assert!((a - expected).length() < 1e-6, "{a:?}");
+    }
+}
+
+#[test]
+fn at_rest_with_zero_torques_the_collective_stays_put() {
+    let s = Scenario::paper_case1();
+    let setup = s.build().unwrap();
+    let x0 = setup.x0.clone();
+    let mut p =
+        RapierPlant::new(setup.collective, &x0, s.run.dt, RapierSettings::default()).unwrap();
+    let start = p.state().to_vec();
+    let zero = vec![Nu::zeros(); 2];
+    for k in 0..2000 {
+        p.advance(k as f64 * 1e-3, 1e-3, &zero).unwrap();
+    }
+    // after settling, 2 s at rest: every coordinate drifts less than 1e-3 (m, rad, m/s or rad/s;
+    // reached 1.1e-4, a wheel angle, the payload 1.5e-5 m): the contacts' compliance tilts the
+    // bases a little under the payload's weight, and gravity then pulls about the tilted joint
+    // axes (500 Hz contacts gave 1.4e-2, 2 kHz 8.9e-4, 5 kHz this). The settled state is within
+    // 1e-4 of the analytic x_0 (reached 2e-6).
+    let drift = p
+        .state()
+        .iter()
+        .zip(&start)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(drift < 1e-3, "drift {drift}");
+    let offset = start
+        .iter()
+        .zip(&x0)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(offset < 1e-4, "offset {offset}");
+    // the wheels carry their static loads: 43-57 N in the MuJoCo model with the same layout
+    for i in 0..2 {
+        let c = p.wheel_contacts(i).unwrap();
+        for f in c.normal_force {
+            assert!((20.0..90.0).contains(&f), "agent {i}: {f} N");
+        }
+    }
+}
+
+#[test]
+fn wrist_forces_in_case_1_obey_the_payloads_newton_law() {
+    let mut s = Scenario::paper_case1();
+    s.run.duration = 1.0;
+    let setup = s.build().unwrap();
+    let m = setup.collective.payload.mass;
+    let mut sim = crate::sim::Simulation::new_rapier(setup, RapierSettings::default()).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    let mut sq = (0.0, 0.0);
+    for _ in 0..1000 {
+        let v0 = sim.plant.payload().unwrap().twist.xy();
+        sim.step().unwrap();
+        let v1 = sim.plant.payload().unwrap().twist.xy();
+        let total: Vec2 = sim.plant.grasp_forces().iter().sum();
+        let r = (total - (v1 - v0) * (m / 1e-3)).norm();
+        worst = worst.max(r);
+        sq.0 += r * r;
+        sq.1 += total.norm_squared();
+        scale = scale.max(total.norm());
+    }
+    let (rms, rms_force) = ((sq.0 / 1000.0f64).sqrt(), (sq.1 / 1000.0f64).sqrt());
+    eprintln!("case I on rapier, sum F_i - m_o a_o: RMS {rms} N (RMS of sum F_i {rms_force} N), worst {worst} N");
+    // measured: RMS 0.12 N against an RMS total of 1.5 N, worst 0.19 N (forces up to 8 N), a
+    // smooth residual along x that the isolated rigs above (1e-6 N) do not show and that is not
+    // yet explained (docs/rapier.md). A sign or substep-scale error gives residuals of the
+    // forces' own size (several N): the bounds catch those.
+    assert!(worst < 2.0, "worst {worst} N (forces up to {scale} N)");
+    assert!(rms < 0.3 * rms_force, "{rms} vs {rms_force}");
+}
+
+/// Case I (20 s) on both plants at friction 1.0, 1 ms, 4 substeps: the targets.
+#[test]
+fn case_1_on_rapier_follows_the_analytic_run() {
+    let s = Scenario::paper_case1();
+    let duration = s.run.duration;
+    let analytic = simulate(&s).unwrap();
+    let rapier = on_rapier(s, duration, RapierSettings::default());
+    assert!(rapier.error.is_none(), "{:?}", rapier.error);
+    let after4 = rms_difference(&analytic, &rapier, 4.0);
+    let whole = rms_difference(&analytic, &rapier, 0.0);
+    let error = max_error_after(&rapier, 4.0);
+    eprintln!("case I rapier vs analytic: RMS after 4 s {after4:.2e} m, whole run {whole:.2e} m, rapier payload error after 4 s {error:.2e} m");
+    // targets of #13 (measured: RMS 4.0e-4 m after 4 s, 4.1e-4 m whole run; error 6.9e-4 m)
+    assert!(after4 < 0.01, "{after4}");
+    assert!(error < 0.02, "{error}");
+    // the wheel-contact signals are recorded, the other arrays are the analytic run's
+    assert_eq!(
+        rapier.record.get("wheel_slip").unwrap().shape,
+        vec![2, 2, 2]
+    );
+    for sig in &analytic.record.signals {
+        assert_eq!(
+            rapier.record.get(&sig.name).unwrap().shape,
+            sig.shape,
+            "{}",
+            sig.name
+        );
+    }
+}
+
+#[test]
+fn at_friction_0_05_slip_is_visible_and_the_run_stops_with_a_named_divergence() {
+    let s = RapierSettings {
+        friction: 0.05,
+        ..Default::default()
+    };
+    let o = on_rapier(Scenario::paper_case1(), 2.0, s);
+    // measured: diverges at t = 7 ms on closure_residual; peak slip 0.3 m/s before
+    match &o.error {
+        None => {}
+        Some(crate::Error::Diverged { quantity, .. }) => assert!(!quantity.is_empty()),
+        Some(other) => panic!("{other}"),
+    }
+    let slip = signal(&o, "wheel_slip");
+    let peak = slip.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(peak > 1e-3, "peak slip {peak}");
+    for sig in &o.record.signals {
+        assert!(sig.data.iter().all(|v| v.is_finite()), "{}", sig.name);
+    }
+}
+
+#[test]
+fn formations_of_4_and_8_converge_on_rapier() {
+    for n in [4, 8] {
+        let o = on_rapier(
+            Scenario::formation(n).unwrap(),
+            5.0,
+            RapierSettings::default(),
+        );
+        assert!(o.error.is_none(), "{n}: {:?}", o.error);
+        let e = max_error_after(&o, 4.0);
+        eprintln!("formation({n}) on rapier: payload error after 4 s {e:.2e} m");
+        // target of #13: below 2 cm after 4 s (measured: 2.3e-4 m for 4, 9.3e-5 m for 8)
+        assert!(e < 0.02, "{n}: {e}");
+    }
+}
+
+#[test]
+fn two_runs_of_a_rapier_scenario_are_bitwise_identical() {
+    let a = on_rapier(Scenario::paper_case1(), 0.3, RapierSettings::default());
+    let b = on_rapier(Scenario::paper_case1(), 0.3, RapierSettings::default());
+    assert_eq!(a.record.signals.len(), b.record.signals.len());
+    for (x, y) in a.record.signals.iter().zip(&b.record.signals) {
+        assert_eq!(x.name, y.name);
+        let same = x
+            .data
+            .iter()
+            .zip(&y.data)
+            .all(|(u, v)| u.to_bits() == v.to_bits());
+        assert!(same, "{}", x.name);
     }
 }
