@@ -1,6 +1,6 @@
 """The rapier plant from Python: the ``plant=`` keyword, the ``plant`` and ``[rapier]`` keys,
 the extra arrays, step-by-step runs. The physics targets are asserted in Rust
-(``crates/nhwmm_core/src/plant/rapier/tests.rs``); these runs are short."""
+(``crates/nhwmm_core/src/sim/rapier_tests.rs``); these runs are short."""
 
 from __future__ import annotations
 

@@ -48,3 +48,6 @@ mod tests;
 
 #[cfg(test)]
 mod loop_tests;
+
+#[cfg(all(test, feature = "rapier"))]
+mod rapier_tests;

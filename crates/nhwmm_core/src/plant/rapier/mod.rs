@@ -23,5 +23,4 @@ pub mod sensors;
 #[cfg(feature = "rapier")]
 pub use plant::RapierPlant;
 
-#[cfg(all(test, feature = "rapier"))]
-mod tests;
+// its tests run scenarios, so they live above the plant: `sim/rapier_tests.rs`

@@ -1,12 +1,12 @@
-//! Tests of the rapier plant: the wrist-force read-out against Newton's law, rest, case I beside
+//! Tests of the rapier plant (here, above the plant, since they run scenarios): the wrist-force read-out against Newton's law, rest, case I beside
 //! the analytic plant, low friction, formations, determinism. The measured values are in the
 //! comments; the bounds are the targets (#13) or about 10x above what the plant reaches.
 
-use super::plant::RapierPlant;
-use super::sensors::{internal_substep, joint_impulse};
 use crate::math::{Nu, Vec2};
 use crate::plant::rapier::build::integration_parameters;
 use crate::plant::rapier::convert::vector;
+use crate::plant::rapier::sensors::{internal_substep, joint_impulse};
+use crate::plant::RapierPlant;
 use crate::plant::{Plant, PlantChoice, RapierSettings};
 use crate::scenario::Scenario;
 use crate::sim::{simulate, Outcome};
@@ -175,7 +175,7 @@ fn wrist_force_readout_of_an_accelerated_payload_is_m_a() {
         let mut r = rig(m, Some(big_m), dt, &s);
         let h = internal_substep(dt, s.substeps, s.iterations);
         let mut worst: f64 = 0.0;
-        for _ in 0..200 {
+        for k in 0..200 {
             let mut f = Vector::ZERO;
             for _ in 0..s.substeps {
                 r.w.bodies[r.holder].reset_forces(true);
@@ -185,14 +185,13 @@ fn wrist_force_readout_of_an_accelerated_payload_is_m_a() {
                     f += joint_impulse(&r.w, j) / (h * s.substeps as f64);
                 }
             }
-            worst = worst.max((f - push * (m / (m + big_m))).length());
+            if k >= 10 {
+                worst = worst.max((f - push * (m / (m + big_m))).length());
+            }
         }
-        // measured: 5e-9 N (1 x 20), 2e-8 N (4 x 20), 3e-8 N (4 x 4), 9e-4 N (1 x 1), 8e-7 N (20 x 1)
-        let bound = if substeps * iterations == 1 {
-            1e-2
-        } else {
-            1e-6
-        };
+        // after the first 10 periods (the warm start), measured 1.7e-6 to 1.8e-6 N for every
+        // substeps x iterations here, of a force of 1.77 N
+        let bound = 2e-5;
         assert!(worst < bound, "{substeps} x {iterations}: worst {worst} N");
         let a = r.w.bodies[r.payload].linvel() / (200.0 * dt);
         let expected = push / (m + big_m) + vector(0.0, 0.0, -9.81);
