@@ -77,3 +77,15 @@ def test_the_cli_runs_on_rapier(tmp_path) -> None:
                  "--out", str(out)]) == 0
     data = np.load(out / "result.npz")
     assert "wheel_slip" in data
+
+
+def test_the_rapier_analysis_tabulates_the_grid_it_is_given() -> None:
+    from nhwmm.analysis import path_difference, rapier_comparison
+
+    analytic, rapier, rows = rapier_comparison(duration=SHORT, substeps=(4,),
+                                               frictions=(1.0, 0.05))
+    assert [(r["substeps"], r["friction"]) for r in rows] == [(4, 1.0), (4, 0.05)]
+    assert path_difference(analytic, analytic) == 0.0
+    # the default rapier run is the grid's (4, 1.0) run
+    assert rows[0]["rms_whole"] == path_difference(analytic, rapier)
+    assert not rows[0]["diverged"] and rows[1]["diverged"]

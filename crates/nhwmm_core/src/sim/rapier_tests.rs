@@ -304,7 +304,8 @@ fn at_friction_0_05_slip_is_visible_and_the_run_stops_with_a_named_divergence() 
         ..Default::default()
     };
     let o = on_rapier(Scenario::paper_case1(), 2.0, s);
-    // measured: diverges at t = 7 ms on closure_residual; peak slip 0.3 m/s before
+    // measured: diverges at t = 8 ms on closure_residual, a wheel spinning up (its recorded
+    // slip reaches 5e2 m/s in the last samples; `python -m nhwmm.analysis rapier`)
     match &o.error {
         None => {}
         Some(crate::Error::Diverged { quantity, .. }) => assert!(!quantity.is_empty()),
