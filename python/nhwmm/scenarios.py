@@ -39,6 +39,7 @@ __all__ = [
     "Scenario", "PRESETS", "MAX_TOML_BYTES", "MAX_NESTING", "paper_case1", "paper_case2",
     "paper_case2_adaptive",
     "formation", "EXAMPLES", "waypoint_turn", "turn_in_place", "circle", "formation_north",
+    "PLANTS",
 ]
 
 PRESETS = ("case1", "case2", "case2_adaptive", "formation")
@@ -292,47 +293,74 @@ class Scenario:
         )
 
 
-def paper_case1() -> Scenario:
+PLANTS = ("analytic", "rapier")
+"""The plants a scenario can run on (its ``plant`` key): the analytic closed chain the
+controllers were derived from, and the multibody contact model on rapier (docs/rapier.md)."""
+
+
+def _on_plant(s: Scenario, plant: str) -> Scenario:
+    """``s`` on ``plant`` (the core checks the name: an unknown one is a ConfigError)."""
+    return s if plant == "analytic" else s.replace(plant=plant)
+
+
+def paper_case1(plant: str = "analytic") -> Scenario:
     """Case study I of the paper: two NH-WMMs carry a 2 kg, 0.4 m bar along
     ``[0.5 + 0.1 t, 0.25 sin(0.2 pi t)]`` with an exact payload model.
 
+    Parameters
+    ----------
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
+
     Returns
     -------
     Scenario
     """
-    return Scenario.from_preset("case1")
+    return _on_plant(Scenario.from_preset("case1"), plant)
 
 
-def paper_case2() -> Scenario:
+def paper_case2(plant: str = "analytic") -> Scenario:
     """Case study II of the paper: case I with the payload mass underestimated (1.5 kg for 2 kg).
 
+    Parameters
+    ----------
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
+
     Returns
     -------
     Scenario
     """
-    return Scenario.from_preset("case2")
+    return _on_plant(Scenario.from_preset("case2"), plant)
 
 
-def paper_case2_adaptive() -> Scenario:
+def paper_case2_adaptive(plant: str = "analytic") -> Scenario:
     """Case study II with adaptation on: each agent starts from the wrong 1.5 kg and estimates the
     payload's mass and yaw inertia online from its own payload estimate
     (``control.adaptation = "desired_compensation"``, docs/control.md). The estimates are recorded
     as ``payload_mass_estimate`` and ``payload_inertia_estimate`` (T, N).
 
+    Parameters
+    ----------
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
+
     Returns
     -------
     Scenario
     """
-    return Scenario.from_preset("case2_adaptive")
+    return _on_plant(Scenario.from_preset("case2_adaptive"), plant)
 
 
-def formation(n: int) -> Scenario:
+def formation(n: int, plant: str = "analytic") -> Scenario:
     """``n`` agents spread evenly around a disc payload, following the paper's reference.
 
     Parameters
     ----------
     n : int
         Number of agents, at least 2.
+    plant : {"analytic", "rapier"}
+        The plant the scenario runs on (default: the analytic closed chain).
 
     Returns
     -------
@@ -343,7 +371,7 @@ def formation(n: int) -> Scenario:
     ScenarioError
         ``n < 2``.
     """
-    return Scenario.from_preset("formation", n)
+    return _on_plant(Scenario.from_preset("formation", n), plant)
 
 
 def waypoint_turn() -> Scenario:

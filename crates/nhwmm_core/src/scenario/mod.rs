@@ -28,7 +28,7 @@ use crate::control::{
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::payload::PayloadInertia;
-use crate::plant::{Baumgarte, Collective};
+use crate::plant::{Baumgarte, Collective, PlantChoice};
 use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings};
 use std::sync::Arc;
 
@@ -95,6 +95,9 @@ pub struct Scenario {
     pub sensors: SensorSettings,
     /// `[motors]`: the motors' torque limits (none by default).
     pub motors: MotorSettings,
+    /// Which plant runs the scenario (`plant = "analytic" | "rapier"`, the `[rapier]` table).
+    /// Default: the analytic closed chain.
+    pub plant: PlantChoice,
 }
 
 impl Scenario {

@@ -68,6 +68,7 @@ impl Scenario {
             agents: vec![agent(1.0), agent(-1.0)],
             sensors: SensorSettings::default(),
             motors: MotorSettings::default(),
+            plant: crate::plant::PlantChoice::Analytic,
         }
     }
 

@@ -55,3 +55,5 @@ mod adaptation_tests;
 
 #[cfg(test)]
 mod sensing_tests;
+#[cfg(all(test, feature = "rapier"))]
+mod rapier_tests;
