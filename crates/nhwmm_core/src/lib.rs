@@ -29,6 +29,7 @@ pub mod error;
 pub mod math;
 pub mod memory;
 pub mod model;
+pub mod obstacles;
 pub mod payload;
 pub mod plant;
 pub mod record;

@@ -99,3 +99,22 @@ fn scenarios_take_only_the_run_settings_from_the_runs() {
         .collect();
     assert!(found.is_empty(), "{found:#?}");
 }
+
+#[test]
+fn obstacles_are_a_leaf_that_imports_only_math_and_errors() {
+    // the scenario reads obstacles, the runs' proximity sensors and the planner measure them
+    let found = uses(
+        "obstacles.rs",
+        &[
+            "control",
+            "plant",
+            "sim",
+            "scenario",
+            "payload",
+            "reference",
+            "model",
+            "signals",
+        ],
+    );
+    assert!(found.is_empty(), "{found:#?}");
+}

@@ -210,6 +210,20 @@ impl AgentController {
         t: &ReducedTerms,
         c: &AgentCommand,
     ) -> Result<ControlOutput> {
+        self.control_shaped(s, t, c, |ua, _| *ua)
+    }
+
+    /// [`control_with_terms`](Self::control_with_terms) with the look-ahead command `xdd_a*` of
+    /// eq. (19) passed through `shape(xdd_a*, xd_a)` before it enters the null space (the
+    /// avoidance term of `control/avoidance.rs`; `xd_a` is P_a's velocity by the controller's
+    /// model). The end-effector task is computed before and does not see it.
+    pub fn control_shaped(
+        &mut self,
+        s: &Sensors,
+        t: &ReducedTerms,
+        c: &AgentCommand,
+        shape: impl FnOnce(&Vec2, &Vec2) -> Vec2,
+    ) -> Result<ControlOutput> {
         let f_meas = match self.filtered_force {
             None => s.wrist_force,
             Some(f) => f + (s.wrist_force - f) * self.filter_alpha,
@@ -231,7 +245,11 @@ impl AgentController {
             &(j * s.nu),
             &f_meas,
         );
-        let ua = lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &(ja * s.nu));
+        let va = ja * s.nu;
+        let ua = shape(
+            &lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &va),
+            &va,
+        );
         let f_ff = match g.force_feedforward {
             ForceFeedforward::Desired => c.ee_force,
             ForceFeedforward::Measured => f_meas,

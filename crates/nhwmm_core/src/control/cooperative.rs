@@ -4,13 +4,14 @@
 //! another agent's state.
 
 use super::agent::{AgentController, ControlOutput};
+use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
 use crate::reference::LineSine;
-use crate::signals::{AgentCommand, AgentSensors};
+use crate::signals::{AgentCommand, AgentSensors, Proximity};
 use std::sync::Arc;
 
 /// What every agent knows before the run: the payload's geometry, its estimated inertia, the
@@ -34,6 +35,17 @@ pub struct CooperativeAgent {
     pub low_level: AgentController,
     /// Desired path of this agent's look-ahead point.
     pub base_reference: LineSine,
+    /// Collision avoidance of the base (`control.avoidance = "on"`), with the agent's latest
+    /// proximity reading; `None`: off.
+    pub avoidance: Option<Avoidance>,
+}
+
+/// One agent's avoidance term: its settings and what its proximity sensor read last (set by
+/// [`CooperativeAgent::sense`] before each [`CooperativeAgent::control`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Avoidance {
+    pub settings: AvoidanceSettings,
+    pub reading: Proximity,
 }
 
 /// Everything one agent computed in one period.
@@ -48,8 +60,10 @@ pub struct CooperativeOutput {
     /// This agent's command (desired end-effector path and force, desired base path).
     pub command: AgentCommand,
     /// What the agent read this period (its own state, raw wrist force, grasp joint): everything
-    /// its output depends on besides the time and its own filter state.
+    /// its output depends on besides the time, its own filter state and its proximity reading.
     pub sensors: AgentSensors,
+    /// What the avoidance term did (inactive when avoidance is off).
+    pub avoidance: AvoidanceReport,
 }
 
 impl CooperativeAgent {
@@ -108,6 +122,14 @@ impl CooperativeAgent {
         (cmd, wrench)
     }
 
+    /// The proximity reading the next [`control`](Self::control) uses (ignored when avoidance
+    /// is off).
+    pub fn sense(&mut self, reading: &Proximity) {
+        if let Some(a) = &mut self.avoidance {
+            a.reading = *reading;
+        }
+    }
+
     /// One control period: estimate the payload, compute eq. (8) and this agent's share of eq. (6),
     /// then the low-level law (eqs. 14-19). The model terms are computed once.
     pub fn control(&mut self, t: f64, s: &AgentSensors) -> Result<CooperativeOutput> {
@@ -115,9 +137,29 @@ impl CooperativeAgent {
         let terms = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
         let (pose, twist, rot) = self.estimate_from_terms(s, &terms);
         let (command, wrench) = self.command_rotated(&reference, &pose, &twist, &rot, t);
-        let control = self
-            .low_level
-            .control_with_terms(&s.own, &terms, &command)?;
+        let mut avoidance = AvoidanceReport {
+            min_barrier: f64::INFINITY,
+            ..Default::default()
+        };
+        let control = match &self.avoidance {
+            None => self
+                .low_level
+                .control_with_terms(&s.own, &terms, &command)?,
+            Some(a) => {
+                let out = self
+                    .low_level
+                    .control_shaped(&s.own, &terms, &command, |ua, va| {
+                        let (safe, report) = safe_acceleration(&a.settings, ua, va, &a.reading);
+                        avoidance = report;
+                        safe
+                    })?;
+                // a damped base task does not realize the safe acceleration exactly
+                let damped =
+                    out.base_condition * self.low_level.gains().singularity_threshold > 1.0;
+                avoidance.infeasible |= avoidance.active && damped;
+                out
+            }
+        };
         Ok(CooperativeOutput {
             control,
             payload_pose: pose,
@@ -125,6 +167,7 @@ impl CooperativeAgent {
             wrench,
             command,
             sensors: *s,
+            avoidance,
         })
     }
 }

@@ -10,6 +10,7 @@
 pub const MAX_GAIN_MAGNITUDE: f64 = crate::model::params::MAX_PARAM_MAGNITUDE;
 
 pub mod agent;
+pub mod avoidance;
 pub mod base_tracking;
 pub mod cooperative;
 pub mod impedance;
@@ -21,8 +22,9 @@ pub mod projected;
 /// Defined in [`crate::signals`]; re-exported here for compatibility.
 pub use crate::signals::{AgentCommand, PointReference, Sensors};
 pub use agent::{AgentController, AgentGains, ControlOutput, ForceFeedforward};
+pub use avoidance::{AvoidanceReport, AvoidanceSettings};
 pub use base_tracking::{BaseGains, NullSpaceMode};
-pub use cooperative::{CooperativeAgent, CooperativeOutput, SharedPlan};
+pub use cooperative::{Avoidance, CooperativeAgent, CooperativeOutput, SharedPlan};
 pub use impedance::ImpedanceGains;
 pub use operational_space::{damped_inverse, OperationalSpace};
 pub use payload::{PayloadGains, PayloadReference, PoseReference};

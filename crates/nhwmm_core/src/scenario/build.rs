@@ -3,7 +3,7 @@
 //! by inverse kinematics, at rest).
 
 use super::{Scenario, Setup};
-use crate::control::{AgentController, CooperativeAgent, SharedPlan};
+use crate::control::{AgentController, Avoidance, CooperativeAgent, SharedPlan};
 use crate::error::Result;
 use crate::math::{rotate, unit, Vec2};
 use crate::model::arm_inverse_kinematics;
@@ -62,6 +62,10 @@ impl Scenario {
                 plan: plan.clone(),
                 low_level: AgentController::new(a.model, self.agent_gains, self.run.dt)?,
                 base_reference: LineSine::line(a.base_start, a.base_velocity),
+                avoidance: self.avoidance.enabled.then(|| Avoidance {
+                    settings: self.avoidance.settings,
+                    reading: Default::default(),
+                }),
             });
         }
         Ok(Setup {
@@ -70,6 +74,14 @@ impl Scenario {
             plan,
             x0,
             run: self.run,
+            surroundings: self
+                .has_surroundings()
+                .then(|| (self.obstacles.clone(), self.avoidance)),
         })
+    }
+
+    /// Does a run of this scenario sense and record obstacles and other bases?
+    pub fn has_surroundings(&self) -> bool {
+        !self.obstacles.is_empty() || self.avoidance.enabled
     }
 }

@@ -206,6 +206,7 @@ impl Scenario {
             s.agent_gains = read_agent_gains(&mut t, s.agent_gains)?;
             internal = t.numbers("internal_force")?;
             squeeze = t.opt_f64("squeeze")?;
+            s.avoidance = super::obstacle_keys::read_avoidance(&mut t, s.avoidance)?;
             if internal.is_some() && squeeze.is_some() {
                 return Err(Error::Config {
                     key: t.path("squeeze"),
@@ -221,6 +222,7 @@ impl Scenario {
             s.baumgarte.beta = t.f64_or("beta", s.baumgarte.beta)?;
             t.finish()?;
         }
+        s.obstacles = super::obstacle_keys::read_obstacles(&mut r, &s.obstacles)?;
         let listed = if n_given.is_some() {
             None
         } else {
@@ -321,7 +323,16 @@ impl Scenario {
             None => ("internal_force", self.internal_force.clone().into()),
         };
         let root = Value::table().with("name", self.name.as_str());
-        self.run
+        let root = if self.obstacles.is_empty() {
+            root
+        } else {
+            root.with(
+                "obstacles",
+                super::obstacle_keys::write_obstacles(&self.obstacles),
+            )
+        };
+        let v = self
+            .run
             .write(root, SettingsKeys::All)
             .with(
                 "payload",
@@ -358,7 +369,8 @@ impl Scenario {
                     .with("alpha", self.baumgarte.alpha)
                     .with("beta", self.baumgarte.beta),
             )
-            .with("agents", agents)
+            .with("agents", agents);
+        super::obstacle_keys::append_avoidance(v, &self.avoidance)
     }
 }
 

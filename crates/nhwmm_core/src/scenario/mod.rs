@@ -8,6 +8,7 @@
 
 mod build;
 mod convert;
+mod obstacle_keys;
 mod presets;
 mod reference_keys;
 mod validate;
@@ -17,9 +18,12 @@ pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, ve
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
 pub(crate) use validate::prefix;
 
-use crate::control::{AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan};
+use crate::control::{
+    AgentGains, AvoidanceSettings, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan,
+};
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
+use crate::obstacles::Obstacle;
 use crate::payload::PayloadInertia;
 use crate::plant::{Baumgarte, Collective};
 use crate::sim::settings::RunSettings;
@@ -70,6 +74,32 @@ pub struct Scenario {
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
+    /// `obstacles`: circles and convex polygons, fixed or moving (default: none).
+    pub obstacles: Vec<Obstacle>,
+    /// `control.avoidance` and its settings (default: off).
+    pub avoidance: AvoidanceSpec,
+}
+
+/// Collision avoidance of the bases (`docs/avoidance.md`): the `control` keys `avoidance`,
+/// `safety_distance`, `footprint_radius`, `sensing_range`, `avoidance_kp`, `avoidance_kv`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AvoidanceSpec {
+    /// `control.avoidance = "on"`: each base task gets the barrier term. Default off (the run
+    /// is then bitwise the run without it; obstacles are still measured and recorded).
+    pub enabled: bool,
+    pub settings: AvoidanceSettings,
+    /// How far beyond its footprint an agent senses obstacles and other bases, m. Default 2.
+    pub sensing_range: f64,
+}
+
+impl Default for AvoidanceSpec {
+    fn default() -> Self {
+        AvoidanceSpec {
+            enabled: false,
+            settings: AvoidanceSettings::default(),
+            sensing_range: 2.0,
+        }
+    }
 }
 
 impl Scenario {
@@ -93,4 +123,7 @@ pub struct Setup {
     pub x0: Vec<f64>,
     /// The run settings, validated.
     pub run: RunSettings,
+    /// The obstacles and the sensing settings, when the scenario has obstacles or avoidance on
+    /// (the run builds its proximity sensors from them, `sim/surroundings.rs`).
+    pub surroundings: Option<(Vec<Obstacle>, AvoidanceSpec)>,
 }

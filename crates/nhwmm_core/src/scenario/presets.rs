@@ -62,6 +62,8 @@ impl Scenario {
             squeeze: None,
             baumgarte: Baumgarte::default(),
             agents: vec![agent(1.0), agent(-1.0)],
+            obstacles: Vec::new(),
+            avoidance: super::AvoidanceSpec::default(),
         }
     }
 

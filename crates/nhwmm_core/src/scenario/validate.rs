@@ -31,6 +31,7 @@ impl Scenario {
             })?;
         self.payload_gains.validate()?;
         self.agent_gains.validate()?;
+        self.avoidance.validate()?;
         // the other kinds and the sampled or tangent heading are checked when read
         if let Path::LineSine(l) = &self.reference.position {
             l.validate("reference")?;

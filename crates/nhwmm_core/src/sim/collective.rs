@@ -11,6 +11,7 @@ use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
 use super::recording::Signals;
 use super::simulation::{Simulation, RECORD_REMEDY};
+use super::surroundings::Surroundings;
 use super::Outcome;
 use crate::error::Result;
 use crate::payload::VirtualLinkage;
@@ -47,12 +48,22 @@ impl Scenario {
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
+        let params = setup.collective.agents.clone();
         let plant = ClosedChain::new(setup.collective, setup.x0)?;
         let controllers = Cooperative {
             agents: setup.agents,
             plan: setup.plan,
         };
-        Simulation::from_parts(plant, controllers, setup.run)
+        let sim = Simulation::from_parts(plant, controllers, setup.run)?;
+        match setup.surroundings {
+            Some((obstacles, a)) => sim.with_surroundings(Surroundings::new(
+                obstacles,
+                a.sensing_range,
+                a.settings.footprint_radius,
+                params,
+            )?),
+            None => Ok(sim),
+        }
     }
 }
 
@@ -118,10 +129,13 @@ pub fn simulate_many_counted(
 }
 
 /// Bytes of the record a run of `s` reserves (without building the plant: the signal layout
-/// depends only on N).
+/// depends only on N and on whether the run has surroundings).
 pub fn record_bytes(s: &Scenario) -> u64 {
     let n = s.agents.len();
     let mut rec = Record::new(s.run.record_capacity());
-    Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)));
+    let mut sig = Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)));
+    if s.has_surroundings() {
+        sig.declare_avoidance(&mut rec, n);
+    }
     rec.bytes()
 }

@@ -4,11 +4,13 @@
 //! [`FixedReferences`] is the single agent's (fixed end-effector and base paths, no force).
 
 use crate::control::{
-    AgentCommand, AgentController, ControlOutput, CooperativeAgent, CooperativeOutput, SharedPlan,
+    AgentCommand, AgentController, AvoidanceReport, ControlOutput, CooperativeAgent,
+    CooperativeOutput, SharedPlan,
 };
 use crate::error::Result;
 use crate::plant::AgentSensors;
 use crate::reference::LineSine;
+use crate::signals::Proximity;
 use std::sync::Arc;
 
 /// What one agent's controller gave in one period, as the record reads it.
@@ -19,6 +21,10 @@ pub trait AgentOutput: Copy {
     fn command(&self) -> &AgentCommand;
     /// The cooperative part (payload estimate, what was sensed), if the agent carries a payload.
     fn cooperative(&self) -> Option<&CooperativeOutput>;
+    /// What the avoidance term did, if the agent has one.
+    fn avoidance(&self) -> Option<&AvoidanceReport> {
+        None
+    }
 }
 
 impl AgentOutput for CooperativeOutput {
@@ -30,6 +36,9 @@ impl AgentOutput for CooperativeOutput {
     }
     fn cooperative(&self) -> Option<&CooperativeOutput> {
         Some(self)
+    }
+    fn avoidance(&self) -> Option<&AvoidanceReport> {
+        Some(&self.avoidance)
     }
 }
 
@@ -67,6 +76,11 @@ pub trait Controllers {
     /// Agent i's output at time `t` from its own sensor reading (and its own filter state).
     fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<Self::Output>;
 
+    /// Agent i's proximity reading for its next [`control`](Self::control) (obstacles and other
+    /// bases within its sensing range, `sim/surroundings.rs`); controllers without avoidance
+    /// ignore it.
+    fn sense(&mut self, _i: usize, _reading: &Proximity) {}
+
     /// The plan the agents share when they carry a payload (its reference and internal-force set
     /// points are recorded next to the truth); `None` otherwise.
     fn plan(&self) -> Option<&SharedPlan>;
@@ -88,6 +102,10 @@ impl Controllers for Cooperative {
 
     fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<CooperativeOutput> {
         self.agents[i].control(t, sensors)
+    }
+
+    fn sense(&mut self, i: usize, reading: &Proximity) {
+        self.agents[i].sense(reading);
     }
 
     fn plan(&self) -> Option<&SharedPlan> {

@@ -12,6 +12,7 @@ mod recording;
 pub mod settings;
 pub mod simulation;
 pub mod single;
+pub mod surroundings;
 
 pub use collective::{
     record_bytes, simulate, simulate_many, simulate_many_counted, simulate_many_until,
@@ -23,6 +24,7 @@ pub use monitor::{Monitor, Progress, StopFlag, Throttle, Unmonitored};
 pub use settings::RunSettings;
 pub use simulation::{Recording, Simulation, RECORD_REMEDY};
 pub use single::{simulate_single, simulate_single_monitored, SingleScenario};
+pub use surroundings::{Clearance, Surroundings};
 
 use crate::error::Error;
 use crate::record::Record;

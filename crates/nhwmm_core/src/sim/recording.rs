@@ -8,6 +8,7 @@
 //! `docs/scenarios.md`); a single agent's signals have no agent axis.
 
 use super::controllers::{AgentOutput, Controllers};
+use super::surroundings::Surroundings;
 use crate::control::SharedPlan;
 use crate::plant::Plant;
 use crate::record::{Record, SignalId};
@@ -46,6 +47,15 @@ pub(crate) struct Signals {
     ee_condition: SignalId,
     base_condition: SignalId,
     payload: Option<PayloadSignals>,
+    avoidance: Option<AvoidanceSignals>,
+}
+
+/// The signals of a run with obstacles or collision avoidance (`docs/results.md`), each (N).
+struct AvoidanceSignals {
+    clearance_obstacle: SignalId,
+    clearance_agents: SignalId,
+    avoidance_active: SignalId,
+    avoidance_infeasible: SignalId,
 }
 
 impl Signals {
@@ -106,6 +116,40 @@ impl Signals {
             ee_condition: rec.add("ee_condition", axis),
             base_condition: rec.add("base_condition", axis),
             payload,
+            avoidance: None,
+        }
+    }
+
+    /// Declares the clearance and avoidance signals of a run of `n` agents with surroundings.
+    pub(crate) fn declare_avoidance(&mut self, rec: &mut Record, n: usize) {
+        self.avoidance = Some(AvoidanceSignals {
+            clearance_obstacle: rec.add("clearance_obstacle", &[n]),
+            clearance_agents: rec.add("clearance_agents", &[n]),
+            avoidance_active: rec.add("avoidance_active", &[n]),
+            avoidance_infeasible: rec.add("avoidance_infeasible", &[n]),
+        });
+    }
+
+    /// Records the clearances of the footprints at `t` (after the surroundings observed the
+    /// plant at `t`) and what each agent's avoidance term did (1 or 0).
+    pub(crate) fn sample_avoidance<O: AgentOutput>(
+        &self,
+        rec: &mut Record,
+        t: f64,
+        env: &Surroundings,
+        outputs: &[O],
+    ) {
+        let Some(sig) = &self.avoidance else { return };
+        for (i, o) in outputs.iter().enumerate() {
+            let c = env.clearance(i, t);
+            let rep = o.avoidance().copied().unwrap_or_default();
+            rec.push1(sig.clearance_obstacle, c.obstacle);
+            rec.push1(sig.clearance_agents, c.agents);
+            rec.push1(sig.avoidance_active, f64::from(u8::from(rep.active)));
+            rec.push1(
+                sig.avoidance_infeasible,
+                f64::from(u8::from(rep.infeasible)),
+            );
         }
     }
 

@@ -23,11 +23,13 @@ use super::controllers::{AgentOutput, Controllers};
 use super::monitor::{Monitor, Progress, Unmonitored};
 use super::recording::Signals;
 use super::settings::RunSettings;
+use super::surroundings::Surroundings;
 use super::{check_state, Outcome};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2};
 use crate::plant::{ClosedChain, Plant};
 use crate::record::Record;
+use crate::signals::Proximity;
 
 /// A running simulation: the plant, the controllers, the settings and every buffer, allocated
 /// once. The collective's is the default (`Simulation::new` builds it from a
@@ -48,6 +50,10 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
     finished: bool,
     /// The divergence that ended the run, if one did (the state is then not to be stepped on).
     diverged: Option<Error>,
+    /// Obstacles and proximity sensing (`None`: a run without either).
+    surroundings: Option<Surroundings>,
+    /// Scratch of one agent's proximity reading.
+    proximity: Proximity,
 }
 
 /// The record of a run, declared and reserved once, filled by [`Simulation::run_to`] and kept
@@ -97,7 +103,30 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             internal: vec![0.0; m],
             finished: false,
             diverged: None,
+            surroundings: None,
+            proximity: Proximity::default(),
         })
+    }
+
+    /// The run with obstacles and proximity sensing: every period each agent's controller gets
+    /// its reading before it computes its torques, and the clearances are recorded. Set before
+    /// [`recording`](Self::recording).
+    pub fn with_surroundings(mut self, surroundings: Surroundings) -> Result<Self> {
+        let n = self.tau.len();
+        if surroundings.len() != n {
+            return Err(Error::SizeMismatch {
+                quantity: "surroundings".into(),
+                expected: format!("{n} agents"),
+                got: format!("{}", surroundings.len()),
+            });
+        }
+        self.surroundings = Some(surroundings);
+        Ok(self)
+    }
+
+    /// The obstacles and sensor model of the run, if any.
+    pub fn surroundings(&self) -> Option<&Surroundings> {
+        self.surroundings.as_ref()
     }
 
     /// Errors of the plant name no agent, unless it has only one.
@@ -109,7 +138,14 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     fn control(&mut self) -> Result<()> {
         let (t, step) = (self.t, self.step);
         self.outputs.clear();
+        if let Some(env) = &mut self.surroundings {
+            env.observe(&self.plant);
+        }
         for i in 0..self.tau.len() {
+            if let Some(env) = &self.surroundings {
+                env.reading(i, t, &mut self.proximity);
+                self.controllers.sense(i, &self.proximity);
+            }
             let s = self.plant.sensors(i);
             let out = self
                 .controllers
@@ -148,6 +184,9 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 self.controllers.plan(),
                 &mut self.internal,
             );
+            if let Some(env) = &self.surroundings {
+                sig.sample_avoidance(rec, t, env, &self.outputs);
+            }
         }
         if !integrate {
             return Ok(());
@@ -196,7 +235,10 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     /// The record a run fills, declared but not yet reserved.
     fn declare_record(&self) -> (Record, Signals) {
         let mut rec = Record::new(self.settings.record_capacity());
-        let sig = Signals::declare_for(&mut rec, &self.plant, &self.controllers);
+        let mut sig = Signals::declare_for(&mut rec, &self.plant, &self.controllers);
+        if let Some(env) = &self.surroundings {
+            sig.declare_avoidance(&mut rec, env.len());
+        }
         (rec, sig)
     }
 

@@ -1,0 +1,253 @@
+//! Collision avoidance of the base in the end-effector task's null space: an exponential control
+//! barrier function (CBF) on the clearance of the base footprint, acting on the look-ahead
+//! command `xdd_a*` of eq. (19) (`docs/avoidance.md` argues the choice).
+//!
+//! The footprint is the disc of radius `R` (`control.footprint_radius`) centred on the
+//! look-ahead point P_a, the point the base task controls with full authority (eq. 17: `Phi` is
+//! invertible, so any acceleration of P_a is one wheel acceleration away). For every object the
+//! agent senses ([`Proximity`]) the barrier is the clearance beyond the safety distance `s`:
+//!
+//! ```text
+//! obstacle:    h = d(P_a) - R - s                    d: signed distance, n = grad d
+//! other base:  h = |P_a - P_a,j| - 2 R - s           n = (P_a - P_a,j) / |P_a - P_a,j|
+//! hdot = n . (xd_a - v_j)
+//! ```
+//! and the exponential CBF condition `hddot + k_v hdot + k_p h >= 0` keeps `h >= 0` from any
+//! start with `h >= 0` and `hdot + lambda_1 h >= 0` (`k_p = lambda_1 lambda_2`, `k_v = lambda_1 +
+//! lambda_2`). With `hddot = n . (xdd_a - a_j) + v_rel^T H v_rel`, `H` the Hessian of `d` (positive
+//! semi-definite outside a convex obstacle, `(I - n n^T) / |P_a - P_a,j|` for a base) and the
+//! object's acceleration taken as zero (constant velocity), each condition is a half-plane of the
+//! look-ahead acceleration:
+//!
+//! ```text
+//! obstacle:    n . xdd_a >= -k_v hdot - k_p h               (dropping v^T H v >= 0: conservative)
+//! other base:  n . xdd_a >= (-k_v hdot - k_p h) / 2         (each of the two takes half)
+//! ```
+//! The commanded acceleration is the one nearest `xdd_a*` in all half-planes, a quadratic
+//! program in two unknowns solved exactly by enumerating its active sets (none, one, two
+//! constraints: at most `1 + K + K (K - 1) / 2` candidates for `K <= MAX_SENSED`, no
+//! allocation). If no point satisfies every condition the least-violating candidate is used and
+//! the period is reported infeasible.
+
+use crate::math::Vec2;
+use crate::signals::{Proximity, SensedKind, MAX_SENSED};
+
+/// Settings of the avoidance term. Defaults: `docs/scenarios.md`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AvoidanceSettings {
+    /// `s`: the clearance kept from every obstacle and other base, m. Default 0.1.
+    pub safety_distance: f64,
+    /// `R`: radius of the base footprint disc about P_a, m. Default 0.33 (the 0.32 m square
+    /// platform whose centre is `L = 0.1` m behind P_a fits in it).
+    pub footprint_radius: f64,
+    /// `k_p` of the barrier condition, 1/s^2. Default 4.
+    pub kp: f64,
+    /// `k_v` of the barrier condition, 1/s. Default 4.
+    pub kv: f64,
+}
+
+impl Default for AvoidanceSettings {
+    fn default() -> Self {
+        AvoidanceSettings {
+            safety_distance: 0.1,
+            footprint_radius: 0.33,
+            kp: 4.0,
+            kv: 4.0,
+        }
+    }
+}
+
+/// What the avoidance term did in one period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AvoidanceReport {
+    /// A barrier condition was active: the look-ahead command was changed.
+    pub active: bool,
+    /// No look-ahead acceleration satisfies every condition (or the null space cannot realize
+    /// it: set by the agent from the base task's conditioning).
+    pub infeasible: bool,
+    /// The smallest barrier value `h` over the sensed objects, m (infinite if none).
+    pub min_barrier: f64,
+}
+
+/// One half-plane `g . a >= b` of the look-ahead acceleration.
+#[derive(Debug, Clone, Copy, Default)]
+struct HalfPlane {
+    g: Vec2,
+    b: f64,
+}
+
+/// Numerical slack of the feasibility check, m/s^2.
+const FEASIBLE_SLACK: f64 = 1e-9;
+
+/// The look-ahead acceleration nearest `nominal` that satisfies every barrier condition of the
+/// objects in `reading`, P_a moving at `velocity` (the agent's own estimate).
+pub fn safe_acceleration(
+    settings: &AvoidanceSettings,
+    nominal: &Vec2,
+    velocity: &Vec2,
+    reading: &Proximity,
+) -> (Vec2, AvoidanceReport) {
+    let (r, s) = (settings.footprint_radius, settings.safety_distance);
+    let mut planes = [HalfPlane::default(); MAX_SENSED];
+    let mut k = 0;
+    let mut min_barrier = f64::INFINITY;
+    for o in reading.objects() {
+        let (h, share) = match o.kind {
+            SensedKind::Obstacle => (o.distance - r - s, 1.0),
+            SensedKind::Base => (o.distance - 2.0 * r - s, 0.5),
+        };
+        min_barrier = min_barrier.min(h);
+        let hdot = o.normal.dot(&(velocity - o.velocity));
+        planes[k] = HalfPlane {
+            g: o.normal,
+            b: share * (-settings.kv * hdot - settings.kp * h),
+        };
+        k += 1;
+    }
+    let planes = &planes[..k];
+    let violation = |a: &Vec2| {
+        planes
+            .iter()
+            .map(|p| p.b - p.g.dot(a))
+            .fold(0.0f64, f64::max)
+    };
+    if violation(nominal) <= FEASIBLE_SLACK {
+        let report = AvoidanceReport {
+            active: false,
+            infeasible: false,
+            min_barrier,
+        };
+        return (*nominal, report);
+    }
+    // candidates: the projection on one constraint's line, the corner of two
+    let mut best: Option<(f64, Vec2)> = None;
+    let mut least: (f64, Vec2) = (f64::INFINITY, *nominal);
+    let mut consider = |a: Vec2| {
+        let v = violation(&a);
+        if v < least.0 {
+            least = (v, a);
+        }
+        if v <= FEASIBLE_SLACK {
+            let cost = (a - nominal).norm_squared();
+            if best.is_none_or(|(c, _)| cost < c) {
+                best = Some((cost, a));
+            }
+        }
+    };
+    for p in planes {
+        consider(nominal + p.g * (p.b - p.g.dot(nominal)));
+    }
+    for (i, p) in planes.iter().enumerate() {
+        for q in &planes[i + 1..] {
+            let det = p.g.x * q.g.y - p.g.y * q.g.x;
+            if det.abs() > 1e-9 {
+                consider(Vec2::new(
+                    (p.b * q.g.y - p.g.y * q.b) / det,
+                    (p.g.x * q.b - p.b * q.g.x) / det,
+                ));
+            }
+        }
+    }
+    let (a, infeasible) = match best {
+        Some((_, a)) => (a, false),
+        None => (least.1, true),
+    };
+    let report = AvoidanceReport {
+        active: true,
+        infeasible,
+        min_barrier,
+    };
+    (a, report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signals::SensedObject;
+    use crate::testutil::Rng;
+
+    fn obstacle(distance: f64, normal: Vec2) -> SensedObject {
+        SensedObject {
+            kind: SensedKind::Obstacle,
+            distance,
+            normal: normal.normalize(),
+            velocity: Vec2::zeros(),
+        }
+    }
+
+    #[test]
+    fn a_far_object_leaves_the_command_alone_and_a_near_one_bends_it_minimally() {
+        let set = AvoidanceSettings::default();
+        let mut r = Proximity::default();
+        r.push(obstacle(3.0, Vec2::new(1.0, 0.0)), 3.0);
+        let nominal = Vec2::new(-1.0, 0.5);
+        let (a, rep) = safe_acceleration(&set, &nominal, &Vec2::zeros(), &r);
+        assert_eq!(a, nominal);
+        assert!(!rep.active);
+        // near: the condition n . a >= -k_p h binds; only the normal component changes
+        r.clear();
+        r.push(obstacle(0.5, Vec2::new(1.0, 0.0)), 0.5);
+        let (a, rep) = safe_acceleration(&set, &nominal, &Vec2::new(-0.2, 0.0), &r);
+        let h = 0.5 - set.footprint_radius - set.safety_distance;
+        let b = -set.kv * -0.2 - set.kp * h;
+        assert!(rep.active && !rep.infeasible);
+        assert!((a - Vec2::new(b, 0.5)).norm() < 1e-12, "{a}");
+    }
+
+    #[test]
+    fn the_quadratic_program_is_solved_exactly_against_a_brute_force_search() {
+        // random half-planes: the enumerated optimum is feasible and no grid point that is
+        // feasible is nearer the nominal command
+        let mut rng = Rng::new(11);
+        let set = AvoidanceSettings::default();
+        let mut infeasible = 0;
+        for _ in 0..200 {
+            let mut r = Proximity::default();
+            let k = 1 + (rng.uniform(0.0, 5.0) as usize);
+            for _ in 0..k {
+                let ang = rng.uniform(0.0, std::f64::consts::TAU);
+                let d = rng.uniform(0.3, 1.0);
+                r.push(obstacle(d, Vec2::new(ang.cos(), ang.sin())), d);
+            }
+            let nominal = Vec2::new(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0));
+            let v = Vec2::new(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
+            let (a, rep) = safe_acceleration(&set, &nominal, &v, &r);
+            let planes: Vec<(Vec2, f64)> = r
+                .objects()
+                .iter()
+                .map(|o| {
+                    let h = o.distance - set.footprint_radius - set.safety_distance;
+                    (o.normal, -set.kv * o.normal.dot(&v) - set.kp * h)
+                })
+                .collect();
+            let ok = |x: &Vec2| planes.iter().all(|(g, b)| g.dot(x) >= b - 1e-9);
+            if rep.infeasible {
+                infeasible += 1;
+                continue;
+            }
+            assert!(ok(&a), "{a} violates");
+            let cost = (a - nominal).norm();
+            for i in -60..=60 {
+                for j in -60..=60 {
+                    let x = a + Vec2::new(i as f64, j as f64) * 0.05;
+                    if ok(&x) {
+                        assert!((x - nominal).norm() >= cost - 1e-9, "{x} beats {a}");
+                    }
+                }
+            }
+        }
+        eprintln!("{infeasible} of 200 random programs infeasible");
+        assert!(infeasible < 200);
+    }
+
+    #[test]
+    fn opposite_walls_closer_than_the_footprint_are_infeasible() {
+        let set = AvoidanceSettings::default();
+        let mut r = Proximity::default();
+        // squeezed: both barriers negative and demanding opposite accelerations
+        r.push(obstacle(0.2, Vec2::new(1.0, 0.0)), 0.2);
+        r.push(obstacle(0.2, Vec2::new(-1.0, 0.0)), 0.2);
+        let (_, rep) = safe_acceleration(&set, &Vec2::zeros(), &Vec2::zeros(), &r);
+        assert!(rep.active && rep.infeasible);
+    }
+}

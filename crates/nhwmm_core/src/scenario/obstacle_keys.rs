@@ -1,0 +1,200 @@
+//! The obstacle and avoidance keys of a scenario, both ways: the root list `obstacles` and the
+//! `control` keys `avoidance`, `safety_distance`, `sensing_range`, `footprint_radius`,
+//! `avoidance_kp`, `avoidance_kv` (`docs/scenarios.md`).
+
+use super::convert::{arr2, vec2};
+use super::AvoidanceSpec;
+use crate::config::{TableReader, Value};
+use crate::error::{Error, Result};
+use crate::math::Vec2;
+use crate::obstacles::{Obstacle, Shape, MAX_OBSTACLES};
+
+/// Reads `obstacles = [{ kind = "circle", center, radius, velocity }, { kind = "polygon",
+/// points, velocity }]` from the root table; absent: `current`.
+pub(crate) fn read_obstacles(
+    r: &mut TableReader<'_>,
+    current: &[Obstacle],
+) -> Result<Vec<Obstacle>> {
+    let Some(list) = r.tables("obstacles")? else {
+        return Ok(current.to_vec());
+    };
+    if list.len() > MAX_OBSTACLES {
+        return Err(Error::Config {
+            key: "obstacles".into(),
+            message: format!("{} obstacles; at most {MAX_OBSTACLES}", list.len()),
+        });
+    }
+    let mut out = Vec::with_capacity(list.len());
+    for (i, mut t) in list.into_iter().enumerate() {
+        let key = format!("obstacles[{i}]");
+        let kind = t.text_or("kind", "")?;
+        let velocity = vec2(t.array_or("velocity", [0.0, 0.0], false)?);
+        let shape = match kind.as_str() {
+            "circle" => Shape::Circle {
+                center: vec2(required(&mut t, "center")?),
+                radius: t.opt_f64("radius")?.ok_or_else(|| missing(&t, "radius"))?,
+            },
+            "polygon" => Shape::Polygon {
+                points: read_points(&mut t)?,
+            },
+            other => {
+                return Err(Error::Config {
+                    key: t.path("kind"),
+                    message: format!("unknown obstacle kind `{other}`; known: circle, polygon"),
+                })
+            }
+        };
+        t.finish()?;
+        let mut o = Obstacle { shape, velocity };
+        o.validate(&key)?;
+        out.push(o);
+    }
+    Ok(out)
+}
+
+fn missing(t: &TableReader<'_>, key: &str) -> Error {
+    Error::Config {
+        key: t.path(key),
+        message: "required".into(),
+    }
+}
+
+fn required(t: &mut TableReader<'_>, key: &str) -> Result<[f64; 2]> {
+    if !t.has(key) {
+        return Err(missing(t, key));
+    }
+    t.array_or(key, [0.0, 0.0], false)
+}
+
+/// `points = [[x, y], ...]`.
+fn read_points(t: &mut TableReader<'_>) -> Result<Vec<Vec2>> {
+    let path = t.path("points");
+    let Some(v) = t.value("points") else {
+        return Err(missing(t, "points"));
+    };
+    let Value::List(items) = v else {
+        return Err(Error::Config {
+            key: path,
+            message: "expected a list of [x, y] points".into(),
+        });
+    };
+    items
+        .iter()
+        .enumerate()
+        .map(|(k, p)| match p {
+            Value::List(xy) => match xy.as_slice() {
+                [Value::Number(x), Value::Number(y)] => Ok(Vec2::new(*x, *y)),
+                _ => Err(Error::Config {
+                    key: format!("{path}[{k}]"),
+                    message: "expected 2 numbers [x, y]".into(),
+                }),
+            },
+            _ => Err(Error::Config {
+                key: format!("{path}[{k}]"),
+                message: "expected 2 numbers [x, y]".into(),
+            }),
+        })
+        .collect()
+}
+
+/// Reads the avoidance keys of the `control` table over `spec`.
+pub(crate) fn read_avoidance(
+    t: &mut TableReader<'_>,
+    spec: AvoidanceSpec,
+) -> Result<AvoidanceSpec> {
+    let mut a = spec;
+    let mode = t.text_or("avoidance", if a.enabled { "on" } else { "off" })?;
+    a.enabled = match mode.as_str() {
+        "on" => true,
+        "off" => false,
+        other => {
+            return Err(Error::Config {
+                key: t.path("avoidance"),
+                message: format!("unknown mode `{other}`; known: on, off"),
+            })
+        }
+    };
+    let s = &mut a.settings;
+    s.safety_distance = t.f64_or("safety_distance", s.safety_distance)?;
+    s.footprint_radius = t.f64_or("footprint_radius", s.footprint_radius)?;
+    s.kp = t.f64_or("avoidance_kp", s.kp)?;
+    s.kv = t.f64_or("avoidance_kv", s.kv)?;
+    a.sensing_range = t.f64_or("sensing_range", a.sensing_range)?;
+    Ok(a)
+}
+
+/// The avoidance keys, appended to the `control` table `control`.
+pub(crate) fn write_avoidance(control: Value, a: &AvoidanceSpec) -> Value {
+    control
+        .with("avoidance", if a.enabled { "on" } else { "off" })
+        .with("safety_distance", a.settings.safety_distance)
+        .with("footprint_radius", a.settings.footprint_radius)
+        .with("sensing_range", a.sensing_range)
+        .with("avoidance_kp", a.settings.kp)
+        .with("avoidance_kv", a.settings.kv)
+}
+
+/// The obstacles as the list `obstacles` reads.
+pub(crate) fn write_obstacles(obstacles: &[Obstacle]) -> Value {
+    Value::List(
+        obstacles
+            .iter()
+            .map(|o| {
+                let t = match &o.shape {
+                    Shape::Circle { center, radius } => Value::table()
+                        .with("kind", "circle")
+                        .with("center", arr2(center))
+                        .with("radius", *radius),
+                    Shape::Polygon { points } => Value::table().with("kind", "polygon").with(
+                        "points",
+                        Value::List(points.iter().map(|p| Value::from(arr2(p))).collect()),
+                    ),
+                };
+                t.with("velocity", arr2(&o.velocity))
+            })
+            .collect(),
+    )
+}
+
+impl AvoidanceSpec {
+    /// Checks the settings, naming the key.
+    pub fn validate(&self) -> Result<()> {
+        let s = &self.settings;
+        for (name, v) in [
+            ("control.safety_distance", s.safety_distance),
+            ("control.footprint_radius", s.footprint_radius),
+            ("control.sensing_range", self.sensing_range),
+            ("control.avoidance_kp", s.kp),
+            ("control.avoidance_kv", s.kv),
+        ] {
+            if !(v >= 0.0 && v <= crate::control::MAX_GAIN_MAGNITUDE) {
+                return Err(Error::InvalidParameter {
+                    name: name.into(),
+                    value: v,
+                    requirement: "finite, non-negative and at most 1e12",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Adds the avoidance keys to the `control` table of a scenario's Value tree `v`.
+pub(crate) fn append_avoidance(v: Value, a: &AvoidanceSpec) -> Value {
+    match v {
+        Value::Table(entries) => Value::Table(
+            entries
+                .into_iter()
+                .map(|(k, c)| {
+                    if k == "control" {
+                        let c = write_avoidance(c, a);
+                        (k, c)
+                    } else {
+                        (k, c)
+                    }
+                })
+                .collect(),
+        ),
+        other => other,
+    }
+}
