@@ -31,6 +31,9 @@ pub enum Error {
         min: f64,
         max: f64,
     },
+    /// A scenario asks for what cannot be done: a goal no collision-free path reaches, a gap
+    /// narrower than the narrowest formation the arms allow. `reason` names it.
+    Infeasible { reason: String },
     /// A matrix that must be invertible is not (to the stated tolerance).
     Singular { what: String },
     /// The simulation produced a non-finite or huge value.
@@ -97,6 +100,7 @@ impl fmt::Display for Error {
                 float4(*max)
             ),
             Error::Singular { what } => write!(f, "singular matrix: {what}"),
+            Error::Infeasible { reason } => write!(f, "infeasible scenario: {reason}"),
             Error::Diverged {
                 time,
                 step,

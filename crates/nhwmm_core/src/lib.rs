@@ -31,6 +31,7 @@ pub mod memory;
 pub mod model;
 pub mod obstacles;
 pub mod payload;
+pub mod planner;
 pub mod plant;
 pub mod record;
 pub mod reference;

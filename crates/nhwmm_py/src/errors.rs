@@ -14,6 +14,7 @@ fn class_name(e: &Error) -> &'static str {
         Error::TooFewAgents { .. } | Error::DegenerateGrasp { .. } | Error::Unreachable { .. } => {
             "ScenarioError"
         }
+        Error::Infeasible { .. } => "ScenarioError",
         Error::Singular { .. } => "SingularError",
         Error::Diverged { .. } => "DivergenceError",
         Error::Interrupted { .. } => "RunInterrupted",

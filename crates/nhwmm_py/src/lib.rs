@@ -43,6 +43,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::preset, m)?)?;
     m.add_function(wrap_pyfunction!(sim::grasp_description, m)?)?;
     m.add_function(wrap_pyfunction!(sim::internal_forces, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::plan_path, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -446,3 +446,19 @@ pub fn internal_forces<'py>(
     crate::conv::check_result("grasps, psi, forces", out.iter())?;
     buffer_out(py, out, &[l.n_internal()])
 }
+
+/// A collision-free waypoint path (see `nhwmm.plan_path`): `config` holds `obstacles`,
+/// `start`, `goal`, `footprint_radius` and optionally `resolution`, `spacing`, `speed`, `accel`.
+/// Returns a dict of `points` (K, 2), m, and `times` (K,), s (when the path passes each point).
+#[pyfunction]
+pub fn plan_path<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let v = from_py(config, "")?;
+    let w = py
+        .detach(|| nhwmm_core::scenario::plan_from_value(&v))
+        .py_err()?;
+    let d = PyDict::new(py);
+    let pts = Array2::from_shape_fn((w.points.len(), 2), |(i, j)| w.points[i][j]);
+    d.set_item("points", pts.into_pyarray(py))?;
+    d.set_item("times", numpy::PyArray1::from_slice(py, w.times()))?;
+    Ok(d)
+}

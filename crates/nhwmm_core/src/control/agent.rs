@@ -28,6 +28,7 @@
 //! | torques, strictly prioritized | eqs. (14), (19) through `J_a N` | [`prioritized_torques`] |
 //! | torques, the paper's projected forms | eqs. (14), (16), (17) | [`projected_torques`], [`base_tracking`](super::base_tracking) |
 
+use super::avoidance::BaseTaskState;
 use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
 use super::impedance::{hybrid_impedance, ImpedanceGains};
 use super::prioritized::prioritized_torques;
@@ -210,19 +211,20 @@ impl AgentController {
         t: &ReducedTerms,
         c: &AgentCommand,
     ) -> Result<ControlOutput> {
-        self.control_shaped(s, t, c, |ua, _| *ua)
+        self.control_shaped(s, t, c, |x| x.nominal)
     }
 
     /// [`control_with_terms`](Self::control_with_terms) with the look-ahead command `xdd_a*` of
-    /// eq. (19) passed through `shape(xdd_a*, xd_a)` before it enters the null space (the
-    /// avoidance term of `control/avoidance.rs`; `xd_a` is P_a's velocity by the controller's
-    /// model). The end-effector task is computed before and does not see it.
+    /// eq. (19) replaced by `shape(state)` before it enters the null space (the avoidance term
+    /// of `control/avoidance.rs`; `state` holds `xdd_a*` and the motion of P_a and of the
+    /// end-effector by the controller's model, with the end-effector command `u`). The
+    /// end-effector task is computed before and does not depend on it.
     pub fn control_shaped(
         &mut self,
         s: &Sensors,
         t: &ReducedTerms,
         c: &AgentCommand,
-        shape: impl FnOnce(&Vec2, &Vec2) -> Vec2,
+        shape: impl FnOnce(&BaseTaskState) -> Vec2,
     ) -> Result<ControlOutput> {
         let f_meas = match self.filtered_force {
             None => s.wrist_force,
@@ -246,10 +248,14 @@ impl AgentController {
             &f_meas,
         );
         let va = ja * s.nu;
-        let ua = shape(
-            &lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &va),
-            &va,
-        );
+        let ua = shape(&BaseTaskState {
+            nominal: lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &va),
+            lookahead: t.lookahead.position,
+            lookahead_velocity: va,
+            ee: t.ee.position,
+            ee_velocity: j * s.nu,
+            ee_acceleration: u,
+        });
         let f_ff = match g.force_feedforward {
             ForceFeedforward::Desired => c.ee_force,
             ForceFeedforward::Measured => f_meas,

@@ -23,6 +23,20 @@
 //! obstacle:    n . xdd_a >= -k_v hdot - k_p h               (dropping v^T H v >= 0: conservative)
 //! other base:  n . xdd_a >= (-k_v hdot - k_p h) / 2         (each of the two takes half)
 //! ```
+//! The base must also stay within its arm's reach of the end-effector, whose motion the
+//! primary task fixes (acceleration `u` of eq. 15): with `d = x_E - x_a`, `n_d = d / |d|` and
+//! the reach annulus `[r_min + m, r_max - m]` (`r_max = l_1 + l_2`, `r_min = |l_1 - l_2|`, the
+//! margin `m` = [`REACH_MARGIN`] plus the shoulder's offset from P_a), the barriers
+//! `h = r_max - m - |d|` and `h = |d| - r_min - m` give two more half-planes
+//!
+//! ```text
+//! n_d . xdd_a >= n_d . u + |v_perp|^2 / |d| - k_v hdot - k_p h     (outer: hdot = -n_d . (xd_E - xd_a))
+//! -n_d . xdd_a >= -n_d . u - |v_perp|^2 / |d| - k_v hdot - k_p h   (inner: hdot = n_d . (xd_E - xd_a))
+//! ```
+//! (`v_perp` the part of `xd_E - xd_a` across `n_d`), so that where the obstacles would push a
+//! base out of reach the program has no solution and says so instead of letting the closed chain
+//! break.
+//!
 //! The commanded acceleration is the one nearest `xdd_a*` in all half-planes, a quadratic
 //! program in two unknowns solved exactly by enumerating its active sets (none, one, two
 //! constraints: at most `1 + K + K (K - 1) / 2` candidates for `K <= MAX_SENSED`, no
@@ -57,6 +71,43 @@ impl Default for AvoidanceSettings {
     }
 }
 
+/// The margin kept inside the arm's reach annulus, m.
+pub const REACH_MARGIN: f64 = 0.05;
+
+/// What the base task knows when the avoidance term shapes its command: the nominal command and
+/// the motion of P_a and of the end-effector, by the agent's own model and sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseTaskState {
+    /// `xdd_a*` of eq. (19).
+    pub nominal: Vec2,
+    /// P_a's position and velocity.
+    pub lookahead: Vec2,
+    pub lookahead_velocity: Vec2,
+    /// The end-effector's position, velocity and commanded acceleration `u` (eq. 15).
+    pub ee: Vec2,
+    pub ee_velocity: Vec2,
+    pub ee_acceleration: Vec2,
+}
+
+/// The arm's reach annulus about P_a, m: `(r_min, r_max)` already shrunk by the margin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reach {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Reach {
+    /// The annulus of an arm `l_1`, `l_2` whose shoulder is `offset` m from P_a, shrunk by
+    /// [`REACH_MARGIN`] and the offset.
+    pub fn new(l1: f64, l2: f64, offset: f64) -> Self {
+        let m = REACH_MARGIN + offset.abs();
+        Reach {
+            min: (l1 - l2).abs() + m,
+            max: l1 + l2 - m,
+        }
+    }
+}
+
 /// What the avoidance term did in one period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AvoidanceReport {
@@ -79,17 +130,39 @@ struct HalfPlane {
 /// Numerical slack of the feasibility check, m/s^2.
 const FEASIBLE_SLACK: f64 = 1e-9;
 
-/// The look-ahead acceleration nearest `nominal` that satisfies every barrier condition of the
-/// objects in `reading`, P_a moving at `velocity` (the agent's own estimate).
+/// The look-ahead acceleration nearest `x.nominal` that satisfies every barrier condition of
+/// the objects in `reading` and, with `reach`, of the arm's reach.
 pub fn safe_acceleration(
     settings: &AvoidanceSettings,
-    nominal: &Vec2,
-    velocity: &Vec2,
+    x: &BaseTaskState,
+    reach: Option<&Reach>,
     reading: &Proximity,
 ) -> (Vec2, AvoidanceReport) {
     let (r, s) = (settings.footprint_radius, settings.safety_distance);
-    let mut planes = [HalfPlane::default(); MAX_SENSED];
+    let (nominal, velocity) = (&x.nominal, &x.lookahead_velocity);
+    let mut planes = [HalfPlane::default(); MAX_SENSED + 2];
     let mut k = 0;
+    if let Some(reach) = reach {
+        let d = x.ee - x.lookahead;
+        let dist = d.norm();
+        if dist > 0.0 {
+            let n = d / dist;
+            let v = x.ee_velocity - x.lookahead_velocity;
+            let v_perp = v - n * n.dot(&v);
+            let curvature = v_perp.norm_squared() / dist;
+            let (ho, hdo) = (reach.max - dist, -n.dot(&v));
+            planes[k] = HalfPlane {
+                g: n,
+                b: n.dot(&x.ee_acceleration) + curvature - settings.kv * hdo - settings.kp * ho,
+            };
+            let (hi, hdi) = (dist - reach.min, n.dot(&v));
+            planes[k + 1] = HalfPlane {
+                g: -n,
+                b: -n.dot(&x.ee_acceleration) - curvature - settings.kv * hdi - settings.kp * hi,
+            };
+            k += 2;
+        }
+    }
     let mut min_barrier = f64::INFINITY;
     for o in reading.objects() {
         let (h, share) = match o.kind {
@@ -166,6 +239,17 @@ mod tests {
     use crate::signals::SensedObject;
     use crate::testutil::Rng;
 
+    fn state(nominal: Vec2, velocity: Vec2) -> BaseTaskState {
+        BaseTaskState {
+            nominal,
+            lookahead: Vec2::zeros(),
+            lookahead_velocity: velocity,
+            ee: Vec2::new(0.5, 0.0),
+            ee_velocity: Vec2::zeros(),
+            ee_acceleration: Vec2::zeros(),
+        }
+    }
+
     fn obstacle(distance: f64, normal: Vec2) -> SensedObject {
         SensedObject {
             kind: SensedKind::Obstacle,
@@ -181,13 +265,13 @@ mod tests {
         let mut r = Proximity::default();
         r.push(obstacle(3.0, Vec2::new(1.0, 0.0)), 3.0);
         let nominal = Vec2::new(-1.0, 0.5);
-        let (a, rep) = safe_acceleration(&set, &nominal, &Vec2::zeros(), &r);
+        let (a, rep) = safe_acceleration(&set, &state(nominal, Vec2::zeros()), None, &r);
         assert_eq!(a, nominal);
         assert!(!rep.active);
         // near: the condition n . a >= -k_p h binds; only the normal component changes
         r.clear();
         r.push(obstacle(0.5, Vec2::new(1.0, 0.0)), 0.5);
-        let (a, rep) = safe_acceleration(&set, &nominal, &Vec2::new(-0.2, 0.0), &r);
+        let (a, rep) = safe_acceleration(&set, &state(nominal, Vec2::new(-0.2, 0.0)), None, &r);
         let h = 0.5 - set.footprint_radius - set.safety_distance;
         let b = -set.kv * -0.2 - set.kp * h;
         assert!(rep.active && !rep.infeasible);
@@ -211,7 +295,7 @@ mod tests {
             }
             let nominal = Vec2::new(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0));
             let v = Vec2::new(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
-            let (a, rep) = safe_acceleration(&set, &nominal, &v, &r);
+            let (a, rep) = safe_acceleration(&set, &state(nominal, v), None, &r);
             let planes: Vec<(Vec2, f64)> = r
                 .objects()
                 .iter()
@@ -247,7 +331,7 @@ mod tests {
         // squeezed: both barriers negative and demanding opposite accelerations
         r.push(obstacle(0.2, Vec2::new(1.0, 0.0)), 0.2);
         r.push(obstacle(0.2, Vec2::new(-1.0, 0.0)), 0.2);
-        let (_, rep) = safe_acceleration(&set, &Vec2::zeros(), &Vec2::zeros(), &r);
+        let (_, rep) = safe_acceleration(&set, &state(Vec2::zeros(), Vec2::zeros()), None, &r);
         assert!(rep.active && rep.infeasible);
     }
 }

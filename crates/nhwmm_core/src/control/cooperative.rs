@@ -4,7 +4,7 @@
 //! another agent's state.
 
 use super::agent::{AgentController, ControlOutput};
-use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings};
+use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings, Reach};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
 use crate::math::{perp, Rot2, Vec2, Vec3};
@@ -42,9 +42,11 @@ pub struct CooperativeAgent {
 
 /// One agent's avoidance term: its settings and what its proximity sensor read last (set by
 /// [`CooperativeAgent::sense`] before each [`CooperativeAgent::control`]).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Avoidance {
     pub settings: AvoidanceSettings,
+    /// The arm's reach about P_a by the agent's model ([`Reach::new`]).
+    pub reach: Reach,
     pub reading: Proximity,
 }
 
@@ -148,8 +150,9 @@ impl CooperativeAgent {
             Some(a) => {
                 let out = self
                     .low_level
-                    .control_shaped(&s.own, &terms, &command, |ua, va| {
-                        let (safe, report) = safe_acceleration(&a.settings, ua, va, &a.reading);
+                    .control_shaped(&s.own, &terms, &command, |x| {
+                        let (safe, report) =
+                            safe_acceleration(&a.settings, x, Some(&a.reach), &a.reading);
                         avoidance = report;
                         safe
                     })?;

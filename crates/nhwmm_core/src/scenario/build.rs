@@ -3,6 +3,7 @@
 //! by inverse kinematics, at rest).
 
 use super::{Scenario, Setup};
+use crate::control::avoidance::Reach;
 use crate::control::{AgentController, Avoidance, CooperativeAgent, SharedPlan};
 use crate::error::Result;
 use crate::math::{rotate, unit, Vec2};
@@ -64,6 +65,11 @@ impl Scenario {
                 base_reference: LineSine::line(a.base_start, a.base_velocity),
                 avoidance: self.avoidance.enabled.then(|| Avoidance {
                     settings: self.avoidance.settings,
+                    reach: Reach::new(
+                        a.model.link1_length,
+                        a.model.link2_length,
+                        a.model.mount_offset - a.model.lookahead,
+                    ),
                     reading: Default::default(),
                 }),
             });

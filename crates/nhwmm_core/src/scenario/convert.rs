@@ -193,8 +193,11 @@ impl Scenario {
                 Vec3::from(t.array_or("initial_offset", arr3(&s.initial_payload_offset), false)?);
             t.finish()?;
         }
+        // before the reference: a planned one goes around them
+        s.obstacles = super::obstacle_keys::read_obstacles(&mut r, &s.obstacles)?;
         if let Some(mut t) = r.table("reference")? {
-            s.reference = super::reference_keys::read_reference(&mut t, &s.reference)?;
+            s.reference =
+                super::reference_keys::read_reference(&mut t, &s.reference, &s.obstacles)?;
             t.finish()?;
         }
         let mut internal: Option<Vec<f64>> = None;
@@ -222,7 +225,6 @@ impl Scenario {
             s.baumgarte.beta = t.f64_or("beta", s.baumgarte.beta)?;
             t.finish()?;
         }
-        s.obstacles = super::obstacle_keys::read_obstacles(&mut r, &s.obstacles)?;
         let listed = if n_given.is_some() {
             None
         } else {

@@ -198,3 +198,38 @@ pub(crate) fn append_avoidance(v: Value, a: &AvoidanceSpec) -> Value {
         other => other,
     }
 }
+
+/// Default speed (m/s) and acceleration limit (m/s^2) of a planned reference.
+const PLANNED_SPEED: f64 = 0.1;
+const PLANNED_ACCEL: f64 = 0.1;
+
+/// `reference.kind = "planned"`: `start`, `goal` ([x, y], m), `footprint_radius` (the
+/// collective's footprint disc about the payload's reference point, m), `resolution`,
+/// `spacing` (m), `speed`, `accel`: the waypoint path [`crate::planner::plan_path`] finds
+/// around the scenario's fixed obstacles.
+pub(crate) fn read_planned(
+    t: &mut TableReader<'_>,
+    obstacles: &[Obstacle],
+) -> Result<crate::trajectory::Waypoints> {
+    let start = vec2(required(t, "start")?);
+    let goal = vec2(required(t, "goal")?);
+    let radius = t
+        .opt_f64("footprint_radius")?
+        .ok_or_else(|| missing(t, "footprint_radius"))?;
+    let mut req = crate::planner::PlanRequest::new(start, goal, radius);
+    req.resolution = t.f64_or("resolution", req.resolution)?;
+    req.spacing = t.f64_or("spacing", req.spacing)?;
+    let speed = t.f64_or("speed", PLANNED_SPEED)?;
+    let accel = t.f64_or("accel", PLANNED_ACCEL)?;
+    crate::planner::plan_path(obstacles, &req, speed, accel)
+}
+
+/// A planned path from a table of the `reference.kind = "planned"` keys (without `kind`) and an
+/// `obstacles` list: what `nhwmm.plan_path` calls. Unknown keys are errors.
+pub fn plan_from_value(v: &Value) -> Result<crate::trajectory::Waypoints> {
+    let mut r = TableReader::new("", v)?;
+    let obstacles = read_obstacles(&mut r, &[])?;
+    let w = read_planned(&mut r, &obstacles)?;
+    r.finish()?;
+    Ok(w)
+}

@@ -101,6 +101,7 @@ fn bounded(name: String, v: f64) -> Result<f64> {
 pub(crate) fn read_reference(
     t: &mut TableReader<'_>,
     base: &PayloadReference,
+    obstacles: &[crate::obstacles::Obstacle],
 ) -> Result<PayloadReference> {
     let kind = t.text_or("kind", base.position.kind())?;
     let mut sampled_heading = None;
@@ -173,6 +174,7 @@ pub(crate) fn read_reference(
                 key.trim_end_matches('.'),
             )?)
         }
+        "planned" => Path::Waypoints(super::obstacle_keys::read_planned(t, obstacles)?),
         "samples" => {
             let b = match &base.position {
                 Path::Samples(s) => Some(s.columns()),
@@ -206,7 +208,7 @@ pub(crate) fn read_reference(
             return Err(Error::Config {
                 key: t.path("kind"),
                 message: format!(
-                    "unknown kind `{other}`; known: line_sine, arc, waypoints, samples"
+                    "unknown kind `{other}`; known: line_sine, arc, waypoints, samples, planned"
                 ),
             })
         }
