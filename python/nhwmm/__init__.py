@@ -16,7 +16,7 @@ Figures and animations live in :mod:`nhwmm.plotting` and :mod:`nhwmm.animation`;
 
 from __future__ import annotations
 
-from . import errors, trajectories
+from . import errors, obstacles, trajectories
 from ._core import (
     AgentController,
     Wmm,
@@ -25,6 +25,7 @@ from ._core import (
     grasp_description,
     internal_forces,
 )
+from .obstacles import plan_path
 from .errors import (
     ConfigError,
     DivergenceError,
@@ -44,6 +45,8 @@ from .viewer import view
 
 __all__ = [
     "trajectories",
+    "obstacles",
+    "plan_path",
     "AgentController",
     "Wmm",
     "WmmParams",

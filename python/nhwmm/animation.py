@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
+from .obstacles import draw_obstacles, move_obstacles, obstacles_of
 from .results import Result
 
 __all__ = ["animate", "to_jshtml", "show", "mp4_available", "MAX_FRAMES", "DETAILED_AGENTS"]
@@ -201,6 +202,8 @@ def _scene(
     ax.set_title(result.name if detailed else f"{result.name} ({n} agents)")
     _set_limits(ax, result, params)
 
+    obstacles = obstacles_of(result)
+    obstacle_patches = draw_obstacles(ax, obstacles, float(result.t[frames[0]]))
     desired = result.payload_pose_desired
     ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1, label="payload desired")
     (trace,) = ax.plot([], [], "C3", lw=1, label="payload actual")
@@ -260,8 +263,10 @@ def _scene(
         for line in moving:
             line.set_data(pose[: k + 1, 0], pose[: k + 1, 1])
         clock.set_text(f"t = {result.t[k]:.2f} s")
+        move_obstacles(obstacle_patches, obstacles, float(result.t[k]))
 
-    for artist in (trace, *moving, payload, bodies, wheels, arms, hands, clock):
+    for artist in (trace, *moving, payload, bodies, wheels, arms, hands, clock,
+                   *obstacle_patches):
         artist.set_animated(True)
     draw(frames[0])
     # the layout is computed once; every frame then costs one draw

@@ -73,6 +73,15 @@ class LinkageWarning(UserWarning):
     measure and the threshold."""
 
 
+class AvoidanceWarning(UserWarning):
+    """A run with collision avoidance had periods where an agent's base found no admissible
+    motion (the obstacles and other bases it sensed, its arm's reach and its safety distance
+    leave no acceleration, or its null space could not realize it): the signal
+    ``avoidance_infeasible`` is set there and ``metrics()["avoidance_infeasible_time"]`` is the
+    first such time. The run completes (unless the closed chain breaks); the message names the
+    first time and agent."""
+
+
 class RunInterrupted(KeyboardInterrupt):
     """A run was stopped by Ctrl-C (SIGINT) within about 50 ms; ``except KeyboardInterrupt``
     catches it. Not an :class:`NhwmmError`, so ``except Exception`` does not swallow Ctrl-C.

@@ -21,6 +21,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from .obstacles import draw_obstacles, obstacles_of
 from .results import Result
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "save_paper_figures",
     "save_case_comparison",
     "save_overview_figures",
+    "plot_clearance",
 ]
 
 #: At most this many internal-force members get a legend entry.
@@ -78,6 +80,7 @@ def plot_payload(
     a.plot(pose[:, 0], pose[:, 1], "C0", label="actual")
     a.plot(desired[:, 0], desired[:, 1], "k--", label="desired")
     a.plot(pose[:1, 0], pose[:1, 1], "C0o", ms=4, label="start")
+    draw_obstacles(a, obstacles_of(result), until=float(result.t[-1]) if len(result) else None)
     _plane(a, "(a) payload path")
     a.legend(loc="best")
     _xy_errors(b, result.t, result.payload_error_xy(), "(b) payload tracking error", log)
@@ -119,6 +122,7 @@ def plot_agent(
     a.plot(ee_d[:, 0], ee_d[:, 1], "k--", label="end-effector desired")
     a.plot(base[:, 0], base[:, 1], "C1", label="base actual")
     a.plot(base_d[:, 0], base_d[:, 1], "k:", label="base desired")
+    draw_obstacles(a, obstacles_of(result), until=float(result.t[-1]) if len(result) else None)
     _plane(a, f"(a) {label}: base and end-effector paths")
     a.legend(loc="best", fontsize="small")
     b.plot(result.t, result.ee_error(i), "C0", label="end-effector")
@@ -323,6 +327,55 @@ def plot_agents(
     axes[0].set_ylabel("robot")
     fig.colorbar(image, ax=axes, label="|error| (m)")
     return fig, axes
+
+
+def plot_clearance(
+    result: Result, fig: Figure | None = None, axes: Sequence[Axes] | None = None,
+) -> tuple[Figure, list[Axes]]:
+    """The bases' clearances (``docs/avoidance.md``): (a) every base footprint's clearance to
+    the nearest obstacle and (b) to the nearest other base against time, the safety distance
+    dashed, the times an agent's avoidance was active shaded, infeasible ones marked.
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective with obstacles or avoidance (signals ``clearance_obstacle``,
+        ``clearance_agents``, ``avoidance_active``, ``avoidance_infeasible``).
+    fig, axes : optional
+        Where to draw the two panels.
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 2 Axes
+    """
+    if "clearance_obstacle" not in result.signal_names:
+        raise ValueError("the result has no clearance signals: a run with `obstacles` or "
+                         "`control.avoidance = \"on\"` records them")
+    fig, (a, b) = _panels(2, fig, axes)
+    t = result.t
+    control = result.meta.get("scenario", {}).get("control", {})
+    safety = control.get("safety_distance")
+    active = np.asarray(result["avoidance_active"]) > 0.5
+    bad = np.asarray(result["avoidance_infeasible"]) > 0.5
+    for ax, name, title in ((a, "clearance_obstacle", "(a) clearance to the nearest obstacle"),
+                            (b, "clearance_agents", "(b) clearance to the nearest other base")):
+        data = np.asarray(result[name])
+        for i in range(result.n_agents):
+            ax.plot(t, data[:, i], f"C{i % 10}", lw=1, label=f"robot {i + 1}")
+        if safety is not None and control.get("avoidance") == "on":
+            ax.axhline(float(safety), color="k", ls="--", lw=1, label="safety distance")
+        ax.axhline(0.0, color="C3", lw=0.8)
+        on = active.any(axis=1)
+        if on.any():
+            ax.fill_between(t, 0, 1, where=on, color="0.85", transform=ax.get_xaxis_transform(),
+                            label="avoidance active", zorder=0)
+        if bad.any():
+            ax.plot(t[bad.any(axis=1)], np.zeros(int(bad.any(axis=1).sum())), "rx", ms=3,
+                    label="infeasible")
+        _time(ax, title, "clearance (m)")
+        ax.legend(loc="best", fontsize="x-small")
+    return fig, [a, b]
 
 
 def save_agent_figures(

@@ -229,6 +229,11 @@ class Result:
             (m), ``internal_force_peak_error`` (max over members and time of
             ``|F_int - F_int^d|``, N), ``internal_force_settled_error`` (mean of that over the
             last 25 % of the run, N), ``max_closure_residual`` (m).
+            With obstacles or avoidance (``docs/avoidance.md``) also: ``min_clearance_obstacle``,
+            ``min_clearance_agents`` (m, over agents and time; ``None`` without obstacles or
+            with no other base), ``avoidance_active_time`` (s, per agent: how long the barrier
+            bent its base command), ``avoidance_infeasible_time`` (s: the first sample where an
+            agent found no admissible base motion; ``None`` if none).
         """
         n = self.n_samples
         t = self.t
@@ -273,7 +278,29 @@ class Result:
         else:
             m["internal_force_settled_error"] = None
         m["max_closure_residual"] = _max(self.closure_residual)
+        if "clearance_obstacle" in self._signals:
+            m.update(self._avoidance_metrics())
         return m
+
+    def _avoidance_metrics(self) -> dict[str, Any]:
+        """The clearance and avoidance metrics of a run with obstacles or avoidance."""
+        t = self.t
+        dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+
+        def least(x: NDArray[np.float64]) -> float | None:
+            finite = x[np.isfinite(x)]
+            return float(finite.min()) if finite.size else None
+
+        active = np.asarray(self["avoidance_active"]) > 0.5
+        bad = np.asarray(self["avoidance_infeasible"]) > 0.5
+        first_bad = t[bad.any(axis=1)]
+        return {
+            "min_clearance_obstacle": least(self["clearance_obstacle"]),
+            "min_clearance_agents": least(self["clearance_agents"]),
+            "avoidance_active_time": [float(active[:, i].sum() * dt)
+                                      for i in range(self.n_agents)],
+            "avoidance_infeasible_time": float(first_bad[0]) if first_bad.size else None,
+        }
 
     def _require_collective(self, what: str) -> None:
         if not self.is_collective:

@@ -17,7 +17,13 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 from . import _core
-from .errors import ConfigError, DivergenceError, LinkageWarning, RunInterrupted
+from .errors import (
+    AvoidanceWarning,
+    ConfigError,
+    DivergenceError,
+    LinkageWarning,
+    RunInterrupted,
+)
 from .progress import ProgressBar, progress_enabled
 from .results import Result
 from .scenarios import PRESETS, Scenario, _plain, _short
@@ -151,6 +157,7 @@ def simulate_many(
     results = [Result.from_core(out) for out in outs]
     for i, r in enumerate(results):
         _warn_linkage(r.meta, f"scenario {i}: ", stacklevel=3)
+        _warn_avoidance(r, f"scenario {i}: ", stacklevel=3)
     return results
 
 
@@ -316,6 +323,7 @@ def _timed(run: Any, config: dict[str, Any], progress: bool | None = None) -> Re
         _wrap_divergence(e, time.perf_counter() - start)
         if isinstance(e.result, Result):
             _warn_linkage(e.result.meta)
+            _warn_avoidance(e.result)
         raise
     except RunInterrupted as e:
         if isinstance(e.result, Mapping):
@@ -323,7 +331,22 @@ def _timed(run: Any, config: dict[str, Any], progress: bool | None = None) -> Re
         raise
     result = Result.from_core(out, wall_time=time.perf_counter() - start)
     _warn_linkage(result.meta)
+    _warn_avoidance(result)
     return result
+
+
+def _warn_avoidance(result: Result, where: str = "", stacklevel: int = 4) -> None:
+    """Emits :class:`AvoidanceWarning` when an agent's avoidance found no admissible base
+    motion at some sample (the signal ``avoidance_infeasible``)."""
+    from .obstacles import first_infeasible
+
+    first = first_infeasible(result)
+    if first is not None:
+        t, agent = first
+        warnings.warn(
+            f"{where}collision avoidance infeasible from t = {t:.3f} s (agent {agent} first): "
+            "no base motion keeps the safety distance within the arm's reach; see the signal "
+            "`avoidance_infeasible`", AvoidanceWarning, stacklevel=stacklevel)
 
 
 def _warn_linkage(meta: Mapping[str, Any], where: str = "", stacklevel: int = 4) -> None:

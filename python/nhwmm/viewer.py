@@ -89,6 +89,30 @@ def view(
     return path
 
 
+def _log_obstacles(rr: Any, rec: Any, result: Result, send: Any) -> None:
+    """The obstacles (fixed ones static, moving ones as outlines over time) and the bases'
+    clearances, for a run with obstacles or avoidance."""
+    from .obstacles import _outline, obstacles_of
+
+    t = np.asarray(result.t, dtype=np.float64)
+    for k, o in enumerate(obstacles_of(result)):
+        entity = f"world/obstacles/{k}"
+        if np.any(np.asarray(o.get("velocity", (0.0, 0.0)), dtype=float) != 0.0):
+            strips = np.stack([np.vstack([p, p[:1]]) for p in (_outline(o, ti) for ti in t)])
+            send(entity, rr.LineStrips2D.columns(strips=strips).partition([1] * len(t)))
+        else:
+            p = _outline(o, 0.0)
+            rec.log(entity, rr.LineStrips2D([np.vstack([p, p[:1]])], radii=0.006), static=True)
+    if "clearance_obstacle" not in result.signal_names:
+        return
+    n = result.n_agents
+    for name in ("clearance_obstacle", "clearance_agents"):
+        data = np.asarray(result[name]).reshape(len(t), n)
+        data = np.where(np.isfinite(data), data, np.nan)
+        send(f"series/{name}",
+             rr.Scalars.columns(scalars=data.reshape(-1)).partition([n] * len(t)))
+
+
 def _log(rr: Any, rec: Any, result: Result) -> None:
     t = np.asarray(result.t, dtype=np.float64)
     n_t, n = t.shape[0], result.n_agents
@@ -141,6 +165,7 @@ def _log(rr: Any, rec: Any, result: Result) -> None:
             rr.LineStrips2D([np.asarray(result.payload_pose_desired)[:, :2]], radii=0.004),
             static=True)
     send("series/payload_error", rr.Scalars.columns(scalars=result.payload_error()))
+    _log_obstacles(rr, rec, result, send)
     for name in ("internal_force", "internal_force_desired"):
         data = np.asarray(result[name]).reshape(n_t, -1)
         m = data.shape[1]

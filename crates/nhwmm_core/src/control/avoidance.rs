@@ -33,15 +33,17 @@
 //! n_d . xdd_a >= n_d . u + |v_perp|^2 / |d| - k_v hdot - k_p h     (outer: hdot = -n_d . (xd_E - xd_a))
 //! -n_d . xdd_a >= -n_d . u - |v_perp|^2 / |d| - k_v hdot - k_p h   (inner: hdot = n_d . (xd_E - xd_a))
 //! ```
-//! (`v_perp` the part of `xd_E - xd_a` across `n_d`), so that where the obstacles would push a
+//! (`v_perp` the part of `xd_E - xd_a` across `n_d`; their gains are [`REACH_KP`],
+//! [`REACH_KV`]), so that where the obstacles would push a
 //! base out of reach the program has no solution and says so instead of letting the closed chain
 //! break.
 //!
 //! The commanded acceleration is the one nearest `xdd_a*` in all half-planes, a quadratic
 //! program in two unknowns solved exactly by enumerating its active sets (none, one, two
 //! constraints: at most `1 + K + K (K - 1) / 2` candidates for `K <= MAX_SENSED`, no
-//! allocation). If no point satisfies every condition the least-violating candidate is used and
-//! the period is reported infeasible.
+//! allocation). If no point satisfies every condition the period is reported infeasible and the
+//! conditions are given up in order, the other bases' first, then the obstacles', keeping the
+//! reach (the payload is held whatever happens).
 
 use crate::math::Vec2;
 use crate::signals::{Proximity, SensedKind, MAX_SENSED};
@@ -73,6 +75,12 @@ impl Default for AvoidanceSettings {
 
 /// The margin kept inside the arm's reach annulus, m.
 pub const REACH_MARGIN: f64 = 0.05;
+
+/// `k_p`, `k_v` of the reach barriers, 1/s^2 and 1/s: the end-effector's own gains (eq. 15's
+/// defaults), so that the reach condition binds only near the annulus' edge and not during the
+/// end-effector's initial transient (a few m/s^2).
+pub const REACH_KP: f64 = 100.0;
+pub const REACH_KV: f64 = 20.0;
 
 /// What the base task knows when the avoidance term shapes its command: the nominal command and
 /// the motion of P_a and of the end-effector, by the agent's own model and sensors.
@@ -142,6 +150,7 @@ pub fn safe_acceleration(
     let (nominal, velocity) = (&x.nominal, &x.lookahead_velocity);
     let mut planes = [HalfPlane::default(); MAX_SENSED + 2];
     let mut k = 0;
+    let mut n_obstacles_end = 0;
     if let Some(reach) = reach {
         let d = x.ee - x.lookahead;
         let dist = d.norm();
@@ -153,38 +162,39 @@ pub fn safe_acceleration(
             let (ho, hdo) = (reach.max - dist, -n.dot(&v));
             planes[k] = HalfPlane {
                 g: n,
-                b: n.dot(&x.ee_acceleration) + curvature - settings.kv * hdo - settings.kp * ho,
+                b: n.dot(&x.ee_acceleration) + curvature - REACH_KV * hdo - REACH_KP * ho,
             };
             let (hi, hdi) = (dist - reach.min, n.dot(&v));
             planes[k + 1] = HalfPlane {
                 g: -n,
-                b: -n.dot(&x.ee_acceleration) - curvature - settings.kv * hdi - settings.kp * hi,
+                b: -n.dot(&x.ee_acceleration) - curvature - REACH_KV * hdi - REACH_KP * hi,
             };
             k += 2;
         }
     }
     let mut min_barrier = f64::INFINITY;
-    for o in reading.objects() {
-        let (h, share) = match o.kind {
-            SensedKind::Obstacle => (o.distance - r - s, 1.0),
-            SensedKind::Base => (o.distance - 2.0 * r - s, 0.5),
-        };
-        min_barrier = min_barrier.min(h);
-        let hdot = o.normal.dot(&(velocity - o.velocity));
-        planes[k] = HalfPlane {
-            g: o.normal,
-            b: share * (-settings.kv * hdot - settings.kp * h),
-        };
-        k += 1;
+    let n_reach = k;
+    // obstacles first, then the other bases: the order in which conditions are given up
+    for pass in [SensedKind::Obstacle, SensedKind::Base] {
+        for o in reading.objects().iter().filter(|o| o.kind == pass) {
+            let (h, share) = match o.kind {
+                SensedKind::Obstacle => (o.distance - r - s, 1.0),
+                SensedKind::Base => (o.distance - 2.0 * r - s, 0.5),
+            };
+            min_barrier = min_barrier.min(h);
+            let hdot = o.normal.dot(&(velocity - o.velocity));
+            planes[k] = HalfPlane {
+                g: o.normal,
+                b: share * (-settings.kv * hdot - settings.kp * h),
+            };
+            k += 1;
+        }
+        if pass == SensedKind::Obstacle {
+            n_obstacles_end = k;
+        }
     }
-    let planes = &planes[..k];
-    let violation = |a: &Vec2| {
-        planes
-            .iter()
-            .map(|p| p.b - p.g.dot(a))
-            .fold(0.0f64, f64::max)
-    };
-    if violation(nominal) <= FEASIBLE_SLACK {
+    let all = &planes[..k];
+    if violation(all, nominal) <= FEASIBLE_SLACK {
         let report = AvoidanceReport {
             active: false,
             infeasible: false,
@@ -192,15 +202,42 @@ pub fn safe_acceleration(
         };
         return (*nominal, report);
     }
-    // candidates: the projection on one constraint's line, the corner of two
+    // all conditions; if none satisfies them all, the arm's reach and the obstacles; then the
+    // reach alone (the payload is held whatever happens)
+    let (a, infeasible) = match nearest_feasible(all, nominal) {
+        Some(a) => (a, false),
+        None => (
+            nearest_feasible(&planes[..n_obstacles_end], nominal)
+                .or_else(|| nearest_feasible(&planes[..n_reach], nominal))
+                .unwrap_or(*nominal),
+            true,
+        ),
+    };
+    let report = AvoidanceReport {
+        active: true,
+        infeasible,
+        min_barrier,
+    };
+    (a, report)
+}
+
+/// The largest violation `b - g . a` of the half-planes at `a` (0 if it satisfies all).
+fn violation(planes: &[HalfPlane], a: &Vec2) -> f64 {
+    planes
+        .iter()
+        .map(|p| p.b - p.g.dot(a))
+        .fold(0.0f64, f64::max)
+}
+
+/// The point nearest `nominal` in every half-plane, by enumerating the active sets (the
+/// projection on one constraint's line, the corner of two), or `None` if there is none.
+fn nearest_feasible(planes: &[HalfPlane], nominal: &Vec2) -> Option<Vec2> {
+    if violation(planes, nominal) <= FEASIBLE_SLACK {
+        return Some(*nominal);
+    }
     let mut best: Option<(f64, Vec2)> = None;
-    let mut least: (f64, Vec2) = (f64::INFINITY, *nominal);
     let mut consider = |a: Vec2| {
-        let v = violation(&a);
-        if v < least.0 {
-            least = (v, a);
-        }
-        if v <= FEASIBLE_SLACK {
+        if violation(planes, &a) <= FEASIBLE_SLACK {
             let cost = (a - nominal).norm_squared();
             if best.is_none_or(|(c, _)| cost < c) {
                 best = Some((cost, a));
@@ -221,16 +258,7 @@ pub fn safe_acceleration(
             }
         }
     }
-    let (a, infeasible) = match best {
-        Some((_, a)) => (a, false),
-        None => (least.1, true),
-    };
-    let report = AvoidanceReport {
-        active: true,
-        infeasible,
-        min_barrier,
-    };
-    (a, report)
+    best.map(|(_, a)| a)
 }
 
 #[cfg(test)]
