@@ -74,6 +74,8 @@ impl Scenario {
                 }),
             });
         }
+        // before the run: can every base pass the obstacles? (avoidance on)
+        self.check_passage()?;
         Ok(Setup {
             collective,
             agents: controllers,

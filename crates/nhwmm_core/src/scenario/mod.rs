@@ -9,6 +9,7 @@
 mod build;
 mod convert;
 mod obstacle_keys;
+mod passage;
 mod presets;
 mod reference_keys;
 mod validate;

@@ -50,3 +50,6 @@ mod tests;
 
 #[cfg(test)]
 mod loop_tests;
+
+#[cfg(test)]
+mod avoidance_tests;
