@@ -150,6 +150,15 @@ def grasp_description(grasps: ArrayLike, psi: float = 0.0) -> _GraspDescription:
 def internal_forces(grasps: ArrayLike, psi: float, forces: ArrayLike) -> _F64:
     """Internal forces (M,) (member tensions, eq. 4) of grasp forces ``forces`` (N, 2)."""
 
+class _PlannedPath(TypedDict):  # stub-only type
+    points: _F64
+    times: _F64
+
+def plan_path(config: dict[str, Any]) -> _PlannedPath:
+    """A collision-free waypoint path (``obstacles``, ``start``, ``goal``, ``footprint_radius``,
+    optional ``resolution``, ``spacing``, ``speed``, ``accel``): ``points`` (K, 2), m, and
+    ``times`` (K,), s. Raises ScenarioError for an unreachable goal."""
+
 @final
 class WmmParams:
     """Physical parameters of one NH-WMM (SI units). Keyword arguments override the defaults
