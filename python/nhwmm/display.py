@@ -45,6 +45,10 @@ METRIC_UNITS: dict[str, str] = {
     "internal_force_peak_error": "N",
     "internal_force_settled_error": "N",
     "max_closure_residual": "m",
+    "min_clearance_obstacle": "m",
+    "min_clearance_agents": "m",
+    "avoidance_active_time": "s",
+    "avoidance_infeasible_time": "s",
 }
 """Unit of every metric of :meth:`Result.metrics` (``1``: a ratio; empty: a count or a name)."""
 
