@@ -532,7 +532,8 @@ def save_overview_figures(
     result: Result, out_dir: str | os.PathLike[str], agent: int = 0, dpi: int = 120
 ) -> list[Path]:
     """Writes ``payload.png`` (:func:`plot_payload`), ``agent<i>.png`` (:func:`plot_agent`) and
-    ``internal_force.png`` (:func:`plot_internal_force`) for any run of the collective.
+    ``internal_force.png`` (:func:`plot_internal_force`) for any run of the collective, and
+    ``clearance.png`` (:func:`plot_clearance`) for a run with obstacles or avoidance.
 
     Parameters
     ----------
@@ -554,6 +555,8 @@ def save_overview_figures(
         (f"agent{agent}.png", lambda: plot_agent(result, agent)),
         ("internal_force.png", lambda: plot_internal_force(result)),
     ]
+    if "clearance_obstacle" in result.signal_names:
+        figures.append(("clearance.png", lambda: plot_clearance(result)))
     return _save_all(figures, out_dir, dpi, result.name)
 
 
