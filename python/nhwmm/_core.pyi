@@ -44,6 +44,7 @@ __all__ = [
     "WmmParams",
     "grasp_description",
     "internal_forces",
+    "plan_path",
     "preset",
     "resolve_scenario",
     "evaluate_reference",
