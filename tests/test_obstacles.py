@@ -129,8 +129,9 @@ def test_obstacle_keys_are_checked_naming_the_key():
         simulate(s.replace(control={"safety_distance": -0.1}, duration=0.01))
 
 
-def test_scenarios_with_obstacles_round_trip_through_toml(tmp_path):
-    s = Scenario.from_toml(EXAMPLES / "moving_obstacle.toml").replace(duration=0.5)
+@pytest.mark.parametrize("example", ["moving_obstacle.toml", "gap_narrowing.toml"])
+def test_scenarios_with_obstacles_round_trip_through_toml(example, tmp_path):
+    s = Scenario.from_toml(EXAMPLES / example).replace(duration=0.5)
     path = tmp_path / "s.toml"
     s.to_toml(path)
     back = Scenario.from_toml(path)
@@ -183,3 +184,24 @@ def test_obstacles_are_drawn_in_the_figures_and_the_animation(moving, tmp_path):
         warnings.simplefilter("ignore")
         path = animation.animate(moving, tmp_path / "a.gif", max_frames=5)
     assert Path(path).stat().st_size > 0
+
+
+@pytest.mark.parametrize("avoidance", ["on", "off"])
+def test_a_formation_that_narrows_passes_the_gap_and_widens_again(avoidance):
+    r = _run("gap_narrowing.toml", control={"avoidance": avoidance})
+    m = r.metrics()
+    across = np.abs(r.base[:, :, 1])
+    # measured: 0.53 m through the gap (0.2 + 0.6 * 0.55), 0.75 m after; 0.14 m clear of the
+    # walls with or without avoidance; payload RMS 5.6e-8 m
+    assert np.all(np.abs(across.min(axis=0) - 0.53) < 5e-3)
+    assert np.all(np.abs(across[-1] - 0.75) < 1e-3)
+    assert m["min_clearance_obstacle"] > 0.1
+    assert m["payload_rms_error_after_4s"] < 1e-3
+
+
+def test_a_formation_scale_beyond_the_arms_reach_is_refused():
+    s = Scenario.from_toml(EXAMPLES / "gap_narrowing.toml")
+    with pytest.raises(nhwmm.ScenarioError, match=r"formation_scale: agent 0's arm .* outside its reach"):
+        s.replace(formation_scale=[[6.0, 1.0], [11.0, 0.2]])
+    with pytest.raises(nhwmm.ConfigError, match=r"formation_scale\[1\]"):
+        s.replace(formation_scale=[[6.0, 1.0], [5.0, 0.8]])

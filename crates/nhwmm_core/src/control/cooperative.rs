@@ -7,6 +7,7 @@ use super::agent::{AgentController, ControlOutput};
 use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings, Reach};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use crate::error::Result;
+use crate::formation_shape::FormationScale;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
@@ -38,6 +39,9 @@ pub struct CooperativeAgent {
     /// Collision avoidance of the base (`control.avoidance = "on"`), with the agent's latest
     /// proximity reading; `None`: off.
     pub avoidance: Option<Avoidance>,
+    /// The formation's shape change (`formation_scale`): the base path pulled toward the
+    /// agent's desired grasp point by `sigma(t)`; `None`: the base path as it is.
+    pub shape: Option<Arc<FormationScale>>,
 }
 
 /// One agent's avoidance term: its settings and what its proximity sensor read last (set by
@@ -116,11 +120,12 @@ impl CooperativeAgent {
         let ee_force =
             plan.linkage
                 .agent_share_rotated(self.index, rot, &wrench, &plan.internal_desired);
-        let cmd = AgentCommand {
-            ee: reference.point(plan.linkage.grasps()[self.index]),
-            ee_force,
-            base: self.base_reference.at(t),
+        let ee = reference.point(plan.linkage.grasps()[self.index]);
+        let base = match &self.shape {
+            None => self.base_reference.at(t),
+            Some(f) => f.apply(t, &ee, &self.base_reference.at(t)),
         };
+        let cmd = AgentCommand { ee, ee_force, base };
         (cmd, wrench)
     }
 

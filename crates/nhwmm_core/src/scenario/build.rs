@@ -72,10 +72,12 @@ impl Scenario {
                     ),
                     reading: Default::default(),
                 }),
+                shape: self.formation_scale.clone().map(Arc::new),
             });
         }
         // before the run: can every base pass the obstacles? (avoidance on)
         self.check_passage()?;
+        self.check_formation_reach(&controllers)?;
         Ok(Setup {
             collective,
             agents: controllers,

@@ -195,6 +195,9 @@ impl Scenario {
         }
         // before the reference: a planned one goes around them
         s.obstacles = super::obstacle_keys::read_obstacles(&mut r, &s.obstacles)?;
+        if let Some(knots) = super::obstacle_keys::read_scale(&mut r)? {
+            s.formation_scale = Some(knots);
+        }
         if let Some(mut t) = r.table("reference")? {
             s.reference =
                 super::reference_keys::read_reference(&mut t, &s.reference, &s.obstacles)?;
@@ -332,6 +335,18 @@ impl Scenario {
                 "obstacles",
                 super::obstacle_keys::write_obstacles(&self.obstacles),
             )
+        };
+        let root = match &self.formation_scale {
+            None => root,
+            Some(f) => root.with(
+                "formation_scale",
+                Value::List(
+                    f.knots()
+                        .iter()
+                        .map(|(t, s)| Value::from([*t, *s]))
+                        .collect(),
+                ),
+            ),
         };
         let v = self
             .run

@@ -23,6 +23,7 @@ pub(crate) use validate::prefix;
 use crate::control::{
     AgentGains, AvoidanceSettings, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan,
 };
+use crate::formation_shape::FormationScale;
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
 use crate::obstacles::Obstacle;
@@ -80,6 +81,8 @@ pub struct Scenario {
     pub obstacles: Vec<Obstacle>,
     /// `control.avoidance` and its settings (default: off).
     pub avoidance: AvoidanceSpec,
+    /// `formation_scale`: the formation's shape change along the run (default: none).
+    pub formation_scale: Option<FormationScale>,
 }
 
 /// Collision avoidance of the bases (`docs/avoidance.md`): the `control` keys `avoidance`,

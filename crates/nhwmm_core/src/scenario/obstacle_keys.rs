@@ -233,3 +233,37 @@ pub fn plan_from_value(v: &Value) -> Result<crate::trajectory::Waypoints> {
     r.finish()?;
     Ok(w)
 }
+
+/// `formation_scale = [[t, scale], ...]` (s, 1): the formation's shape change.
+pub(crate) fn read_scale(
+    r: &mut TableReader<'_>,
+) -> Result<Option<crate::formation_shape::FormationScale>> {
+    let Some(v) = r.value("formation_scale") else {
+        return Ok(None);
+    };
+    let key = "formation_scale";
+    let Value::List(items) = v else {
+        return Err(Error::Config {
+            key: key.into(),
+            message: "expected a list of [t, scale] pairs".into(),
+        });
+    };
+    let knots = items
+        .iter()
+        .enumerate()
+        .map(|(k, p)| match p {
+            Value::List(ts) => match ts.as_slice() {
+                [Value::Number(t), Value::Number(s)] => Ok((*t, *s)),
+                _ => Err(Error::Config {
+                    key: format!("{key}[{k}]"),
+                    message: "expected [t, scale] (s, 1)".into(),
+                }),
+            },
+            _ => Err(Error::Config {
+                key: format!("{key}[{k}]"),
+                message: "expected [t, scale] (s, 1)".into(),
+            }),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    crate::formation_shape::FormationScale::new(knots, key).map(Some)
+}

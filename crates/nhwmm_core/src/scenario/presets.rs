@@ -64,6 +64,7 @@ impl Scenario {
             agents: vec![agent(1.0), agent(-1.0)],
             obstacles: Vec::new(),
             avoidance: super::AvoidanceSpec::default(),
+            formation_scale: None,
         }
     }
 
