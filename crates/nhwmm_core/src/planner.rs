@@ -84,7 +84,7 @@ pub fn plan_polyline(obstacles: &[Obstacle], req: &PlanRequest) -> Result<Vec<Ve
         ("resolution", req.resolution),
         ("spacing", req.spacing),
     ] {
-        if !(v.is_finite() && v >= 0.0 && v <= crate::model::params::MAX_PARAM_MAGNITUDE)
+        if !(v.is_finite() && (0.0..=crate::model::params::MAX_PARAM_MAGNITUDE).contains(&v))
             || (name != "radius" && v == 0.0)
         {
             return Err(Error::InvalidParameter {

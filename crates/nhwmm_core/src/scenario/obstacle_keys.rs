@@ -167,7 +167,7 @@ impl AvoidanceSpec {
             ("control.avoidance_kp", s.kp),
             ("control.avoidance_kv", s.kv),
         ] {
-            if !(v >= 0.0 && v <= crate::control::MAX_GAIN_MAGNITUDE) {
+            if !(0.0..=crate::control::MAX_GAIN_MAGNITUDE).contains(&v) {
                 return Err(Error::InvalidParameter {
                     name: name.into(),
                     value: v,

@@ -109,6 +109,52 @@ fn blocked(
     }
 }
 
+impl Scenario {
+    /// With a `formation_scale`, checks that every arm stays within its reach along the run:
+    /// `sigma |b_i - g_i|` (the scaled arm vector from the desired grasp point to the desired
+    /// base point) inside the reach annulus shrunk by the margin, sampled ten times a second and
+    /// at every knot.
+    pub(crate) fn check_formation_reach(
+        &self,
+        agents: &[crate::control::CooperativeAgent],
+    ) -> Result<()> {
+        let Some(f) = &self.formation_scale else {
+            return Ok(());
+        };
+        let duration = self.run.duration;
+        let n_t = ((duration * SAMPLES_PER_SECOND).ceil() as usize).clamp(1, MAX_SAMPLES);
+        let times = (0..=n_t).map(|k| duration * k as f64 / n_t as f64).chain(
+            f.knots()
+                .iter()
+                .map(|(t, _)| *t)
+                .filter(|t| (0.0..=duration).contains(t)),
+        );
+        for t in times {
+            let reference = self.reference.at(t);
+            for (i, (spec, agent)) in self.agents.iter().zip(agents).enumerate() {
+                let g = reference.point(spec.grasp);
+                let b = agent.base_reference.at(t);
+                let arm = (f.apply(t, &g, &b).position - g.position).norm();
+                let m = &spec.params;
+                let reach =
+                    Reach::new(m.link1_length, m.link2_length, m.mount_offset - m.lookahead);
+                if !(arm >= reach.min && arm <= reach.max) {
+                    return Err(Error::Infeasible {
+                        reason: format!(
+                            "formation_scale: agent {i}'s arm would be {arm:.3} m long at t = \
+                             {t:.2} s (scale {:.3}), outside its reach {:.3} to {:.3} m",
+                            f.at(t)[0],
+                            reach.min,
+                            reach.max
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use crate::error::Error;
@@ -158,51 +204,5 @@ mod tests {
         // the same walls without avoidance: nothing to check (the run records the collision)
         s.avoidance.enabled = false;
         assert!(s.build().is_ok());
-    }
-}
-
-impl Scenario {
-    /// With a `formation_scale`, checks that every arm stays within its reach along the run:
-    /// `sigma |b_i - g_i|` (the scaled arm vector from the desired grasp point to the desired
-    /// base point) inside the reach annulus shrunk by the margin, sampled ten times a second and
-    /// at every knot.
-    pub(crate) fn check_formation_reach(
-        &self,
-        agents: &[crate::control::CooperativeAgent],
-    ) -> Result<()> {
-        let Some(f) = &self.formation_scale else {
-            return Ok(());
-        };
-        let duration = self.run.duration;
-        let n_t = ((duration * SAMPLES_PER_SECOND).ceil() as usize).clamp(1, MAX_SAMPLES);
-        let times = (0..=n_t).map(|k| duration * k as f64 / n_t as f64).chain(
-            f.knots()
-                .iter()
-                .map(|(t, _)| *t)
-                .filter(|t| (0.0..=duration).contains(t)),
-        );
-        for t in times {
-            let reference = self.reference.at(t);
-            for (i, (spec, agent)) in self.agents.iter().zip(agents).enumerate() {
-                let g = reference.point(spec.grasp);
-                let b = agent.base_reference.at(t);
-                let arm = (f.apply(t, &g, &b).position - g.position).norm();
-                let m = &spec.params;
-                let reach =
-                    Reach::new(m.link1_length, m.link2_length, m.mount_offset - m.lookahead);
-                if !(arm >= reach.min && arm <= reach.max) {
-                    return Err(Error::Infeasible {
-                        reason: format!(
-                            "formation_scale: agent {i}'s arm would be {arm:.3} m long at t = \
-                             {t:.2} s (scale {:.3}), outside its reach {:.3} to {:.3} m",
-                            f.at(t)[0],
-                            reach.min,
-                            reach.max
-                        ),
-                    });
-                }
-            }
-        }
-        Ok(())
     }
 }
