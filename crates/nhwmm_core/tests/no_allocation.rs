@@ -86,3 +86,36 @@ fn recorded_runs_allocate_the_same_for_any_length() {
         );
     }
 }
+
+#[test]
+fn stepping_with_obstacles_and_avoidance_allocates_nothing() {
+    use nhwmm_core::math::Vec2;
+    use nhwmm_core::obstacles::Obstacle;
+    // formation(6) with a fixed wall it meets and a disc moving through it: the proximity
+    // readings and the barrier's program are filled in fixed-size buffers
+    let mut s = Scenario::formation(6).unwrap();
+    let mut wall = Obstacle::polygon(vec![
+        Vec2::new(1.0, 1.0),
+        Vec2::new(2.0, 1.0),
+        Vec2::new(2.0, 1.5),
+        Vec2::new(1.0, 1.5),
+    ]);
+    wall.validate("wall").unwrap();
+    s.obstacles = vec![
+        wall,
+        Obstacle::circle(Vec2::new(2.5, -1.4), 0.1).moving(Vec2::new(-0.2, 0.0)),
+    ];
+    s.avoidance.enabled = true;
+    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+    sim.step().unwrap();
+    let n = allocations_of(|| {
+        for _ in 0..2000 {
+            sim.step().unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+    assert!(sim
+        .outputs()
+        .iter()
+        .any(|o| o.avoidance.min_barrier.is_finite()));
+}
