@@ -106,3 +106,18 @@ def test_simulate_viewer_option_and_the_view_command(tmp_path):
     single = nhwmm.simulate_single(duration=0.1, record_every=10, progress=False,
                                    viewer=tmp_path / "s.rrd")
     assert _chunks(tmp_path / "s.rrd")[0]["series/ee_error"] == single.n_samples
+
+
+def test_obstacles_and_clearances_are_logged(tmp_path):
+    from nhwmm import obstacles
+
+    moving = obstacles.circle((1.0, 1.2), 0.2, velocity=(-0.1, 0.0))
+    wall = obstacles.polygon([[1.0, -1.0], [1.5, -1.0], [1.5, -1.5], [1.0, -1.5]])
+    r = nhwmm.simulate(nhwmm.paper_case1().replace(duration=0.5, record_every=10,
+                                                   obstacles=[moving, wall]), progress=False)
+    rows, chunks = _chunks(nhwmm.view(r, save=tmp_path / "o.rrd"))
+    assert rows["world/obstacles/0"] == r.n_samples  # moving: one outline per sample
+    assert rows["world/obstacles/1"] == 1  # fixed: static
+    assert rows["series/clearance_obstacle"] == r.n_samples
+    clear = _column(chunks["series/clearance_obstacle"], "scalars")
+    np.testing.assert_allclose(np.array(clear), r["clearance_obstacle"], rtol=1e-12)
