@@ -303,12 +303,12 @@ def _set_limits(ax: plt.Axes, result: Result, params: list[dict[str, float]]) ->
     ])
     margin = max(max(abs(p["cm_offset"]) + _BASE_MARGIN, p["half_track"]) for p in params) + 0.1
     lo, hi = points.min(axis=0) - margin, points.max(axis=0) + margin
-    # obstacles (where they are at the start and the end), as far as 0.5 m beyond the rest
+    # obstacles (where they are at the start and the end), as far as 3 m beyond the rest
     near = obstacles_of(result)
     if near and len(result.t):
         outline = np.concatenate([_outline(o, float(t)) for o in near
                                   for t in (result.t[0], result.t[-1])])
-        lo = np.maximum(np.minimum(lo, outline.min(axis=0) - 0.05), lo - 0.5)
-        hi = np.minimum(np.maximum(hi, outline.max(axis=0) + 0.05), hi + 0.5)
+        lo = np.maximum(np.minimum(lo, outline.min(axis=0) - 0.05), lo - 3.0)
+        hi = np.minimum(np.maximum(hi, outline.max(axis=0) + 0.05), hi + 3.0)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
