@@ -19,7 +19,10 @@ without a traceback); 3 the simulation diverged (what was computed up to the div
 written); 4 out of memory (a record or buffer did not fit); 130 interrupted by Ctrl-C (what was
 computed up to the interrupt is written, without the animation). Output folders that the
 command names itself (``nhwmm-<scenario name>``) keep only the characters ``[A-Za-z0-9._-]`` of
-the name; ``--out`` is checked to be writable before the run.
+the name; ``--out`` is checked to be writable before the run, and a folder that holds another
+run's ``metrics.json`` or ``result.npz`` is refused unless ``--force`` is given (which removes that
+run's files first). ``metrics.json`` carries ``nhwmm_version``, the resolved ``scenario`` and the
+``files`` the run wrote.
 """
 
 from __future__ import annotations
@@ -81,6 +84,8 @@ PRESET_LINES = {
              "payload model (Figures 7-8)",
     "case2": "the paper's case study II: as case1 with the payload mass under-estimated "
              "(1.5 of 2 kg; Figures 9-10)",
+    "case2_adaptive": "case2 with the adaptive payload estimate on (mass and yaw inertia "
+                      "estimated online by each agent)",
     "paper": "case1 and case2 in parallel, into OUT/case1, OUT/case2, with their overlay",
     "formation": "N agents (--agents, default 3) evenly around a disc payload",
 }
@@ -152,6 +157,17 @@ _PRESETS_EXAMPLES = """\
 examples:
   nhwmm presets
 """
+_SWEEP_EXAMPLES = """\
+examples:
+  nhwmm sweep mass.toml --out out/mass-sweep
+
+  # mass.toml: a scenario (as for `nhwmm run`) and a [sweep] table
+  preset = "case2"
+  duration = 10.0
+  [sweep]
+  grid = { "payload.estimated_mass" = [1.0, 1.5, 2.0, 3.0], "control.adaptation" = ["off", "desired_compensation"] }
+  # samples = { "control.ee_kp" = ["uniform", 50.0, 150.0] }   # with n = 8 draws, seed = 0
+"""
 _VIEW_EXAMPLES = """\
 examples:
   nhwmm view out/case1/result.npz --save out/case1/run.rrd
@@ -193,6 +209,21 @@ def _parser() -> argparse.ArgumentParser:
                              epilog=_PRESETS_EXAMPLES, formatter_class=raw)
     presets.set_defaults(command=_presets)
 
+    sw = sub.add_parser("sweep", help="run a scenario over a grid or random draws of its keys "
+                                      "(a [sweep] table) and write the table and plots",
+                        epilog=_SWEEP_EXAMPLES, formatter_class=raw)
+    sw.add_argument("file", type=Path, help="a TOML scenario file with a [sweep] table (grid = "
+                                            "{key = [values]}, samples = {key = [dist, ...]}, n, "
+                                            "seed, metrics = [names])")
+    sw.add_argument("--out", type=Path, default=None,
+                    help="output directory (default: ./nhwmm-sweep-<file stem>)")
+    sw.add_argument("--workers", type=_int_at_least(1), default=None,
+                    help="local worker processes (default: one per core)")
+    sw.add_argument("--force", action="store_true",
+                    help="write into an --out folder that holds another run's or sweep's files, "
+                         "replacing them; without it such a folder is refused")
+    sw.set_defaults(command=_sweep)
+
     view = sub.add_parser("view", help="show a written result.npz in the Rerun viewer "
                                        "(needs nhwmm[viewer])",
                           epilog=_VIEW_EXAMPLES, formatter_class=raw)
@@ -217,6 +248,10 @@ def _common_options(p: argparse.ArgumentParser, set_example: str) -> None:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar for runs longer than about a second (default: "
                         "when stderr is a terminal)")
+    p.add_argument("--force", action="store_true",
+                   help="write into an --out folder that holds another run's files, replacing "
+                        "them (the files that run's metrics.json lists); without it such a "
+                        "folder is refused")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
                    help=f"set a scenario key by its dotted path, e.g. {set_example} "
                         "(repeatable; VALUE is read as JSON, else as a string)")
@@ -284,6 +319,44 @@ def _writable_out(out: Path) -> Path:
     return out
 
 
+_RUN_MARKERS = ("metrics.json", "result.npz", "sweep.json", "sweep.csv")
+"""Files whose presence says a folder holds a run's (or a sweep's) output; ``metrics.json`` and
+``sweep.json`` list under ``files`` what that run or sweep wrote."""
+
+
+def _output_folder(out: Path, force: bool) -> Path:
+    """``out`` checked before a run: writable (:func:`_writable_out`) and not holding another
+    run's files (``metrics.json`` or ``result.npz``), so that two runs' figures never mix. With
+    ``force`` the other run's files are removed first: ``result.npz``, ``metrics.json`` and the
+    files its ``metrics.json`` lists under ``files`` (nothing else in the folder is touched).
+    A ValueError (exit 2) naming the folder otherwise."""
+    _writable_out(out)
+    found = [name for name in _RUN_MARKERS if (out / name).exists()]
+    if not found:
+        return out
+    if not force:
+        raise ValueError(f"--out {out} holds another run's files ({', '.join(found)}); "
+                         f"choose another --out, or give --force to replace them")
+    listed: list[str] = []
+    for manifest in ("metrics.json", "sweep.json"):
+        try:
+            previous = json.loads((out / manifest).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue  # absent, unreadable or foreign: only the marker files are removed
+        if isinstance(previous, dict) and isinstance(previous.get("files"), list):
+            listed += [f for f in previous["files"] if isinstance(f, str)]
+    for name in [*listed, *_RUN_MARKERS]:
+        target = out / name
+        # only plain files directly inside `out`: a listed name cannot reach elsewhere
+        if Path(name).name == name and name not in ("", ".", "..") and target.is_file():
+            try:
+                target.unlink()
+            except OSError as e:
+                raise ValueError(f"--out {out}: cannot remove the previous run's {name} "
+                                 f"({e.strerror or e})") from None
+    return out
+
+
 def _interrupted(e: KeyboardInterrupt) -> list[Result]:
     """The partial results an interrupted run carries (``e.result``: a Result, or a list of them
     for parallel runs); empty if it carries none."""
@@ -301,7 +374,7 @@ def _run(args: argparse.Namespace) -> int:
             raise ConfigError(_AGENTS_ONLY_FORMATION.format("paper (the paper's two-agent cases)"))
         return _run_paper(args)
     scenario, case = _scenario(args)
-    out = _writable_out(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"))
+    out = _output_folder(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"), args.force)
     if args.record_every is None:
         scenario = _fit_record(scenario, args.max_record_mb)
     try:
@@ -330,7 +403,7 @@ def _run_paper(args: argparse.Namespace) -> int:
     if changes:
         scenarios = [s.replace(changes) for s in scenarios]
     for case in _PAPER_CASES:
-        _writable_out(out / case)
+        _output_folder(out / case, args.force)
     try:
         results = simulate_many(scenarios, progress=args.progress)
     except KeyboardInterrupt as e:
@@ -353,7 +426,7 @@ def _run_paper(args: argparse.Namespace) -> int:
 
 def _single(args: argparse.Namespace) -> int:
     config = _nested(_overrides(args))
-    out = _writable_out(args.out or Path("nhwmm-single"))
+    out = _output_folder(args.out or Path("nhwmm-single"), args.force)
     try:
         result = simulate_single(progress=args.progress, **config)
     except DivergenceError as e:
@@ -374,6 +447,71 @@ def _presets(args: argparse.Namespace) -> int:
     for name, line in PRESET_LINES.items():
         print(f"{name:<{width}}  {line}")
     return EXIT_OK
+
+
+SWEEP_KEYS = ("grid", "samples", "n", "seed", "metrics")
+"""Keys of a scenario file's ``[sweep]`` table (``nhwmm sweep``)."""
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """``nhwmm sweep FILE.toml``: the table (``sweep.csv``; ``sweep.parquet`` with pyarrow) and
+    ``sweep_<metric>_vs_<parameter>.png`` for every varied key."""
+    import concurrent.futures as cf
+    import time
+
+    from .errors import RunInterrupted
+    from .plotting import save_sweep_figures
+    from .sweep import sweep
+
+    config = _read_toml(args.file)
+    table = config.pop("sweep", None)
+    if not isinstance(table, dict):
+        raise ConfigError(f"{args.file}: no [sweep] table (grid = {{key = [values]}} and/or "
+                          "samples = {key = [distribution, ...]} with n)")
+    unknown = sorted(set(table) - set(SWEEP_KEYS))
+    if unknown:
+        raise ConfigError(f"sweep.{unknown[0]}: unknown key; known: {', '.join(SWEEP_KEYS)}")
+    base = Scenario(config)
+    out = _output_folder(args.out or Path(f"nhwmm-sweep-{_folder_name(args.file.stem)}"),
+                         args.force)
+    out.mkdir(parents=True, exist_ok=True)
+    executor = cf.ProcessPoolExecutor(args.workers) if args.workers else None
+    start = time.perf_counter()
+    status = EXIT_OK
+    try:
+        df = sweep(base, grid=table.get("grid"), samples=table.get("samples"), n=table.get("n"),
+                   seed=int(table.get("seed", 0)), executor=executor)
+    except RunInterrupted as e:
+        df, status = e.result, EXIT_INTERRUPTED
+        print("nhwmm: interrupted; writing the finished runs", file=sys.stderr)
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+    elapsed = time.perf_counter() - start
+    paths = [out / "sweep.csv"]
+    df.to_csv(paths[0], index=False)
+    try:
+        import pyarrow  # type: ignore[import-untyped]  # noqa: F401
+
+        df.to_parquet(out / "sweep.parquet", index=False)
+        paths.append(out / "sweep.parquet")
+    except ImportError:
+        pass
+    metrics = table.get("metrics") or ("payload_rms_error_after_4s", "internal_force_peak_error")
+    mark = {"payload.estimated_mass": (1.5, "paper's case II (1.5 kg)")}
+    paths += save_sweep_figures(df, out, metrics=metrics, mark=mark)
+    failed = int(df["error"].notna().sum()) if "error" in df else 0
+    paths.append(out / "sweep.json")
+    provenance = {"nhwmm_version": __version__, "runs": len(df), "failed": failed,
+                  "seconds": elapsed, "sweep": table, "base_scenario": base.to_dict(),
+                  "files": sorted(p.name for p in paths)}
+    paths[-1].write_text(json.dumps(provenance, indent=2, default=_json_default) + "\n",
+                         encoding="utf-8")
+    print(f"{len(df)} runs in {elapsed:.1f} s ({failed} diverged or failed)")
+    print("wrote:")
+    for p in paths:
+        print(f"  {p}")
+    return status
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -510,6 +648,7 @@ def _write_run(result: Result, out: Path, case: str | None, animation: bool,
                 paths.append(animate(result, out / "animation.mp4"))
     else:
         print("nhwmm: fewer than two samples recorded; no figures", file=sys.stderr)
+    _list_files(out, paths)
     _report(metrics, paths)
 
 
@@ -524,18 +663,50 @@ def _write_single(result: Result, out: Path) -> None:
         plt.close(fig)
     else:
         print("nhwmm: fewer than two samples recorded; no figure", file=sys.stderr)
+    _list_files(out, paths)
     _report(metrics, paths)
 
 
 def _write_data(result: Result, out: Path) -> tuple[dict[str, Any], list[Path]]:
-    """Writes ``result.npz`` and ``metrics.json`` (with the error of a diverged or interrupted
-    run) into ``out`` (created); returns the metrics and the two paths."""
+    """Writes ``result.npz`` and ``metrics.json`` into ``out`` (created); returns the metrics
+    and the two paths. ``metrics.json`` holds the provenance (``nhwmm_version``, the resolved
+    ``scenario`` that ``Scenario.from_dict`` reads back), the metrics, the error of a diverged or
+    interrupted run, and ``files``: what the run wrote into ``out`` (completed by
+    :func:`_list_files` once the figures are written)."""
     out.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics()
     paths = [result.save_npz(out / "result.npz"), out / "metrics.json"]
-    record = {**metrics, "error": result.error} if result.error is not None else metrics
-    paths[-1].write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    _write_metrics(result, metrics, paths[-1], [p.name for p in paths])
     return metrics, paths
+
+
+def _write_metrics(result: Result, metrics: dict[str, Any], path: Path,
+                   files: list[str]) -> None:
+    """``metrics.json``: provenance, metrics, error, files (see :func:`_write_data`)."""
+    record: dict[str, Any] = {"nhwmm_version": result.meta.get("nhwmm_version", __version__),
+                              **metrics}
+    if result.error is not None:
+        record["error"] = result.error
+    record["scenario"] = result.meta.get("scenario")
+    record["files"] = files
+    path.write_text(json.dumps(record, indent=2, default=_json_default) + "\n",
+                    encoding="utf-8")
+
+
+def _list_files(out: Path, paths: Sequence[Path]) -> None:
+    """Rewrites ``files`` of ``out/metrics.json`` with every file the run wrote into ``out``."""
+    metrics_path = out / "metrics.json"
+    record = json.loads(metrics_path.read_text(encoding="utf-8"))
+    record["files"] = sorted({p.name for p in paths if p.parent == out})
+    metrics_path.write_text(json.dumps(record, indent=2, default=_json_default) + "\n",
+                            encoding="utf-8")
+
+
+def _json_default(value: Any) -> Any:
+    """numpy values in the scenario or metrics as plain JSON."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
 
 
 def _report(metrics: dict[str, Any], paths: Sequence[Path]) -> None:

@@ -227,8 +227,11 @@ class Result:
             ``payload_error_4s`` (m), ``payload_error_2s_fraction``,
             ``payload_error_4s_fraction`` (of the initial error), ``payload_rms_error_after_4s``
             (m), ``internal_force_peak_error`` (max over members and time of
-            ``|F_int - F_int^d|``, N), ``internal_force_settled_error`` (mean of that over the
-            last 25 % of the run, N), ``max_closure_residual`` (m).
+            ``|F_int - F_int^d|``, N), ``internal_force_peak_error_after_4s`` (the same from 4 s
+            on, past the start-up transient, N), ``internal_force_settled_error`` (mean of that over the
+            last 25 % of the run, N), ``max_closure_residual`` (m),
+            ``payload_mass_estimate_final`` (kg), ``payload_inertia_estimate_final`` (kg m^2,
+            each agent's last estimate).
             With obstacles or avoidance (``docs/avoidance.md``) also: ``min_clearance_obstacle``,
             ``min_clearance_agents`` (m, over agents and time; ``None`` without obstacles or
             with no other base), ``avoidance_active_time`` (s, per agent: how long the barrier
@@ -272,12 +275,16 @@ class Result:
         )
         f_err = np.abs(self.internal_force_error())
         m["internal_force_peak_error"] = _max(f_err)
+        m["internal_force_peak_error_after_4s"] = _max(f_err[late]) if late.any() else None
         if n:
             tail = t >= t[-1] - SETTLED_FRACTION * (t[-1] - t[0])
             m["internal_force_settled_error"] = float(np.mean(f_err[tail]))
         else:
             m["internal_force_settled_error"] = None
         m["max_closure_residual"] = _max(self.closure_residual)
+        for name in ("payload_mass_estimate", "payload_inertia_estimate"):
+            if name in self.signals and n:
+                m[f"{name}_final"] = [float(x) for x in self.signals[name][-1]]
         if "clearance_obstacle" in self._signals:
             m.update(self._avoidance_metrics())
         return m

@@ -68,6 +68,7 @@ fn error_dict<'py>(py: Python<'py>, e: &Error) -> PyResult<Bound<'py, PyDict>> {
 /// The core's metadata as a dict (members and grasps as numpy arrays).
 fn meta_dict<'py>(py: Python<'py>, m: &ResultMeta) -> PyResult<Bound<'py, PyDict>> {
     let meta = PyDict::new(py);
+    meta.set_item("nhwmm_version", nhwmm_core::VERSION)?;
     meta.set_item("name", &m.name)?;
     if let Some(c) = &m.collective {
         meta.set_item("n_agents", c.grasps.len())?;
@@ -328,7 +329,7 @@ pub fn evaluate_reference<'py>(
     Ok(d)
 }
 
-/// A preset scenario: "case1", "case2" or "formation" (with `n_agents`).
+/// A preset scenario: "case1", "case2", "case2_adaptive" or "formation" (with `n_agents`).
 #[pyfunction]
 #[pyo3(signature = (name, n_agents = 2))]
 pub fn preset<'py>(py: Python<'py>, name: &str, n_agents: usize) -> PyResult<Bound<'py, PyAny>> {

@@ -16,6 +16,7 @@ pub mod cooperative;
 pub mod impedance;
 pub mod operational_space;
 pub mod payload;
+pub mod payload_estimation;
 pub mod prioritized;
 pub mod projected;
 
@@ -28,3 +29,4 @@ pub use cooperative::{Avoidance, CooperativeAgent, CooperativeOutput, SharedPlan
 pub use impedance::ImpedanceGains;
 pub use operational_space::{damped_inverse, OperationalSpace};
 pub use payload::{PayloadGains, PayloadReference, PoseReference};
+pub use payload_estimation::{Adaptation, AdaptationLaw, PayloadEstimator};

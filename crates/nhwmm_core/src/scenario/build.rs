@@ -4,7 +4,7 @@
 
 use super::{Scenario, Setup};
 use crate::control::avoidance::Reach;
-use crate::control::{AgentController, Avoidance, CooperativeAgent, SharedPlan};
+use crate::control::{AgentController, Avoidance, CooperativeAgent, PayloadEstimator, SharedPlan};
 use crate::error::Result;
 use crate::math::{rotate, unit, Vec2};
 use crate::model::arm_inverse_kinematics;
@@ -28,6 +28,7 @@ impl Scenario {
         collective.validate()?;
         let plan = Arc::new(SharedPlan {
             payload_model: self.payload_estimate,
+            adaptation: self.adaptation,
             gains: self.payload_gains,
             reference: self.reference.clone(),
             internal_desired: match self.squeeze {
@@ -63,6 +64,12 @@ impl Scenario {
                 plan: plan.clone(),
                 low_level: AgentController::new(a.model, self.agent_gains, self.run.dt)?,
                 base_reference: LineSine::line(a.base_start, a.base_velocity),
+                estimator: PayloadEstimator::new(
+                    self.payload_estimate,
+                    &self.payload_gains,
+                    &self.adaptation,
+                    self.run.dt,
+                ),
                 avoidance: self.avoidance.enabled.then(|| Avoidance {
                     settings: self.avoidance.settings,
                     reach: Reach::new(
@@ -87,6 +94,8 @@ impl Scenario {
             surroundings: self
                 .has_surroundings()
                 .then(|| (self.obstacles.clone(), self.avoidance)),
+            sensors: self.sensors,
+            motors: self.motors,
         })
     }
 

@@ -3,12 +3,15 @@
 
 use super::{AgentSpec, Scenario};
 use crate::config::{TableReader, Value};
-use crate::control::{AgentGains, BaseGains, ForceFeedforward, ImpedanceGains, NullSpaceMode};
+use crate::control::{
+    Adaptation, AdaptationLaw, AgentGains, BaseGains, ForceFeedforward, ImpedanceGains,
+    NullSpaceMode,
+};
 use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
 use crate::payload::PayloadInertia;
-use crate::sim::settings::{RunSettings, SettingsKeys};
+use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings, SettingsKeys};
 
 pub(crate) fn vec2(a: [f64; 2]) -> Vec2 {
     Vec2::new(a[0], a[1])
@@ -87,8 +90,8 @@ pub(crate) fn read_agent_gains(t: &mut TableReader<'_>, base: AgentGains) -> Res
     Ok(a)
 }
 
-/// Agent-controller gains from a table of the keys of [`read_agent_gains`] over the defaults;
-/// unknown keys are errors.
+/// Agent-controller gains from a table of the agent-level `control` keys (`ee_kp`, `base_kv`, ...:
+/// `docs/scenarios.md`) over the defaults; unknown keys are errors.
 pub fn agent_gains_from_value(v: &Value) -> Result<AgentGains> {
     let mut t = TableReader::new("control", v)?;
     let g = read_agent_gains(&mut t, AgentGains::default())?;
@@ -126,6 +129,35 @@ fn feedforward_name(f: ForceFeedforward) -> &'static str {
         ForceFeedforward::Desired => "desired",
         ForceFeedforward::Measured => "measured",
     }
+}
+
+// ---- the adaptive payload estimate (control::payload_estimation) ----
+
+/// `control.adaptation` ("off" | "slotine_li" | "desired_compensation") and `control.adaptation_gain` ([mass, inertia]).
+fn read_adaptation_law(t: &mut TableReader<'_>, a: &mut Adaptation) -> Result<()> {
+    let law = t.text_or("adaptation", a.law.name())?;
+    a.law = match law.as_str() {
+        "off" => AdaptationLaw::Off,
+        "slotine_li" => AdaptationLaw::SlotineLi,
+        "desired_compensation" => AdaptationLaw::DesiredCompensation,
+        other => {
+            return Err(Error::Config {
+                key: t.path("adaptation"),
+                message: format!(
+                    "unknown law `{other}`; known: off, slotine_li, desired_compensation"
+                ),
+            })
+        }
+    };
+    a.gain = t.array_or("adaptation_gain", a.gain, false)?;
+    Ok(())
+}
+
+/// `payload.mass_bounds` and `payload.inertia_bounds`: the projection's box, [min, max].
+fn read_adaptation_bounds(t: &mut TableReader<'_>, a: &mut Adaptation) -> Result<()> {
+    a.mass_bounds = t.array_or("mass_bounds", a.mass_bounds, false)?;
+    a.inertia_bounds = t.array_or("inertia_bounds", a.inertia_bounds, false)?;
+    Ok(())
 }
 
 impl Scenario {
@@ -191,6 +223,7 @@ impl Scenario {
             };
             s.initial_payload_offset =
                 Vec3::from(t.array_or("initial_offset", arr3(&s.initial_payload_offset), false)?);
+            read_adaptation_bounds(&mut t, &mut s.adaptation)?;
             t.finish()?;
         }
         // before the reference: a planned one goes around them
@@ -210,6 +243,7 @@ impl Scenario {
             g.kp = Vec3::from(t.array_or("payload_kp", arr3(&g.kp), true)?);
             g.kv = Vec3::from(t.array_or("payload_kv", arr3(&g.kv), true)?);
             s.agent_gains = read_agent_gains(&mut t, s.agent_gains)?;
+            read_adaptation_law(&mut t, &mut s.adaptation)?;
             internal = t.numbers("internal_force")?;
             squeeze = t.opt_f64("squeeze")?;
             s.avoidance = super::obstacle_keys::read_avoidance(&mut t, s.avoidance)?;
@@ -221,6 +255,15 @@ impl Scenario {
                         .into(),
                 });
             }
+            t.finish()?;
+        }
+        // ---- realistic sensors and motors (sim::sensing) ----
+        if let Some(mut t) = r.table("sensors")? {
+            s.sensors = SensorSettings::read(&mut t, s.sensors)?;
+            t.finish()?;
+        }
+        if let Some(mut t) = r.table("motors")? {
+            s.motors = MotorSettings::read(&mut t, s.motors)?;
             t.finish()?;
         }
         if let Some(mut t) = r.table("closure")? {
@@ -358,7 +401,9 @@ impl Scenario {
                     .with("inertia", self.payload.inertia)
                     .with("estimated_mass", self.payload_estimate.mass)
                     .with("estimated_inertia", self.payload_estimate.inertia)
-                    .with("initial_offset", arr3(&self.initial_payload_offset)),
+                    .with("initial_offset", arr3(&self.initial_payload_offset))
+                    .with("mass_bounds", self.adaptation.mass_bounds)
+                    .with("inertia_bounds", self.adaptation.inertia_bounds),
             )
             .with(
                 "reference",
@@ -378,6 +423,8 @@ impl Scenario {
                     .with("force_feedforward", feedforward_name(g.force_feedforward))
                     .with("force_filter_time", g.force_filter_time)
                     .with("singularity_threshold", g.singularity_threshold)
+                    .with("adaptation", self.adaptation.law.name())
+                    .with("adaptation_gain", self.adaptation.gain)
                     .with(set_point.0, set_point.1),
             )
             .with(
@@ -386,7 +433,9 @@ impl Scenario {
                     .with("alpha", self.baumgarte.alpha)
                     .with("beta", self.baumgarte.beta),
             )
-            .with("agents", agents);
+            .with("agents", agents)
+            .with("sensors", self.sensors.write())
+            .with("motors", self.motors.write());
         super::obstacle_keys::append_avoidance(v, &self.avoidance)
     }
 }

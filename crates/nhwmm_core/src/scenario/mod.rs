@@ -21,7 +21,8 @@ pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
 pub(crate) use validate::prefix;
 
 use crate::control::{
-    AgentGains, AvoidanceSettings, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan,
+    Adaptation, AgentGains, AvoidanceSettings, CooperativeAgent, PayloadGains, PayloadReference,
+    SharedPlan,
 };
 use crate::formation_shape::FormationScale;
 use crate::math::{Vec2, Vec3};
@@ -29,7 +30,7 @@ use crate::model::WmmParams;
 use crate::obstacles::Obstacle;
 use crate::payload::PayloadInertia;
 use crate::plant::{Baumgarte, Collective};
-use crate::sim::settings::RunSettings;
+use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings};
 use std::sync::Arc;
 
 /// One agent of a scenario.
@@ -67,6 +68,9 @@ pub struct Scenario {
     pub initial_payload_offset: Vec3,
     pub reference: PayloadReference,
     pub payload_gains: PayloadGains,
+    /// `control.adaptation`, `control.adaptation_gain`, `payload.mass_bounds`,
+    /// `payload.inertia_bounds`: the online estimate of M^_o (off by default).
+    pub adaptation: Adaptation,
     pub agent_gains: AgentGains,
     /// F_int^d, one tension per virtual member (2N - 3), N; negative squeezes. Used when
     /// `squeeze` is `None`.
@@ -77,6 +81,10 @@ pub struct Scenario {
     pub squeeze: Option<f64>,
     pub baumgarte: Baumgarte,
     pub agents: Vec<AgentSpec>,
+    /// `[sensors]`: noise, bias and sample period of the agents' sensors (off by default).
+    pub sensors: SensorSettings,
+    /// `[motors]`: the motors' torque limits (none by default).
+    pub motors: MotorSettings,
     /// `obstacles`: circles and convex polygons, fixed or moving (default: none).
     pub obstacles: Vec<Obstacle>,
     /// `control.avoidance` and its settings (default: off).
@@ -131,4 +139,7 @@ pub struct Setup {
     /// The obstacles and the sensing settings, when the scenario has obstacles or avoidance on
     /// (the run builds its proximity sensors from them, `sim/surroundings.rs`).
     pub surroundings: Option<(Vec<Obstacle>, AvoidanceSpec)>,
+    /// The sensors' and motors' settings, validated.
+    pub sensors: SensorSettings,
+    pub motors: MotorSettings,
 }

@@ -54,7 +54,8 @@ impl Simulation<ClosedChain, Cooperative> {
             agents: setup.agents,
             plan: setup.plan,
         };
-        let sim = Simulation::from_parts(plant, controllers, setup.run)?;
+        let sim = Simulation::from_parts(plant, controllers, setup.run)?
+            .with_sensing(setup.sensors, setup.motors)?;
         match setup.surroundings {
             Some((obstacles, a)) => sim.with_surroundings(Surroundings::new(
                 obstacles,
@@ -129,11 +130,13 @@ pub fn simulate_many_counted(
 }
 
 /// Bytes of the record a run of `s` reserves (without building the plant: the signal layout
-/// depends only on N and on whether the run has surroundings).
+/// depends only on N, on whether the motors are limited and on whether the run has
+/// surroundings).
 pub fn record_bytes(s: &Scenario) -> u64 {
     let n = s.agents.len();
     let mut rec = Record::new(s.run.record_capacity());
-    let mut sig = Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)));
+    let motors = s.motors.torque_limit.is_some();
+    let mut sig = Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)), motors);
     if s.has_surroundings() {
         sig.declare_avoidance(&mut rec, n);
     }

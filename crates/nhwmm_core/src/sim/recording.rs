@@ -33,6 +33,59 @@ struct PayloadSignals {
     closure_residual: SignalId,
 }
 
+/// The payload-inertia estimates each agent's payload law used (control::payload_estimation):
+/// `payload_mass_estimate`, `payload_inertia_estimate`, (N) per sample, recorded for every run
+/// with a payload (constant when the adaptation is off).
+struct EstimateSignals {
+    mass: SignalId,
+    inertia: SignalId,
+}
+
+impl EstimateSignals {
+    fn declare(rec: &mut Record, n: usize) -> Self {
+        EstimateSignals {
+            mass: rec.add("payload_mass_estimate", &[n]),
+            inertia: rec.add("payload_inertia_estimate", &[n]),
+        }
+    }
+
+    fn record(&self, rec: &mut Record, c: &crate::control::CooperativeOutput) {
+        rec.push1(self.mass, c.payload_estimate.mass);
+        rec.push1(self.inertia, c.payload_estimate.inertia);
+    }
+}
+
+/// What the controllers and motors gave in a period: each agent's output, the torques applied
+/// (after the motors' limits), commanded, and the saturation flags (1 where a motor clipped).
+pub(crate) struct Torques<'a, O> {
+    pub outputs: &'a [O],
+    pub applied: &'a [crate::math::Nu],
+    pub commanded: &'a [crate::math::Nu],
+    pub saturated: &'a [crate::math::Nu],
+}
+
+/// The motors' signals (sim::sensing), recorded when the motors have torque limits:
+/// `tau_commanded` (the controller's torques; `tau` is then what the motors applied) and
+/// `saturated` (1 where a motor clipped its command, else 0), both (N, 4) / (4).
+struct MotorSignals {
+    tau_commanded: SignalId,
+    saturated: SignalId,
+}
+
+impl MotorSignals {
+    fn declare(rec: &mut Record, shape: &[usize]) -> Self {
+        MotorSignals {
+            tau_commanded: rec.add("tau_commanded", shape),
+            saturated: rec.add("saturated", shape),
+        }
+    }
+
+    fn record<O>(&self, rec: &mut Record, torques: &Torques<'_, O>, i: usize) {
+        rec.push(self.tau_commanded, torques.commanded[i].as_slice());
+        rec.push(self.saturated, torques.saturated[i].as_slice());
+    }
+}
+
 /// Signal ids of a run.
 pub(crate) struct Signals {
     t: SignalId,
@@ -47,6 +100,8 @@ pub(crate) struct Signals {
     ee_condition: SignalId,
     base_condition: SignalId,
     payload: Option<PayloadSignals>,
+    estimates: Option<EstimateSignals>,
+    motors: Option<MotorSignals>,
     avoidance: Option<AvoidanceSignals>,
 }
 
@@ -60,8 +115,13 @@ struct AvoidanceSignals {
 
 impl Signals {
     /// Declares the signals of a run of `n` agents; `internal` is `Some(M)` (the number of
-    /// virtual members) when they carry a payload.
-    pub(crate) fn declare(rec: &mut Record, n: usize, internal: Option<usize>) -> Self {
+    /// virtual members) when they carry a payload; `motors` when the motors have torque limits.
+    pub(crate) fn declare(
+        rec: &mut Record,
+        n: usize,
+        internal: Option<usize>,
+        motors: bool,
+    ) -> Self {
         // the agent axis: (N, ...) for a collective, none for one agent alone
         let axis: &[usize] = if internal.is_some() { &[n] } else { &[] };
         let sh = |tail: &[usize]| [axis, tail].concat();
@@ -116,6 +176,8 @@ impl Signals {
             ee_condition: rec.add("ee_condition", axis),
             base_condition: rec.add("base_condition", axis),
             payload,
+            estimates: internal.map(|_| EstimateSignals::declare(rec, n)),
+            motors: motors.then(|| MotorSignals::declare(rec, &sh(&[4]))),
             avoidance: None,
         }
     }
@@ -158,9 +220,10 @@ impl Signals {
         rec: &mut Record,
         plant: &P,
         controllers: &C,
+        motors: bool,
     ) -> Self {
         let internal = controllers.plan().map(|p| p.linkage.n_internal());
-        Signals::declare(rec, plant.layout().agents, internal)
+        Signals::declare(rec, plant.layout().agents, internal, motors)
     }
 
     /// Records the period start `t`: the plant's truth (after its `begin`), what each agent
@@ -170,7 +233,7 @@ impl Signals {
         rec: &mut Record,
         t: f64,
         plant: &P,
-        outputs: &[O],
+        torques: &Torques<'_, O>,
         plan: Option<&SharedPlan>,
         internal: &mut [f64],
     ) {
@@ -187,7 +250,7 @@ impl Signals {
                 plan.reference.at(t).pose.as_slice(),
             );
         }
-        for (i, o) in outputs.iter().enumerate() {
+        for (i, o) in torques.outputs.iter().enumerate() {
             let truth = plant.truth(i);
             let (control, command) = (o.control(), o.command());
             if let (Some((sig, ..)), Some(c)) = (payload, o.cooperative()) {
@@ -204,9 +267,16 @@ impl Signals {
                 rec.push1(sig.ee_inertia_along_grasp, truth.inertia_along_grasp);
                 rec.push1(sig.closure_residual, truth.closure_residual);
             }
+            if let (Some(sig), Some(c)) = (&self.estimates, o.cooperative()) {
+                sig.record(rec, c);
+            }
             rec.push(self.q, truth.q.as_slice());
             rec.push(self.nu, truth.nu.as_slice());
-            rec.push(self.tau, control.tau.as_slice());
+            // the applied torque: the controller's command unless a motor saturated it
+            rec.push(self.tau, torques.applied[i].as_slice());
+            if let Some(sig) = &self.motors {
+                sig.record(rec, torques, i);
+            }
             rec.push(self.ee, truth.ee.as_slice());
             rec.push(self.ee_desired, command.ee.position.as_slice());
             rec.push(self.base, truth.lookahead.as_slice());
