@@ -205,3 +205,18 @@ def test_a_formation_scale_beyond_the_arms_reach_is_refused():
         s.replace(formation_scale=[[6.0, 1.0], [11.0, 0.2]])
     with pytest.raises(nhwmm.ConfigError, match=r"formation_scale\[1\]"):
         s.replace(formation_scale=[[6.0, 1.0], [5.0, 0.8]])
+
+
+def test_six_agents_follow_a_planned_path_through_ten_obstacles_to_the_goal():
+    s = Scenario.from_toml(EXAMPLES / "planned_field.toml")
+    d = s.to_dict()
+    assert len(d["obstacles"]) == 10 and d["reference"]["kind"] == "waypoints"
+    r = simulate(s)
+    m = r.metrics()
+    # measured: 0.151 m to the obstacles, 0.159 m between bases (safety 0.1 m); payload RMS
+    # error after 4 s 2.1e-6 m; at rest at the goal (20, 0) at the end
+    assert m["min_clearance_obstacle"] >= 0.1 - MARGIN
+    assert m["min_clearance_agents"] >= 0.1 - MARGIN
+    assert m["payload_rms_error_after_4s"] < 1e-3
+    assert m["avoidance_infeasible_time"] is None
+    assert np.linalg.norm(r.payload_pose[-1, :2] - (20.0, 0.0)) < 1e-3

@@ -73,6 +73,15 @@ class LinkageWarning(UserWarning):
     measure and the threshold."""
 
 
+class ReachWarning(UserWarning):
+    """Along a collective run's reference an arm comes near its singularity: the least
+    ``|sin theta_2|`` of the inverse kinematics of the desired poses (``meta["reach_min_arm_sine"]``,
+    the reach check's, for agent ``meta["reach_min_arm_sine_agent"]`` at
+    ``meta["reach_min_arm_sine_time"]`` s) is below ``nhwmm.simulate.REACH_MIN_ARM_SINE`` (0.5:
+    the elbow within 30 degrees of straight or folded), where the arm's own operational-space
+    inertia becomes singular. The run completes; the message names the agent and the time."""
+
+
 class AvoidanceWarning(UserWarning):
     """A run with collision avoidance had periods where an agent's base found no admissible
     motion (the obstacles and other bases it sensed, its arm's reach and its safety distance

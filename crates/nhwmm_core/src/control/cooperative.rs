@@ -7,12 +7,12 @@ use super::agent::{AgentController, ControlOutput};
 use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings, Reach};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use super::payload_estimation::{Adaptation, PayloadEstimator};
+use crate::base_path::BasePath;
 use crate::error::Result;
 use crate::formation_shape::FormationScale;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::reference::LineSine;
 use crate::signals::{AgentCommand, AgentSensors, Proximity};
 use std::sync::Arc;
 
@@ -37,8 +37,8 @@ pub struct CooperativeAgent {
     pub index: usize,
     pub plan: Arc<SharedPlan>,
     pub low_level: AgentController,
-    /// Desired path of this agent's look-ahead point.
-    pub base_reference: LineSine,
+    /// Desired path of this agent's look-ahead point (derived from the payload's or a line).
+    pub base_reference: BasePath,
     /// This agent's estimate of M^_o (fixed or adaptive), run from its own payload estimate.
     pub estimator: PayloadEstimator,
     /// Collision avoidance of the base (`control.avoidance = "on"`), with the agent's latest
