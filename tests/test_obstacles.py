@@ -192,7 +192,7 @@ def test_a_formation_that_narrows_passes_the_gap_and_widens_again(avoidance):
     m = r.metrics()
     across = np.abs(r.base[:, :, 1])
     # measured: 0.53 m through the gap (0.2 + 0.6 * 0.55), 0.75 m after; 0.14 m clear of the
-    # walls with or without avoidance; payload RMS 5.6e-8 m
+    # walls with or without avoidance; payload RMS 2.4e-8 m
     assert np.all(np.abs(across.min(axis=0) - 0.53) < 5e-3)
     assert np.all(np.abs(across[-1] - 0.75) < 1e-3)
     assert m["min_clearance_obstacle"] > 0.1
