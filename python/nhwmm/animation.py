@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
+from .obstacles import _outline, draw_obstacles, move_obstacles, obstacles_of
 from .results import Result
 
 __all__ = ["animate", "to_jshtml", "show", "mp4_available", "MAX_FRAMES", "DETAILED_AGENTS"]
@@ -206,6 +207,8 @@ def _scene(
     ax.set_title(result.name if detailed else f"{result.name} ({n} agents)")
     _set_limits(ax, result, params)
 
+    obstacles = obstacles_of(result)
+    obstacle_patches = draw_obstacles(ax, obstacles, float(result.t[frames[0]]))
     desired = result.payload_pose_desired
     ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1, label="payload desired")
     (trace,) = ax.plot([], [], "C3", lw=1, label="payload actual")
@@ -265,8 +268,10 @@ def _scene(
         for line in moving:
             line.set_data(pose[: k + 1, 0], pose[: k + 1, 1])
         clock.set_text(f"t = {result.t[k]:.2f} s")
+        move_obstacles(obstacle_patches, obstacles, float(result.t[k]))
 
-    for artist in (trace, *moving, payload, bodies, wheels, arms, hands, clock):
+    for artist in (trace, *moving, payload, bodies, wheels, arms, hands, clock,
+                   *obstacle_patches):
         artist.set_animated(True)
     draw(frames[0])
     # the layout is computed once; every frame then costs one draw
@@ -303,5 +308,12 @@ def _set_limits(ax: plt.Axes, result: Result, params: list[dict[str, float]]) ->
     ])
     margin = max(max(abs(p["cm_offset"]) + _BASE_MARGIN, p["half_track"]) for p in params) + 0.1
     lo, hi = points.min(axis=0) - margin, points.max(axis=0) + margin
+    # obstacles (where they are at the start and the end), as far as 3 m beyond the rest
+    near = obstacles_of(result)
+    if near and len(result.t):
+        outline = np.concatenate([_outline(o, float(t)) for o in near
+                                  for t in (result.t[0], result.t[-1])])
+        lo = np.maximum(np.minimum(lo, outline.min(axis=0) - 0.05), lo - 3.0)
+        hi = np.minimum(np.maximum(hi, outline.max(axis=0) + 0.05), hi + 3.0)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])

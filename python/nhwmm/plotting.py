@@ -21,6 +21,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from .obstacles import draw_obstacles, obstacles_of
 from .results import Result
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "save_paper_figures",
     "save_case_comparison",
     "save_overview_figures",
+    "plot_clearance",
     "plot_estimates",
     "plot_sweep",
     "save_sweep_figures",
@@ -82,6 +84,7 @@ def plot_payload(
     a.plot(pose[:, 0], pose[:, 1], "C0", label="actual")
     a.plot(desired[:, 0], desired[:, 1], "k--", label="desired")
     a.plot(pose[:1, 0], pose[:1, 1], "C0o", ms=4, label="start")
+    draw_obstacles(a, obstacles_of(result), until=float(result.t[-1]) if len(result) else None)
     _plane(a, "(a) payload path")
     a.legend(loc="best")
     _xy_errors(b, result.t, result.payload_error_xy(), "(b) payload tracking error", log)
@@ -123,6 +126,7 @@ def plot_agent(
     a.plot(ee_d[:, 0], ee_d[:, 1], "k--", label="end-effector desired")
     a.plot(base[:, 0], base[:, 1], "C1", label="base actual")
     a.plot(base_d[:, 0], base_d[:, 1], "k:", label="base desired")
+    draw_obstacles(a, obstacles_of(result), until=float(result.t[-1]) if len(result) else None)
     _plane(a, f"(a) {label}: base and end-effector paths")
     a.legend(loc="best", fontsize="small")
     b.plot(result.t, result.ee_error(i), "C0", label="end-effector")
@@ -327,6 +331,55 @@ def plot_agents(
     axes[0].set_ylabel("robot")
     fig.colorbar(image, ax=axes, label="|error| (m)")
     return fig, axes
+
+
+def plot_clearance(
+    result: Result, fig: Figure | None = None, axes: Sequence[Axes] | None = None,
+) -> tuple[Figure, list[Axes]]:
+    """The bases' clearances (``docs/avoidance.md``): (a) every base footprint's clearance to
+    the nearest obstacle and (b) to the nearest other base against time, the safety distance
+    dashed, the times an agent's avoidance was active shaded, infeasible ones marked.
+
+    Parameters
+    ----------
+    result : Result
+        A run of the collective with obstacles or avoidance (signals ``clearance_obstacle``,
+        ``clearance_agents``, ``avoidance_active``, ``avoidance_infeasible``).
+    fig, axes : optional
+        Where to draw the two panels.
+
+    Returns
+    -------
+    fig : Figure
+    axes : list of 2 Axes
+    """
+    if "clearance_obstacle" not in result.signal_names:
+        raise ValueError("the result has no clearance signals: a run with `obstacles` or "
+                         "`control.avoidance = \"on\"` records them")
+    fig, (a, b) = _panels(2, fig, axes)
+    t = result.t
+    control = result.meta.get("scenario", {}).get("control", {})
+    safety = control.get("safety_distance")
+    active = np.asarray(result["avoidance_active"]) > 0.5
+    bad = np.asarray(result["avoidance_infeasible"]) > 0.5
+    for ax, name, title in ((a, "clearance_obstacle", "(a) clearance to the nearest obstacle"),
+                            (b, "clearance_agents", "(b) clearance to the nearest other base")):
+        data = np.asarray(result[name])
+        for i in range(result.n_agents):
+            ax.plot(t, data[:, i], f"C{i % 10}", lw=1, label=f"robot {i + 1}")
+        if safety is not None and control.get("avoidance") == "on":
+            ax.axhline(float(safety), color="k", ls="--", lw=1, label="safety distance")
+        ax.axhline(0.0, color="C3", lw=0.8)
+        on = active.any(axis=1)
+        if on.any():
+            ax.fill_between(t, 0, 1, where=on, color="0.85", transform=ax.get_xaxis_transform(),
+                            label="avoidance active", zorder=0)
+        if bad.any():
+            ax.plot(t[bad.any(axis=1)], np.zeros(int(bad.any(axis=1).sum())), "rx", ms=3,
+                    label="infeasible")
+        _time(ax, title, "clearance (m)")
+        ax.legend(loc="best", fontsize="x-small")
+    return fig, [a, b]
 
 
 def save_agent_figures(
@@ -667,7 +720,8 @@ def save_overview_figures(
     result: Result, out_dir: str | os.PathLike[str], agent: int = 0, dpi: int = 120
 ) -> list[Path]:
     """Writes ``payload.png`` (:func:`plot_payload`), ``agent<i>.png`` (:func:`plot_agent`) and
-    ``internal_force.png`` (:func:`plot_internal_force`) for any run of the collective.
+    ``internal_force.png`` (:func:`plot_internal_force`) for any run of the collective, and
+    ``clearance.png`` (:func:`plot_clearance`) for a run with obstacles or avoidance.
 
     Parameters
     ----------
@@ -689,6 +743,8 @@ def save_overview_figures(
         (f"agent{agent}.png", lambda: plot_agent(result, agent)),
         ("internal_force.png", lambda: plot_internal_force(result)),
     ]
+    if "clearance_obstacle" in result.signal_names:
+        figures.append(("clearance.png", lambda: plot_clearance(result)))
     return _save_all(figures, out_dir, dpi, result.name)
 
 

@@ -16,6 +16,7 @@ fn class_name(e: &Error) -> &'static str {
         | Error::Unreachable { .. }
         | Error::OutOfReach { .. }
         | Error::BaseCusp { .. } => "ScenarioError",
+        Error::Infeasible { .. } => "ScenarioError",
         Error::Singular { .. } => "SingularError",
         Error::Diverged { .. } => "DivergenceError",
         Error::Interrupted { .. } => "RunInterrupted",

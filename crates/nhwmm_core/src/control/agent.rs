@@ -28,6 +28,7 @@
 //! | torques, strictly prioritized | eqs. (14), (19) through `J_a N` | [`prioritized_torques`] |
 //! | torques, the paper's projected forms | eqs. (14), (16), (17) | [`projected_torques`], [`base_tracking`](super::base_tracking) |
 
+use super::avoidance::BaseTaskState;
 use super::base_tracking::{lookahead_acceleration, BaseGains, NullSpaceMode};
 use super::impedance::{hybrid_impedance, ImpedanceGains};
 use super::prioritized::prioritized_torques;
@@ -210,6 +211,21 @@ impl AgentController {
         t: &ReducedTerms,
         c: &AgentCommand,
     ) -> Result<ControlOutput> {
+        self.control_shaped(s, t, c, |x| x.nominal)
+    }
+
+    /// [`control_with_terms`](Self::control_with_terms) with the look-ahead command `xdd_a*` of
+    /// eq. (19) replaced by `shape(state)` before it enters the null space (the avoidance term
+    /// of `control/avoidance.rs`; `state` holds `xdd_a*` and the motion of P_a and of the
+    /// end-effector by the controller's model, with the end-effector command `u`). The
+    /// end-effector task is computed before and does not depend on it.
+    pub fn control_shaped(
+        &mut self,
+        s: &Sensors,
+        t: &ReducedTerms,
+        c: &AgentCommand,
+        shape: impl FnOnce(&BaseTaskState) -> Vec2,
+    ) -> Result<ControlOutput> {
         let f_meas = match self.filtered_force {
             None => s.wrist_force,
             Some(f) => f + (s.wrist_force - f) * self.filter_alpha,
@@ -231,7 +247,15 @@ impl AgentController {
             &(j * s.nu),
             &f_meas,
         );
-        let ua = lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &(ja * s.nu));
+        let va = ja * s.nu;
+        let ua = shape(&BaseTaskState {
+            nominal: lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &va),
+            lookahead: t.lookahead.position,
+            lookahead_velocity: va,
+            ee: t.ee.position,
+            ee_velocity: j * s.nu,
+            ee_acceleration: u,
+        });
         let f_ff = match g.force_feedforward {
             ForceFeedforward::Desired => c.ee_force,
             ForceFeedforward::Measured => f_meas,

@@ -4,14 +4,16 @@
 //! another agent's state.
 
 use super::agent::{AgentController, ControlOutput};
+use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings, Reach};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use super::payload_estimation::{Adaptation, PayloadEstimator};
 use crate::base_path::BasePath;
 use crate::error::Result;
+use crate::formation_shape::FormationScale;
 use crate::math::{perp, Rot2, Vec2, Vec3};
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
 use crate::payload::{PayloadInertia, VirtualLinkage};
-use crate::signals::{AgentCommand, AgentSensors};
+use crate::signals::{AgentCommand, AgentSensors, Proximity};
 use std::sync::Arc;
 
 /// What every agent knows before the run: the payload's geometry, its estimated inertia, the
@@ -39,6 +41,22 @@ pub struct CooperativeAgent {
     pub base_reference: BasePath,
     /// This agent's estimate of M^_o (fixed or adaptive), run from its own payload estimate.
     pub estimator: PayloadEstimator,
+    /// Collision avoidance of the base (`control.avoidance = "on"`), with the agent's latest
+    /// proximity reading; `None`: off.
+    pub avoidance: Option<Avoidance>,
+    /// The formation's shape change (`formation_scale`): the base path pulled toward the
+    /// agent's desired grasp point by `sigma(t)`; `None`: the base path as it is.
+    pub shape: Option<Arc<FormationScale>>,
+}
+
+/// One agent's avoidance term: its settings and what its proximity sensor read last (set by
+/// [`CooperativeAgent::sense`] before each [`CooperativeAgent::control`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Avoidance {
+    pub settings: AvoidanceSettings,
+    /// The arm's reach about P_a by the agent's model ([`Reach::new`]).
+    pub reach: Reach,
+    pub reading: Proximity,
 }
 
 /// Everything one agent computed in one period.
@@ -55,8 +73,10 @@ pub struct CooperativeOutput {
     /// This agent's command (desired end-effector path and force, desired base path).
     pub command: AgentCommand,
     /// What the agent read this period (its own state, raw wrist force, grasp joint): everything
-    /// its output depends on besides the time and its own filter state.
+    /// its output depends on besides the time, its own filter state and its proximity reading.
     pub sensors: AgentSensors,
+    /// What the avoidance term did (inactive when avoidance is off).
+    pub avoidance: AvoidanceReport,
 }
 
 impl CooperativeAgent {
@@ -110,12 +130,21 @@ impl CooperativeAgent {
         let ee_force =
             plan.linkage
                 .agent_share_rotated(self.index, rot, &wrench, &plan.internal_desired);
-        let cmd = AgentCommand {
-            ee: reference.point(plan.linkage.grasps()[self.index]),
-            ee_force,
-            base: self.base_reference.at(t),
+        let ee = reference.point(plan.linkage.grasps()[self.index]);
+        let base = match &self.shape {
+            None => self.base_reference.at(t),
+            Some(f) => f.apply(t, &ee, &self.base_reference.at(t)),
         };
+        let cmd = AgentCommand { ee, ee_force, base };
         (cmd, wrench)
+    }
+
+    /// The proximity reading the next [`control`](Self::control) uses (ignored when avoidance
+    /// is off).
+    pub fn sense(&mut self, reading: &Proximity) {
+        if let Some(a) = &mut self.avoidance {
+            a.reading = *reading;
+        }
     }
 
     /// One control period: estimate the payload, compute eq. (8) and this agent's share of eq. (6),
@@ -126,9 +155,30 @@ impl CooperativeAgent {
         let (pose, twist, rot) = self.estimate_from_terms(s, &terms);
         let payload_estimate = self.estimator.estimate();
         let (command, wrench) = self.command_rotated(&reference, &pose, &twist, &rot, t);
-        let control = self
-            .low_level
-            .control_with_terms(&s.own, &terms, &command)?;
+        let mut avoidance = AvoidanceReport {
+            min_barrier: f64::INFINITY,
+            ..Default::default()
+        };
+        let control = match &self.avoidance {
+            None => self
+                .low_level
+                .control_with_terms(&s.own, &terms, &command)?,
+            Some(a) => {
+                let out = self
+                    .low_level
+                    .control_shaped(&s.own, &terms, &command, |x| {
+                        let (safe, report) =
+                            safe_acceleration(&a.settings, x, Some(&a.reach), &a.reading);
+                        avoidance = report;
+                        safe
+                    })?;
+                // a damped base task does not realize the safe acceleration exactly
+                let damped =
+                    out.base_condition * self.low_level.gains().singularity_threshold > 1.0;
+                avoidance.infeasible |= avoidance.active && damped;
+                out
+            }
+        };
         Ok(CooperativeOutput {
             control,
             payload_pose: pose,
@@ -137,6 +187,7 @@ impl CooperativeAgent {
             payload_estimate,
             command,
             sensors: *s,
+            avoidance,
         })
     }
 }

@@ -4,7 +4,8 @@
 
 use super::{BasePathSpec, Scenario, Setup};
 use crate::base_path::{BasePath, Carrier};
-use crate::control::{AgentController, CooperativeAgent, PayloadEstimator, SharedPlan};
+use crate::control::avoidance::Reach;
+use crate::control::{AgentController, Avoidance, CooperativeAgent, PayloadEstimator, SharedPlan};
 use crate::error::Result;
 use crate::math::{rotate, unit, Vec2};
 use crate::model::arm_inverse_kinematics;
@@ -102,16 +103,37 @@ impl Scenario {
                     &self.adaptation,
                     self.run.dt,
                 ),
+                avoidance: self.avoidance.enabled.then(|| Avoidance {
+                    settings: self.avoidance.settings,
+                    reach: Reach::new(
+                        a.model.link1_length,
+                        a.model.link2_length,
+                        a.model.mount_offset - a.model.lookahead,
+                    ),
+                    reading: Default::default(),
+                }),
+                shape: self.formation_scale.clone().map(Arc::new),
             });
         }
+        // before the run: can every base pass the obstacles? (avoidance on)
+        self.check_passage()?;
+        self.check_formation_reach(&controllers)?;
         Ok(Setup {
             collective,
             agents: controllers,
             plan,
             x0,
             run: self.run,
+            surroundings: self
+                .has_surroundings()
+                .then(|| (self.obstacles.clone(), self.avoidance)),
             sensors: self.sensors,
             motors: self.motors,
         })
+    }
+
+    /// Does a run of this scenario sense and record obstacles and other bases?
+    pub fn has_surroundings(&self) -> bool {
+        !self.obstacles.is_empty() || self.avoidance.enabled
     }
 }

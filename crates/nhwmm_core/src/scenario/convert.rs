@@ -298,8 +298,14 @@ impl Scenario {
             read_adaptation_bounds(&mut t, &mut s.adaptation)?;
             t.finish()?;
         }
+        // before the reference: a planned one goes around them
+        s.obstacles = super::obstacle_keys::read_obstacles(&mut r, &s.obstacles)?;
+        if let Some(knots) = super::obstacle_keys::read_scale(&mut r)? {
+            s.formation_scale = Some(knots);
+        }
         if let Some(mut t) = r.table("reference")? {
-            s.reference = super::reference_keys::read_reference(&mut t, &s.reference)?;
+            s.reference =
+                super::reference_keys::read_reference(&mut t, &s.reference, &s.obstacles)?;
             t.finish()?;
         }
         let mut internal: Option<Vec<f64>> = None;
@@ -312,6 +318,7 @@ impl Scenario {
             read_adaptation_law(&mut t, &mut s.adaptation)?;
             internal = t.numbers("internal_force")?;
             squeeze = t.opt_f64("squeeze")?;
+            s.avoidance = super::obstacle_keys::read_avoidance(&mut t, s.avoidance)?;
             if internal.is_some() && squeeze.is_some() {
                 return Err(Error::Config {
                     key: t.path("squeeze"),
@@ -452,7 +459,28 @@ impl Scenario {
             None => ("internal_force", self.internal_force.clone().into()),
         };
         let root = Value::table().with("name", self.name.as_str());
-        self.run
+        let root = if self.obstacles.is_empty() {
+            root
+        } else {
+            root.with(
+                "obstacles",
+                super::obstacle_keys::write_obstacles(&self.obstacles),
+            )
+        };
+        let root = match &self.formation_scale {
+            None => root,
+            Some(f) => root.with(
+                "formation_scale",
+                Value::List(
+                    f.knots()
+                        .iter()
+                        .map(|(t, s)| Value::from([*t, *s]))
+                        .collect(),
+                ),
+            ),
+        };
+        let v = self
+            .run
             .write(root, SettingsKeys::All)
             .with(
                 "payload",
@@ -496,7 +524,8 @@ impl Scenario {
             .with("agents", agents)
             .with("sensors", self.sensors.write())
             .with("motors", self.motors.write())
-            .with_plant(&self.plant)
+            .with_plant(&self.plant);
+        super::obstacle_keys::append_avoidance(v, &self.avoidance)
     }
 }
 

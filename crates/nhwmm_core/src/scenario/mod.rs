@@ -8,6 +8,8 @@
 
 mod build;
 mod convert;
+mod obstacle_keys;
+mod passage;
 mod presets;
 mod reach;
 mod reference_keys;
@@ -15,6 +17,7 @@ mod validate;
 
 pub use convert::agent_gains_from_value;
 pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
+pub use obstacle_keys::plan_from_value;
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};
 pub use reach::{
     ReachReport, ARM_SINE_WARNING, CUSP_MIN_SPEED, REACH_CHECK_MAX_SAMPLES, REACH_CHECK_STEP,
@@ -23,10 +26,13 @@ pub use reach::{
 pub(crate) use validate::prefix;
 
 use crate::control::{
-    Adaptation, AgentGains, CooperativeAgent, PayloadGains, PayloadReference, SharedPlan,
+    Adaptation, AgentGains, AvoidanceSettings, CooperativeAgent, PayloadGains, PayloadReference,
+    SharedPlan,
 };
+use crate::formation_shape::FormationScale;
 use crate::math::{Vec2, Vec3};
 use crate::model::WmmParams;
+use crate::obstacles::Obstacle;
 use crate::payload::PayloadInertia;
 use crate::plant::{Baumgarte, Collective, PlantChoice};
 use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings};
@@ -98,6 +104,34 @@ pub struct Scenario {
     /// Which plant runs the scenario (`plant = "analytic" | "rapier"`, the `[rapier]` table).
     /// Default: the analytic closed chain.
     pub plant: PlantChoice,
+    /// `obstacles`: circles and convex polygons, fixed or moving (default: none).
+    pub obstacles: Vec<Obstacle>,
+    /// `control.avoidance` and its settings (default: off).
+    pub avoidance: AvoidanceSpec,
+    /// `formation_scale`: the formation's shape change along the run (default: none).
+    pub formation_scale: Option<FormationScale>,
+}
+
+/// Collision avoidance of the bases (`docs/avoidance.md`): the `control` keys `avoidance`,
+/// `safety_distance`, `footprint_radius`, `sensing_range`, `avoidance_kp`, `avoidance_kv`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AvoidanceSpec {
+    /// `control.avoidance = "on"`: each base task gets the barrier term. Default off (the run
+    /// is then bitwise the run without it; obstacles are still measured and recorded).
+    pub enabled: bool,
+    pub settings: AvoidanceSettings,
+    /// How far beyond its footprint an agent senses obstacles and other bases, m. Default 2.
+    pub sensing_range: f64,
+}
+
+impl Default for AvoidanceSpec {
+    fn default() -> Self {
+        AvoidanceSpec {
+            enabled: false,
+            settings: AvoidanceSettings::default(),
+            sensing_range: 2.0,
+        }
+    }
 }
 
 impl Scenario {
@@ -121,6 +155,9 @@ pub struct Setup {
     pub x0: Vec<f64>,
     /// The run settings, validated.
     pub run: RunSettings,
+    /// The obstacles and the sensing settings, when the scenario has obstacles or avoidance on
+    /// (the run builds its proximity sensors from them, `sim/surroundings.rs`).
+    pub surroundings: Option<(Vec<Obstacle>, AvoidanceSpec)>,
     /// The sensors' and motors' settings, validated.
     pub sensors: SensorSettings,
     pub motors: MotorSettings,

@@ -36,6 +36,7 @@ impl Scenario {
         self.sensors.validate(self.run.dt)?;
         self.motors.validate()?;
         self.agent_gains.validate()?;
+        self.avoidance.validate()?;
         // the other kinds and the sampled or tangent heading are checked when read
         if let Path::LineSine(l) = &self.reference.position {
             l.validate("reference")?;

@@ -11,6 +11,7 @@ use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
 use super::recording::{Signals, WheelSignals};
 use super::simulation::{Simulation, RECORD_REMEDY};
+use super::surroundings::Surroundings;
 use super::Outcome;
 use crate::error::Result;
 use crate::payload::VirtualLinkage;
@@ -58,13 +59,23 @@ impl Scenario {
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
+        let params = setup.collective.agents.clone();
         let plant = ClosedChain::new(setup.collective, setup.x0)?;
         let controllers = Cooperative {
             agents: setup.agents,
             plan: setup.plan,
         };
-        Simulation::from_parts(plant, controllers, setup.run)?
-            .with_sensing(setup.sensors, setup.motors)
+        let sim = Simulation::from_parts(plant, controllers, setup.run)?
+            .with_sensing(setup.sensors, setup.motors)?;
+        match setup.surroundings {
+            Some((obstacles, a)) => sim.with_surroundings(Surroundings::new(
+                obstacles,
+                a.sensing_range,
+                a.settings.footprint_radius,
+                params,
+            )?),
+            None => Ok(sim),
+        }
     }
 }
 
@@ -161,14 +172,18 @@ pub fn simulate_many_counted(
 }
 
 /// Bytes of the record a run of `s` reserves (without building the plant: the signal layout
-/// depends only on N, on whether the motors are limited and on the plant).
+/// depends only on N, on whether the motors are limited, on the plant and on whether the run
+/// has surroundings).
 pub fn record_bytes(s: &Scenario) -> u64 {
     let n = s.agents.len();
     let mut rec = Record::new(s.run.record_capacity());
     let motors = s.motors.torque_limit.is_some();
-    Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)), motors);
+    let mut sig = Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)), motors);
     if matches!(s.plant, PlantChoice::Rapier(_)) {
         WheelSignals::declare(&mut rec, n);
+    }
+    if s.has_surroundings() {
+        sig.declare_avoidance(&mut rec, n);
     }
     rec.bytes()
 }

@@ -13,6 +13,7 @@ pub mod sensing;
 pub mod settings;
 pub mod simulation;
 pub mod single;
+pub mod surroundings;
 
 pub use collective::{
     record_bytes, simulate, simulate_many, simulate_many_counted, simulate_many_until,
@@ -24,6 +25,7 @@ pub use monitor::{Monitor, Progress, StopFlag, Throttle, Unmonitored};
 pub use settings::RunSettings;
 pub use simulation::{Recording, Simulation, RECORD_REMEDY};
 pub use single::{simulate_single, simulate_single_monitored, SingleScenario};
+pub use surroundings::{Clearance, Surroundings};
 
 use crate::error::Error;
 use crate::record::Record;
@@ -51,9 +53,12 @@ mod tests;
 mod loop_tests;
 
 #[cfg(test)]
-mod adaptation_tests;
+mod avoidance_tests;
 
 #[cfg(test)]
-mod sensing_tests;
+mod adaptation_tests;
+
 #[cfg(all(test, feature = "rapier"))]
 mod rapier_tests;
+#[cfg(test)]
+mod sensing_tests;

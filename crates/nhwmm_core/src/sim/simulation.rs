@@ -25,11 +25,13 @@ use super::monitor::{Monitor, Progress, Unmonitored};
 use super::recording::{Signals, Torques};
 use super::sensing::Sensing;
 use super::settings::{MotorSettings, RunSettings, SensorSettings};
+use super::surroundings::Surroundings;
 use super::{check_state, Outcome};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2};
 use crate::plant::{ClosedChain, Plant};
 use crate::record::Record;
+use crate::signals::Proximity;
 
 /// A running simulation: the plant, the controllers, the settings and every buffer, allocated
 /// once. The collective's is the default (`Simulation::new` builds it from a
@@ -56,6 +58,10 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
     finished: bool,
     /// The divergence that ended the run, if one did (the state is then not to be stepped on).
     diverged: Option<Error>,
+    /// Obstacles and proximity sensing (`None`: a run without either).
+    surroundings: Option<Surroundings>,
+    /// Scratch of one agent's proximity reading.
+    proximity: Proximity,
 }
 
 /// The record of a run, declared and reserved once, filled by [`Simulation::run_to`] and kept
@@ -108,7 +114,30 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             internal: vec![0.0; m],
             finished: false,
             diverged: None,
+            surroundings: None,
+            proximity: Proximity::default(),
         })
+    }
+
+    /// The run with obstacles and proximity sensing: every period each agent's controller gets
+    /// its reading before it computes its torques, and the clearances are recorded. Set before
+    /// [`recording`](Self::recording).
+    pub fn with_surroundings(mut self, surroundings: Surroundings) -> Result<Self> {
+        let n = self.tau.len();
+        if surroundings.len() != n {
+            return Err(Error::SizeMismatch {
+                quantity: "surroundings".into(),
+                expected: format!("{n} agents"),
+                got: format!("{}", surroundings.len()),
+            });
+        }
+        self.surroundings = Some(surroundings);
+        Ok(self)
+    }
+
+    /// The obstacles and sensor model of the run, if any.
+    pub fn surroundings(&self) -> Option<&Surroundings> {
+        self.surroundings.as_ref()
     }
 
     /// This run with realistic sensors and motors ([`Sensing`]; validated here).
@@ -128,7 +157,14 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     fn control(&mut self) -> Result<()> {
         let (t, step) = (self.t, self.step);
         self.outputs.clear();
+        if let Some(env) = &mut self.surroundings {
+            env.observe(&self.plant);
+        }
         for i in 0..self.tau.len() {
+            if let Some(env) = &self.surroundings {
+                env.reading(i, t, &mut self.proximity);
+                self.controllers.sense(i, &self.proximity);
+            }
             let s = self.sensing.read(i, step, self.plant.sensors(i));
             let out = self
                 .controllers
@@ -175,6 +211,9 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 self.controllers.plan(),
                 &mut self.internal,
             );
+            if let Some(env) = &self.surroundings {
+                sig.sample_avoidance(rec, t, env, &self.outputs);
+            }
         }
         if !integrate {
             return Ok(());
@@ -223,12 +262,15 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     /// The record a run fills, declared but not yet reserved.
     fn declare_record(&self) -> (Record, Signals) {
         let mut rec = Record::new(self.settings.record_capacity());
-        let sig = Signals::declare_for(
+        let mut sig = Signals::declare_for(
             &mut rec,
             &self.plant,
             &self.controllers,
             self.sensing.motors_active(),
         );
+        if let Some(env) = &self.surroundings {
+            sig.declare_avoidance(&mut rec, env.len());
+        }
         (rec, sig)
     }
 
