@@ -51,7 +51,7 @@ pub struct RapierPlant {
 
 impl RapierPlant {
     /// The plant of `collective` at the initial state `x0` (at rest), for control period `dt`,
-    /// settled for [`SETTLE_TIME`]. The first wrist readings are zero.
+    /// settled for `SETTLE_TIME` (0.05 s) with zero torques. The first wrist readings are zero.
     pub fn new(
         collective: Collective,
         x0: &[f64],
