@@ -1,5 +1,5 @@
 """Scenarios of a user's own: base paths derived from the payload's, the reach check, and the
-README's four examples (nhwmm.scenarios.EXAMPLES) on the analytic plant."""
+README's four examples (nhwmm.scenarios.EXAMPLES) on the analytic plant and on rapier."""
 
 from __future__ import annotations
 
@@ -30,6 +30,24 @@ def test_examples_converge_with_bases_apart(name: str) -> None:
     assert not r.diverged
     assert r.metrics()["payload_rms_error_after_4s"] < 1e-3
     assert _min_base_distance(r) >= 0.4
+
+
+def test_examples_converge_on_the_rapier_plant_too() -> None:
+    """The issue's target on the contact plant: payload error below 2 cm after 4 s. Measured
+    (first 5 s of each, `plant = "rapier"` defaults; `python -m nhwmm.analysis examples --plant
+    rapier --duration 5`): largest error after 4 s 1.2e-5 m
+    (waypoint_turn), 6.0e-6 m (turn_in_place), 2.2e-5 m (circle), 1.8e-4 m (formation_north);
+    the bound, 2 mm, is 10x the worst and 10x stricter than the issue's 2 cm."""
+    names = sorted(scenarios.EXAMPLES)
+    runs = nhwmm.simulate_many([scenarios.EXAMPLES[k]().replace({"plant": "rapier",
+                                                                  "duration": 5.0})
+                                for k in names], progress=False)
+    for name, r in zip(names, runs):
+        assert not r.diverged, name
+        after = r.t >= 4.0
+        assert after.sum() > 100, name
+        assert float(np.max(r.payload_error()[after])) < 2e-3, name
+        assert _min_base_distance(r) >= 0.4, name
 
 
 def test_turn_in_place_ends_turned_by_the_angle() -> None:

@@ -32,8 +32,6 @@ from __future__ import annotations
 
 import argparse
 import math
-
-import numpy as np
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -300,17 +298,25 @@ def _min_base_distance(r: Result) -> float:
                for i in range(n) for j in range(i))
 
 
-def example_table(out: str | None = None) -> list[dict[str, Any]]:
-    """Runs ``nhwmm.scenarios.EXAMPLES``: per example its name, N, the payload RMS error after
-    4 s (m) and the least distance between base CMs (m); with ``out`` a directory, writes
-    ``own_NAME.png`` there (payload and base paths, payload error)."""
+def example_table(out: str | None = None, plant: str = "analytic",
+                  duration: float | None = None) -> list[dict[str, Any]]:
+    """Runs ``nhwmm.scenarios.EXAMPLES`` on ``plant`` (for ``duration`` s if given): per
+    example its name, N, the payload RMS and largest error after 4 s (m) and the least distance
+    between base CMs (m); with ``out`` a directory, writes ``own_NAME.png`` there (payload and
+    base paths, payload error; ``own_NAME_rapier.png`` on rapier)."""
     from .scenarios import EXAMPLES
 
     rows = []
     for name, build in EXAMPLES.items():
-        r = simulate(build())
+        s = build().replace({"plant": plant})
+        if duration is not None:
+            s = s.replace(duration=duration)
+        r = simulate(s)
+        after = r.t >= 4.0
         rows.append({"name": name, "n_agents": r.n_agents,
                      "payload_rms_error_after_4s": r.metrics()["payload_rms_error_after_4s"],
+                     "payload_max_error_after_4s": float(np.max(r.payload_error()[after]))
+                     if after.any() else math.nan,
                      "min_base_distance": _min_base_distance(r)})
         if out is not None:
             import matplotlib
@@ -327,7 +333,8 @@ def example_table(out: str | None = None) -> list[dict[str, Any]]:
             a.legend(loc="best")
             fig.suptitle(f"{name}: {r.n_agents} agents")
             Path(out).mkdir(parents=True, exist_ok=True)
-            fig.savefig(Path(out) / f"own_{name}.png", dpi=90)
+            suffix = "" if plant == "analytic" else f"_{plant}"
+            fig.savefig(Path(out) / f"own_{name}{suffix}.png", dpi=90)
             import matplotlib.pyplot as plt
 
             plt.close(fig)
@@ -335,10 +342,11 @@ def example_table(out: str | None = None) -> list[dict[str, Any]]:
 
 
 def _examples(args: argparse.Namespace) -> int:
-    print(f"{'example':16} {'N':>3} {'payload RMS after 4 s (m)':>26} {'closest bases (m)':>18}")
-    for row in example_table(args.out):
+    print(f"{'example':16} {'N':>3} {'payload RMS after 4 s (m)':>26} "
+          f"{'largest after 4 s (m)':>22} {'closest bases (m)':>18}")
+    for row in example_table(args.out, args.plant, args.duration):
         print(f"{row['name']:16} {row['n_agents']:>3} {row['payload_rms_error_after_4s']:>26.2e} "
-              f"{row['min_base_distance']:>18.3f}")
+              f"{row['payload_max_error_after_4s']:>22.2e} {row['min_base_distance']:>18.3f}")
     return 0
 
 
@@ -426,6 +434,9 @@ def _parser() -> argparse.ArgumentParser:
     m.set_defaults(command=_mass_sweep)
     e = sub.add_parser("examples", help="the own-scenario examples: metrics and figures")
     e.add_argument("--out", default=None, help="directory for the figures (own_NAME.png)")
+    e.add_argument("--plant", default="analytic", choices=("analytic", "rapier"))
+    e.add_argument("--duration", type=float, default=None,
+                   help="run length, s (default: each example's own)")
     e.set_defaults(command=_examples)
     r = sub.add_parser("rapier", help="case I on the analytic and the rapier plant: figure and "
                                       "substeps x friction table")
