@@ -44,7 +44,7 @@ def test_examples_keep_the_safety_distance_and_the_payload_on_its_path(example, 
     r = request.getfixturevalue(example)
     m = r.metrics()
     safety = r.meta["scenario"]["control"]["safety_distance"]
-    # measured: gap 0.1000009 / 0.1015 m, moving 0.1222 / 0.1127 m (obstacle / agents)
+    # measured: gap 0.1000012 / 0.1015 m, moving 0.1222 / 0.1127 m (obstacle / agents)
     assert m["min_clearance_obstacle"] >= safety - MARGIN
     assert m["min_clearance_agents"] >= safety - MARGIN
     assert np.all(r["clearance_obstacle"] >= safety - MARGIN)

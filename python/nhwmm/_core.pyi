@@ -13,15 +13,24 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
     record_every: int
     payload: {mass, inertia, estimated_mass, estimated_inertia: float,
               initial_offset: [dx, dy, dpsi], mass_bounds, inertia_bounds: [min, max]}
-    reference: {origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
-                omega, phase, heading, heading_rate: float}
+    plant: "analytic" | "rapier"
+    rapier: {friction: float, substeps, iterations: int}   (plant = "rapier" only)
+    reference: {kind: "line_sine" | "arc" | "waypoints" | "samples" | "planned", ...}
+               (line_sine: origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
+                omega, phase, heading, heading_rate: float; the other kinds' keys:
+                docs/scenarios.md)
+    obstacles: [{kind: "circle", center: [x, y], radius: float, velocity: [vx, vy]}
+                | {kind: "polygon", points: [[x, y], ...], velocity: [vx, vy]}]
+    formation_scale: [[t, scale], ...]
     control: {payload_kp, payload_kv: [3] | float, ee_kp, ee_kv, ee_kf, base_kp, base_kv: float,
               null_space: "prioritized" | "paper" | "paper_inertial",
               force_feedforward: "desired" | "measured",
               force_filter_time, singularity_threshold: float,
               internal_force: float | list of 2N-3 floats,
               adaptation: "off" | "desired_compensation" | "slotine_li",
-              adaptation_gain: [gamma_m, gamma_I]}
+              adaptation_gain: [gamma_m, gamma_I],
+              avoidance: "on" | "off", safety_distance, footprint_radius, sensing_range,
+              avoidance_kp, avoidance_kv: float}
     closure: {alpha, beta: float}
     sensors: {wrist_force_noise, encoder_noise, encoder_bias, rate_noise, sample_period: float,
               wrist_force_bias: [fx, fy], seed: int}
@@ -119,7 +128,10 @@ def simulate(
     wrist_force_raw (T, N, 2); internal_force, internal_force_desired (T, M); closure_residual,
     ee_condition, base_condition, grasp_angle, grasp_rate, ee_inertia_along_grasp,
     payload_mass_estimate, payload_inertia_estimate (T, N); kinetic_energy (T,); with motor
-    torque limits also tau_commanded, saturated (T, N, 4) (``tau`` is then the applied torque).
+    torque limits also tau_commanded, saturated (T, N, 4) (``tau`` is then the applied torque);
+    with obstacles or avoidance clearance_obstacle, clearance_agents, avoidance_active,
+    avoidance_infeasible (T, N); on the rapier plant wheel_slip (T, N, 2, 2) and
+    wheel_normal_force (T, N, 2).
     ``meta``: name, n_agents, n_internal, members (M, 2), grasps (N, 2), linkage_condition
     (cond(E) of the virtual truss), linkage_min_bracing_sine (least |sin| between the two members
     bracing a node), reach_min_arm_sine, reach_min_arm_sine_agent, reach_min_arm_sine_time,

@@ -15,7 +15,7 @@ use super::surroundings::Surroundings;
 use super::Outcome;
 use crate::error::Result;
 use crate::payload::VirtualLinkage;
-use crate::plant::{ClosedChain, PlantChoice};
+use crate::plant::{ClosedChain, Plant, PlantChoice};
 #[cfg(feature = "rapier")]
 use crate::plant::{RapierPlant, RapierSettings};
 use crate::record::Record;
@@ -56,11 +56,11 @@ impl Scenario {
     }
 }
 
-impl Simulation<ClosedChain, Cooperative> {
-    /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
-    pub fn new(setup: Setup) -> Result<Self> {
-        let params = setup.collective.agents.clone();
-        let plant = ClosedChain::new(setup.collective, setup.x0)?;
+impl<P: Plant> Simulation<P, Cooperative> {
+    /// The one assembly of a scenario's run on any plant built from `setup.collective`: the
+    /// cooperative controllers, the sensing layer (`[sensors]`, `[motors]`) and, with obstacles
+    /// or avoidance, the agents' proximity sensor. Every plant gets all of them.
+    fn assemble(plant: P, setup: Setup) -> Result<Self> {
         let controllers = Cooperative {
             agents: setup.agents,
             plan: setup.plan,
@@ -72,10 +72,18 @@ impl Simulation<ClosedChain, Cooperative> {
                 obstacles,
                 a.sensing_range,
                 a.settings.footprint_radius,
-                params,
+                setup.collective.agents,
             )?),
             None => Ok(sim),
         }
+    }
+}
+
+impl Simulation<ClosedChain, Cooperative> {
+    /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
+    pub fn new(setup: Setup) -> Result<Self> {
+        let plant = ClosedChain::new(setup.collective.clone(), setup.x0.clone())?;
+        Simulation::assemble(plant, setup)
     }
 }
 
@@ -88,12 +96,8 @@ pub fn simulate(s: &Scenario) -> Result<Outcome> {
 impl Simulation<RapierPlant, Cooperative> {
     /// Prepares a run of `setup` on the rapier plant with `settings` (the same controllers).
     pub fn new_rapier(setup: Setup, settings: RapierSettings) -> Result<Self> {
-        let plant = RapierPlant::new(setup.collective, &setup.x0, setup.run.dt, settings)?;
-        let controllers = Cooperative {
-            agents: setup.agents,
-            plan: setup.plan,
-        };
-        Simulation::from_parts(plant, controllers, setup.run)
+        let plant = RapierPlant::new(setup.collective.clone(), &setup.x0, setup.run.dt, settings)?;
+        Simulation::assemble(plant, setup)
     }
 }
 

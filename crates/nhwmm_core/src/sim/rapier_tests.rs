@@ -350,3 +350,31 @@ fn two_runs_of_a_rapier_scenario_are_bitwise_identical() {
         assert!(same, "{}", x.name);
     }
 }
+
+/// The rapier plant is assembled like the analytic one: the sensing layer (torque limits, noise)
+/// and the proximity sensor of the surroundings act on it too.
+#[test]
+fn rapier_runs_get_the_motor_limits_sensor_noise_and_obstacle_sensing() {
+    let base = || {
+        let mut s = Scenario::paper_case1();
+        s.motors.torque_limit = Some([1.0; 4]);
+        s.obstacles = vec![crate::obstacles::Obstacle::circle(Vec2::new(2.0, 1.5), 0.2)];
+        s
+    };
+    let o = on_rapier(base(), 0.2, RapierSettings::default());
+    // case I's first steps ask up to about 2.5 N m of a wheel: a 1 N m limit clips them
+    let tau = signal(&o, "tau");
+    assert!(tau.iter().all(|v| v.abs() <= 1.0 + 1e-12));
+    let saturated = signal(&o, "saturated");
+    assert!(saturated.contains(&1.0));
+    let commanded = signal(&o, "tau_commanded");
+    assert!(commanded.iter().any(|v| v.abs() > 1.0));
+    // the obstacle is sensed: a finite clearance of every base, below its distance to the centre
+    let clearance = signal(&o, "clearance_obstacle");
+    assert!(!clearance.is_empty() && clearance.iter().all(|c| c.is_finite() && *c < 3.0));
+    // sensor noise reaches the controllers: the torques differ from the noiseless run's
+    let mut noisy = base();
+    noisy.sensors.encoder_noise = 1e-4;
+    let n = on_rapier(noisy, 0.2, RapierSettings::default());
+    assert_ne!(signal(&n, "tau_commanded"), commanded);
+}
