@@ -143,7 +143,8 @@ fn read_base_path(
             refuse(
                 t,
                 &["base_start", "base_velocity"],
-                "\"line\" (this agent's base path is derived from the payload's: move it with                  base_offset, or set base_path = \"line\")",
+                "\"line\" (this agent's base path is derived from the payload's: move it with \
+                 base_offset, or set base_path = \"line\")",
             )?;
             let offset = match base {
                 BasePathSpec::Derived { offset } => *offset,
