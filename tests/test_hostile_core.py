@@ -399,7 +399,13 @@ def test_ctrl_c_during_import_is_a_keyboard_interrupt_not_a_panic() -> None:
         assert "PanicException" not in err and "panicked" not in err, err
         assert p.returncode in (-signal.SIGINT, 1, 130), (p.returncode, err)
         if err:
-            assert "KeyboardInterrupt" in err.splitlines()[-1] or "RunInterrupted" in err, err
+            last = err.splitlines()[-1]
+            # a SIGINT that lands inside numpy's own C-level import (seen at 0.05 s on a loaded
+            # machine) is turned by CPython's PyCapsule_Import into numpy's ImportError: not
+            # nhwmm's to change; the process still ends with a Python exception, not a panic
+            in_numpy_import = "ImportError" in err and "site-packages/numpy/" in err
+            assert ("KeyboardInterrupt" in last or "RunInterrupted" in err
+                    or in_numpy_import), err
 
 
 def test_run_interrupted_is_a_keyboard_interrupt_and_not_an_nhwmm_error() -> None:
