@@ -6,6 +6,8 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::lanes::Real;
+
 /// Generalized coordinates `q = [x, y, phi, theta_R, theta_L, theta_1, theta_2]`.
 pub type Q = SVector<f64, 7>;
 /// Reduced (independent) velocities `nu = [thetadot_R, thetadot_L, thetadot_1, thetadot_2]`.
@@ -35,6 +37,27 @@ pub type Mat3 = SMatrix<f64, 3, 3>;
 /// 3 x 2 (one grasp's column block of the grasp matrix W).
 pub type Mat3x2 = SMatrix<f64, 3, 2>;
 
+/// The same shapes over a kernel's number type `T` ([`crate::lanes::Real`]: `f64` or four lanes).
+pub type V2<T> = SVector<T, 2>;
+/// 3-vector over `T`.
+pub type V3<T> = SVector<T, 3>;
+/// 4-vector over `T` (`nu`, `tau`).
+pub type V4<T> = SVector<T, 4>;
+/// 7-vector over `T` (`q`, `qdot`).
+pub type V7<T> = SVector<T, 7>;
+/// 2 x 2 over `T`.
+pub type M2<T> = SMatrix<T, 2, 2>;
+/// 3 x 3 over `T`.
+pub type M3<T> = SMatrix<T, 3, 3>;
+/// 4 x 4 over `T` (`M~`).
+pub type M4<T> = SMatrix<T, 4, 4>;
+/// 2 x 4 over `T` (`J`).
+pub type M2x4<T> = SMatrix<T, 2, 4>;
+/// 3 x 2 over `T` (`W`).
+pub type M3x2<T> = SMatrix<T, 3, 2>;
+/// 4 x 2 over `T` (`L^-1 J^T`).
+pub type M4x2<T> = SMatrix<T, 4, 2>;
+
 /// Unit vector at angle `a`: `(cos a, sin a)`.
 #[inline]
 pub fn unit(a: f64) -> Vec2 {
@@ -44,8 +67,8 @@ pub fn unit(a: f64) -> Vec2 {
 
 /// The planar vector rotated by +90 degrees: `z x v = (-v_y, v_x)`.
 #[inline]
-pub fn perp(v: Vec2) -> Vec2 {
-    Vec2::new(-v.y, v.x)
+pub fn perp<T: Real>(v: V2<T>) -> V2<T> {
+    V2::new(-v.y, v.x)
 }
 
 /// The scalar planar cross product `a x b = a_x b_y - a_y b_x`.
@@ -74,26 +97,26 @@ pub fn wrap_angle(a: f64) -> f64 {
 
 /// A planar rotation by its cosine and sine, computed once and applied many times.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rot2 {
-    pub c: f64,
-    pub s: f64,
+pub struct Rot2<T = f64> {
+    pub c: T,
+    pub s: T,
 }
 
-impl Rot2 {
-    #[inline]
-    pub fn new(angle: f64) -> Self {
+impl<T: Real> Rot2<T> {
+    #[inline(always)]
+    pub fn new(angle: T) -> Self {
         let (s, c) = angle.sin_cos();
-        Rot2 { c, s }
+        Self { c, s }
     }
     /// `R v`
-    #[inline]
-    pub fn apply(&self, v: Vec2) -> Vec2 {
-        Vec2::new(self.c * v.x - self.s * v.y, self.s * v.x + self.c * v.y)
+    #[inline(always)]
+    pub fn apply(&self, v: V2<T>) -> V2<T> {
+        V2::new(self.c * v.x - self.s * v.y, self.s * v.x + self.c * v.y)
     }
     /// `R^T v`
-    #[inline]
-    pub fn apply_inverse(&self, v: Vec2) -> Vec2 {
-        Vec2::new(self.c * v.x + self.s * v.y, -self.s * v.x + self.c * v.y)
+    #[inline(always)]
+    pub fn apply_inverse(&self, v: V2<T>) -> V2<T> {
+        V2::new(self.c * v.x + self.s * v.y, -self.s * v.x + self.c * v.y)
     }
 }
 
@@ -141,19 +164,19 @@ pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> boo
 /// diagonal `D`), unrolled by the compiler and free of square roots: the reduced mass matrix M~
 /// (4 x 4) and the payload system (3 x 3) are factorized several times per step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Ldl<const N: usize> {
+pub struct Ldl<const N: usize, T = f64> {
     /// Strict lower triangle of L.
-    l: [[f64; N]; N],
+    l: [[T; N]; N],
     /// 1 / D_ii
-    inv_d: [f64; N],
+    inv_d: [T; N],
 }
 
-impl<const N: usize> Default for Ldl<N> {
+impl<const N: usize, T: Real> Default for Ldl<N, T> {
     /// The factorization of the identity.
     fn default() -> Self {
         Ldl {
-            l: [[0.0; N]; N],
-            inv_d: [1.0; N],
+            l: [[T::zero(); N]; N],
+            inv_d: [T::one(); N],
         }
     }
 }
@@ -161,23 +184,30 @@ impl<const N: usize> Default for Ldl<N> {
 /// The factorization of M~.
 pub type Chol4 = Ldl<4>;
 
-impl<const N: usize> Ldl<N> {
+impl<const N: usize, T: Real> Ldl<N, T> {
     /// Factorizes `a` (only its lower triangle is read). `None` unless positive definite.
-    #[inline]
-    pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> {
-        let mut l = [[0.0; N]; N];
-        let mut d = [0.0; N];
-        let mut inv_d = [0.0; N];
+    #[inline(always)]
+    pub fn new(a: &SMatrix<T, N, N>) -> Option<Self> {
+        let (f, bad) = Self::factor(a);
+        (bad == 0).then_some(f)
+    }
+
+    /// The factorization of every lane, with the set of lanes ([`Real`]'s lane mask) whose
+    /// matrix is not positive definite (a pivot `!(d_j > 0)`); those lanes hold garbage.
+    #[inline(always)]
+    pub fn factor(a: &SMatrix<T, N, N>) -> (Self, u32) {
+        let mut l = [[T::zero(); N]; N];
+        let mut d = [T::zero(); N];
+        let mut inv_d = [T::zero(); N];
+        let mut bad = 0;
         for j in 0..N {
             let mut dj = a[(j, j)];
             for k in 0..j {
                 dj -= l[j][k] * l[j][k] * d[k];
             }
-            if !(dj > 0.0) {
-                return None;
-            }
+            bad |= dj.not_positive();
             d[j] = dj;
-            inv_d[j] = 1.0 / dj;
+            inv_d[j] = T::one() / dj;
             for i in j + 1..N {
                 let mut s = a[(i, j)];
                 for k in 0..j {
@@ -186,46 +216,48 @@ impl<const N: usize> Ldl<N> {
                 l[i][j] = s * inv_d[j];
             }
         }
-        Some(Ldl { l, inv_d })
+        (Self { l, inv_d }, bad)
     }
 
     /// Solves `A x = b`.
-    #[inline]
-    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+    #[inline(always)]
+    pub fn solve(&self, b: &SVector<T, N>) -> SVector<T, N> {
         self.back(&self.forward(b))
     }
 
     /// The forward half of a solve: `y = L^-1 b`.
-    #[inline]
-    pub fn forward(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+    #[inline(always)]
+    pub fn forward(&self, b: &SVector<T, N>) -> SVector<T, N> {
         let mut y = *b;
         for i in 1..N {
             for k in 0..i {
-                y[i] -= self.l[i][k] * y[k];
+                let yk = y[k];
+                y[i] -= self.l[i][k] * yk;
             }
         }
         y
     }
 
     /// The backward half: `x = L^-T D^-1 y`, so that `solve(b) = back(forward(b))`.
-    #[inline]
-    pub fn back(&self, y: &SVector<f64, N>) -> SVector<f64, N> {
+    #[inline(always)]
+    pub fn back(&self, y: &SVector<T, N>) -> SVector<T, N> {
         let mut x = *y;
         for i in 0..N {
             x[i] *= self.inv_d[i];
         }
         for i in (0..N.saturating_sub(1)).rev() {
             for k in i + 1..N {
-                x[i] -= self.l[k][i] * x[k];
+                let xk = x[k];
+                x[i] -= self.l[k][i] * xk;
             }
         }
         x
     }
 
     /// `u^T A^-1 v` from forward halves `y_u = L^-1 u`, `y_v = L^-1 v`: `y_u^T D^-1 y_v`.
-    #[inline]
-    pub fn inner(&self, yu: &SVector<f64, N>, yv: &SVector<f64, N>) -> f64 {
-        let mut s = 0.0;
+    #[inline(always)]
+    pub fn inner(&self, yu: &SVector<T, N>, yv: &SVector<T, N>) -> T {
+        let mut s = T::zero();
         for i in 0..N {
             s += yu[i] * self.inv_d[i] * yv[i];
         }
@@ -233,9 +265,9 @@ impl<const N: usize> Ldl<N> {
     }
 
     /// `L^-1 B`, column by column.
-    #[inline]
-    pub fn forward_mat<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
-        let mut y = SMatrix::<f64, N, C>::zeros();
+    #[inline(always)]
+    pub fn forward_mat<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
+        let mut y = SMatrix::<T, N, C>::zeros();
         for c in 0..C {
             y.set_column(c, &self.forward(&b.column(c).into_owned()));
         }
@@ -243,16 +275,16 @@ impl<const N: usize> Ldl<N> {
     }
 
     /// `Y_u^T D^-1 Y_v`: with `Y = L^-1 B`, this is `U^T A^-1 V` for forward halves of `U`, `V`.
-    #[inline]
+    #[inline(always)]
     pub fn weighted<const C1: usize, const C2: usize>(
         &self,
-        yu: &SMatrix<f64, N, C1>,
-        yv: &SMatrix<f64, N, C2>,
-    ) -> SMatrix<f64, C1, C2> {
-        let mut g = SMatrix::<f64, C1, C2>::zeros();
+        yu: &SMatrix<T, N, C1>,
+        yv: &SMatrix<T, N, C2>,
+    ) -> SMatrix<T, C1, C2> {
+        let mut g = SMatrix::<T, C1, C2>::zeros();
         for a in 0..C1 {
             for b in 0..C2 {
-                let mut s = 0.0;
+                let mut s = T::zero();
                 for i in 0..N {
                     s += yu[(i, a)] * self.inv_d[i] * yv[(i, b)];
                 }
@@ -263,9 +295,9 @@ impl<const N: usize> Ldl<N> {
     }
 
     /// Solves `A X = B` column by column.
-    #[inline]
-    pub fn solve_mat<const C: usize>(&self, b: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
-        let mut x = SMatrix::<f64, N, C>::zeros();
+    #[inline(always)]
+    pub fn solve_mat<const C: usize>(&self, b: &SMatrix<T, N, C>) -> SMatrix<T, N, C> {
+        let mut x = SMatrix::<T, N, C>::zeros();
         for c in 0..C {
             x.set_column(c, &self.solve(&b.column(c).into_owned()));
         }
@@ -276,17 +308,26 @@ impl<const N: usize> Ldl<N> {
 /// Inverse of a 2 x 2 matrix, `None` if singular.
 #[inline]
 pub fn inverse2(m: &Mat2) -> Option<Mat2> {
+    let (inv, bad) = inverse2_lanes(m);
+    (bad == 0).then_some(inv)
+}
+
+/// [`inverse2`] of every lane, with the set of lanes whose determinant is zero or not finite
+/// (those lanes hold garbage).
+#[inline(always)]
+pub fn inverse2_lanes<T: Real>(m: &M2<T>) -> (M2<T>, u32) {
     let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-    if det == 0.0 || !det.is_finite() {
-        return None;
-    }
-    let inv = 1.0 / det;
-    Some(Mat2::new(
-        m[(1, 1)] * inv,
-        -m[(0, 1)] * inv,
-        -m[(1, 0)] * inv,
-        m[(0, 0)] * inv,
-    ))
+    let bad = det.zero_or_not_finite();
+    let inv = T::one() / det;
+    (
+        M2::new(
+            m[(1, 1)] * inv,
+            -m[(0, 1)] * inv,
+            -m[(1, 0)] * inv,
+            m[(0, 0)] * inv,
+        ),
+        bad,
+    )
 }
 
 #[cfg(test)]

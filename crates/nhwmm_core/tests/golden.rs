@@ -12,6 +12,7 @@
 //! Each line is `run signal hash samples`: the FNV-1a 64 hash of the signal's f64 bit patterns.
 //! A mismatch names the run and the first signal that differs.
 
+use nhwmm_core::lanes::KernelChoice;
 use nhwmm_core::record::Record;
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{simulate, simulate_single, SingleScenario};
@@ -42,10 +43,11 @@ fn golden_path() -> PathBuf {
 
 fn current() -> Vec<String> {
     let mut out = Vec::new();
-    for (name, s) in [
+    for (name, mut s) in [
         ("case1", Scenario::paper_case1()),
         ("case2", Scenario::paper_case2()),
     ] {
+        s.run.kernel = KernelChoice::Scalar;
         let o = simulate(&s).expect("the paper's case runs");
         assert!(o.error.is_none(), "{name} stopped early: {:?}", o.error);
         out.extend(lines(name, &o.record));

@@ -14,7 +14,8 @@
 //! `v` the axle-centre speed along the heading and `omega = phidot`: the wheel-to-unicycle map
 //! [`UnicycleMap`], which S(q), the kinematics and the plant's sensors all use.
 
-use crate::math::{unit, Basis, Nu, Pfaffian, Q};
+use crate::lanes::Real;
+use crate::math::{unit, Basis, Pfaffian, Q, V4};
 use crate::model::WmmParams;
 
 /// The wheel-to-unicycle map of the rolling constraints (eq. 10, rows 2 and 3):
@@ -26,32 +27,32 @@ use crate::model::WmmParams;
 /// Its two coefficients, computed once as `r/2` and then `(r/2) / b`: every user (S(q), the
 /// kinematics, the plant) shares these exact floating-point operations.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UnicycleMap {
+pub struct UnicycleMap<T = f64> {
     /// r / 2, m.
-    pub half_radius: f64,
+    pub half_radius: T,
     /// r / (2 b), dimensionless (rad per rad of wheel rate difference).
-    pub yaw_gain: f64,
+    pub yaw_gain: T,
 }
 
-impl UnicycleMap {
-    #[inline]
-    pub fn new(p: &WmmParams) -> Self {
-        let half_radius = 0.5 * p.wheel_radius;
-        UnicycleMap {
+impl<T: Real> UnicycleMap<T> {
+    #[inline(always)]
+    pub fn new(p: &WmmParams<T>) -> Self {
+        let half_radius = T::splat(0.5) * p.wheel_radius;
+        Self {
             half_radius,
             yaw_gain: half_radius / p.half_track,
         }
     }
 
     /// `v = (r/2) (thetadot_R + thetadot_L)`, m/s.
-    #[inline]
-    pub fn forward_speed(&self, nu: &Nu) -> f64 {
+    #[inline(always)]
+    pub fn forward_speed(&self, nu: &V4<T>) -> T {
         self.half_radius * (nu[0] + nu[1])
     }
 
     /// `omega = (r/(2b)) (thetadot_R - thetadot_L)`, rad/s.
-    #[inline]
-    pub fn yaw_rate(&self, nu: &Nu) -> f64 {
+    #[inline(always)]
+    pub fn yaw_rate(&self, nu: &V4<T>) -> T {
         self.yaw_gain * (nu[0] - nu[1])
     }
 }

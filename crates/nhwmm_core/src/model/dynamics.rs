@@ -12,23 +12,24 @@
 //! ([`reduced_terms`]); [`mass_matrix`] and [`bias_forces`] are the 7-coordinate forms, kept
 //! for users and as an independent check (`S^T M S` equals `M~` in the tests).
 
-use crate::math::{perp, unit, Jac2x7, Mat4, Mat7, Nu, Vec2, Q};
+use crate::lanes::Real;
+use crate::math::{perp, unit, Jac2x7, Mat4, Mat7, Nu, Vec2, M4, Q, V2, V4, V7};
 use crate::model::kinematics::{link2_heading, BaseFrameKinematics, PointKinematics};
 use crate::model::WmmParams;
 
 /// Everything the plant and the controller need of one agent at one state, computed in one pass.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReducedTerms {
+pub struct ReducedTerms<T = f64> {
     /// M~ = S^T M S (4 x 4, symmetric positive definite).
-    pub mass: Mat4,
+    pub mass: M4<T>,
     /// h~ = S^T (M Sdot nu + V) (Coriolis and centrifugal, reduced).
-    pub bias: Nu,
+    pub bias: V4<T>,
     /// The end-effector: position, J (2 x 4), `Jdot nu`.
-    pub ee: PointKinematics,
+    pub ee: PointKinematics<T>,
     /// The look-ahead point P_a: position, `[Phi 0]` (2 x 4), `Phidot z_a`.
-    pub lookahead: PointKinematics,
+    pub lookahead: PointKinematics<T>,
     /// `qdot = S(q) nu`.
-    pub qdot: Q,
+    pub qdot: V7<T>,
 }
 
 /// The reduced dynamics and the task kinematics of one agent at `(q, nu)`.
@@ -38,24 +39,30 @@ pub struct ReducedTerms {
 /// are `v h + omega g` with `g` fixed on the base) and only the two links depend on the
 /// configuration, through `theta_1` and `theta_1 + theta_2`. Then `M~ = T^T M_u T + I_w`
 /// (the wheels' spin) and `h~ = T^T h_u`; points are rotated into the world frame last.
-pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
-    let kin = BaseFrameKinematics::new(p, q, nu);
+#[inline(always)]
+pub fn reduced_terms<T: Real>(p: &WmmParams<T>, q: &V7<T>, nu: &V4<T>) -> ReducedTerms<T> {
+    let kin = BaseFrameKinematics::<T>::new(p, q, nu);
     let (hr, k, v, w, d) = (kin.hr, kin.k, kin.v, kin.w, kin.d);
 
     // M_u and h_u: base body and wheels (constant geometry), then the links
-    let mw2 = 2.0 * p.wheel_mass;
-    let mut mu = Mat4::zeros();
+    let mw2 = T::splat(2.0) * p.wheel_mass;
+    let mut mu = M4::zeros();
     mu[(0, 0)] = p.base_mass + mw2;
     mu[(1, 1)] = p.base_mass * d * d
         + mw2 * p.half_track * p.half_track
         + p.base_inertia
-        + 2.0 * p.wheel_diam_inertia;
-    let mut hu = Nu::new(-p.base_mass * d * w * w, p.base_mass * d * v * w, 0.0, 0.0);
+        + T::splat(2.0) * p.wheel_diam_inertia;
+    let mut hu = V4::new(
+        -p.base_mass * d * w * w,
+        p.base_mass * d * v * w,
+        T::zero(),
+        T::zero(),
+    );
     for (m, pt) in [
         (p.link1_mass, kin.link1_point(p.link1_com)),
         (p.link2_mass, kin.link2_point(p.link2_com)),
     ] {
-        let cols = [Vec2::new(1.0, 0.0), pt.g_omega, pt.g1, pt.g2];
+        let cols = [V2::new(T::one(), T::zero()), pt.g_omega, pt.g1, pt.g2];
         for r in 0..4 {
             for c in r..4 {
                 mu[(r, c)] += m * cols[r].dot(&cols[c]);
@@ -74,9 +81,9 @@ pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
 
     // M~ = T^T M_u T (+ wheel spin), h~ = T^T h_u, with T's columns (hr, +-k, 0, 0), e3, e4
     let (vv, vw, ww) = (mu[(0, 0)], mu[(0, 1)], mu[(1, 1)]);
-    let mut mass = Mat4::zeros();
-    mass[(0, 0)] = hr * hr * vv + 2.0 * hr * k * vw + k * k * ww + p.wheel_spin_inertia;
-    mass[(1, 1)] = hr * hr * vv - 2.0 * hr * k * vw + k * k * ww + p.wheel_spin_inertia;
+    let mut mass = M4::zeros();
+    mass[(0, 0)] = hr * hr * vv + T::splat(2.0) * hr * k * vw + k * k * ww + p.wheel_spin_inertia;
+    mass[(1, 1)] = hr * hr * vv - T::splat(2.0) * hr * k * vw + k * k * ww + p.wheel_spin_inertia;
     mass[(0, 1)] = hr * hr * vv - k * k * ww;
     for c in 2..4 {
         mass[(0, c)] = hr * mu[(0, c)] + k * mu[(1, c)];
@@ -90,15 +97,15 @@ pub fn reduced_terms(p: &WmmParams, q: &Q, nu: &Nu) -> ReducedTerms {
             mass[(r, c)] = mass[(c, r)];
         }
     }
-    let bias = Nu::new(hr * hu[0] + k * hu[1], hr * hu[0] - k * hu[1], hu[2], hu[3]);
+    let bias = V4::new(hr * hu[0] + k * hu[1], hr * hu[0] - k * hu[1], hu[2], hu[3]);
 
-    let pd = kin.rot.apply(Vec2::new(v, d * w));
-    ReducedTerms {
+    let pd = kin.rot.apply(V2::new(v, d * w));
+    ReducedTerms::<T> {
         mass,
         bias,
         ee: kin.point_in_world(&kin.link2_point(p.link2_length)),
-        lookahead: kin.point_in_world(&kin.base_point(p.lookahead, 0.0)),
-        qdot: Q::from_column_slice(&[pd.x, pd.y, w, nu[0], nu[1], nu[2], nu[3]]),
+        lookahead: kin.point_in_world(&kin.base_point(p.lookahead, T::zero())),
+        qdot: V7::from_column_slice(&[pd.x, pd.y, w, nu[0], nu[1], nu[2], nu[3]]),
     }
 }
 

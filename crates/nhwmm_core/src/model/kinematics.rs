@@ -17,19 +17,20 @@
 //! [`reduced_terms`]: crate::model::reduced_terms
 
 use crate::error::{Error, Result};
-use crate::math::{perp, unit, wrap_angle, Jac2x4, Mat2, Nu, Rot2, Vec2, Q};
+use crate::lanes::Real;
+use crate::math::{perp, unit, wrap_angle, Jac2x4, M2x4, Mat2, Nu, Rot2, Vec2, Q, V2, V4, V7};
 use crate::model::constraints::UnicycleMap;
 use crate::model::WmmParams;
 
 /// A point of the mechanism: position, Jacobian in `nu` (`pdot = J nu`) and `Jdot nu`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PointKinematics {
+pub struct PointKinematics<T = f64> {
     /// World position, m.
-    pub position: Vec2,
+    pub position: V2<T>,
     /// `d position / dt = jacobian * nu`.
-    pub jacobian: Jac2x4,
+    pub jacobian: M2x4<T>,
     /// `Jdot nu`: the point's acceleration when `nudot = 0`.
-    pub bias: Vec2,
+    pub bias: V2<T>,
 }
 
 /// The kinematic state of one agent in its base frame (x ahead, y to the left, origin at the
@@ -37,53 +38,53 @@ pub struct PointKinematics {
 /// point of the mechanism is computed from. Only `theta_1` and `theta_1 + theta_2` enter; the
 /// heading is applied last, by [`point_in_world`](Self::point_in_world).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct BaseFrameKinematics {
+pub(crate) struct BaseFrameKinematics<T = f64> {
     /// Heading rotation and the base CM, world frame.
-    pub rot: Rot2,
-    pub base: Vec2,
+    pub rot: Rot2<T>,
+    pub base: V2<T>,
     /// r / 2 and r / (2 b): `v = (r/2)(thetadot_R + thetadot_L)`, `omega = (r/2b)(thetadot_R - thetadot_L)`.
-    pub hr: f64,
-    pub k: f64,
-    pub v: f64,
-    pub w: f64,
+    pub hr: T,
+    pub k: T,
+    pub v: T,
+    pub w: T,
     /// `omega + thetadot_1`, `omega + thetadot_1 + thetadot_2`: the links' absolute yaw rates.
-    pub w1: f64,
-    pub w12: f64,
+    pub w1: T,
+    pub w12: T,
     /// Link directions in the base frame and their normals.
-    pub e1: Vec2,
-    pub e12: Vec2,
-    pub n1: Vec2,
-    pub n12: Vec2,
+    pub e1: V2<T>,
+    pub e12: V2<T>,
+    pub n1: V2<T>,
+    pub n12: V2<T>,
     /// d (cm_offset), a (mount_offset), l_1.
-    pub d: f64,
-    pub a: f64,
-    pub l1: f64,
+    pub d: T,
+    pub a: T,
+    pub l1: T,
 }
 
 /// A body point in the base frame: position, its velocity's columns along `omega`,
 /// `thetadot_1`, `thetadot_2` (the `v` column is `(1, 0)` for every point), and its
 /// acceleration at `nudot = 0`.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct BasePoint {
-    pub position: Vec2,
-    pub g_omega: Vec2,
-    pub g1: Vec2,
-    pub g2: Vec2,
-    pub bias: Vec2,
+pub(crate) struct BasePoint<T = f64> {
+    pub position: V2<T>,
+    pub g_omega: V2<T>,
+    pub g1: V2<T>,
+    pub g2: V2<T>,
+    pub bias: V2<T>,
 }
 
-impl BaseFrameKinematics {
-    #[inline]
-    pub fn new(p: &WmmParams, q: &Q, nu: &Nu) -> Self {
+impl<T: Real> BaseFrameKinematics<T> {
+    #[inline(always)]
+    pub fn new(p: &WmmParams<T>, q: &V7<T>, nu: &V4<T>) -> Self {
         let (s1, c1) = q[5].sin_cos();
         let (s12, c12) = (q[5] + q[6]).sin_cos();
-        let map = UnicycleMap::new(p);
+        let map = UnicycleMap::<T>::new(p);
         let (hr, k) = (map.half_radius, map.yaw_gain);
         let w = map.yaw_rate(nu);
-        let (e1, e12) = (Vec2::new(c1, s1), Vec2::new(c12, s12));
-        BaseFrameKinematics {
-            rot: Rot2::new(q[2]),
-            base: Vec2::new(q[0], q[1]),
+        let (e1, e12) = (V2::new(c1, s1), V2::new(c12, s12));
+        Self {
+            rot: Rot2::<T>::new(q[2]),
+            base: V2::new(q[0], q[1]),
             hr,
             k,
             v: map.forward_speed(nu),
@@ -101,37 +102,37 @@ impl BaseFrameKinematics {
     }
 
     /// A point fixed on the base at `(px, py)` from the CM: velocity `v h + omega ((d + px) n - py h)`.
-    #[inline]
-    pub fn base_point(&self, px: f64, py: f64) -> BasePoint {
+    #[inline(always)]
+    pub fn base_point(&self, px: T, py: T) -> BasePoint<T> {
         let (v, w, d) = (self.v, self.w, self.d);
-        BasePoint {
-            position: Vec2::new(px, py),
-            g_omega: Vec2::new(-py, d + px),
-            g1: Vec2::zeros(),
-            g2: Vec2::zeros(),
-            bias: Vec2::new(-w * w * (d + px), v * w - w * w * py),
+        BasePoint::<T> {
+            position: V2::new(px, py),
+            g_omega: V2::new(-py, d + px),
+            g1: V2::zeros(),
+            g2: V2::zeros(),
+            bias: V2::new(-w * w * (d + px), v * w - w * w * py),
         }
     }
 
     /// A point on link 1 at distance `s` from the shoulder.
-    #[inline]
-    pub fn link1_point(&self, s: f64) -> BasePoint {
-        let sh = self.base_point(self.a, 0.0);
-        BasePoint {
+    #[inline(always)]
+    pub fn link1_point(&self, s: T) -> BasePoint<T> {
+        let sh = self.base_point(self.a, T::zero());
+        BasePoint::<T> {
             position: sh.position + self.e1 * s,
             g_omega: sh.g_omega + self.n1 * s,
             g1: self.n1 * s,
-            g2: Vec2::zeros(),
+            g2: V2::zeros(),
             bias: sh.bias - self.e1 * (s * self.w1 * self.w1),
         }
     }
 
     /// A point on link 2 at distance `s` from the elbow.
-    #[inline]
-    pub fn link2_point(&self, s: f64) -> BasePoint {
-        let sh = self.base_point(self.a, 0.0);
+    #[inline(always)]
+    pub fn link2_point(&self, s: T) -> BasePoint<T> {
+        let sh = self.base_point(self.a, T::zero());
         let g1 = self.n1 * self.l1 + self.n12 * s;
-        BasePoint {
+        BasePoint::<T> {
             position: sh.position + self.e1 * self.l1 + self.e12 * s,
             g_omega: sh.g_omega + g1,
             g1,
@@ -144,14 +145,14 @@ impl BaseFrameKinematics {
 
     /// The point in the world frame, with its Jacobian in `nu`: columns
     /// `R ((r/2) (1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`.
-    #[inline]
-    pub fn point_in_world(&self, pt: &BasePoint) -> PointKinematics {
+    #[inline(always)]
+    pub fn point_in_world(&self, pt: &BasePoint<T>) -> PointKinematics<T> {
         let rot = &self.rot;
-        let a = rot.apply(Vec2::new(self.hr, 0.0));
+        let a = rot.apply(V2::new(self.hr, T::zero()));
         let gw = rot.apply(pt.g_omega) * self.k;
-        PointKinematics {
+        PointKinematics::<T> {
             position: self.base + rot.apply(pt.position),
-            jacobian: Jac2x4::from_columns(&[a + gw, a - gw, rot.apply(pt.g1), rot.apply(pt.g2)]),
+            jacobian: M2x4::from_columns(&[a + gw, a - gw, rot.apply(pt.g1), rot.apply(pt.g2)]),
             bias: rot.apply(pt.bias),
         }
     }

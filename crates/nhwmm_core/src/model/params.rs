@@ -8,45 +8,45 @@ use crate::error::{Error, Result};
 ///
 /// Defaults are Table 1 of the paper where it gives a value; the rest is marked "choice".
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WmmParams {
+pub struct WmmParams<T = f64> {
     /// Mass of the mobile base body without wheels, kg. Table 1: 17.25.
-    pub base_mass: f64,
+    pub base_mass: T,
     /// Yaw inertia of the base body about its CM, kg m^2. Table 1: 0.297.
-    pub base_inertia: f64,
+    pub base_inertia: T,
     /// d: the wheel axle centre lies this far behind the base CM, m (negative: the CM is behind
     /// the axle; either sign is valid). Table 1: 0.116.
-    pub cm_offset: f64,
+    pub cm_offset: T,
     /// r: wheel radius, m. Table 1: 0.0508.
-    pub wheel_radius: f64,
+    pub wheel_radius: T,
     /// b: half the distance between the wheels, m. Choice: 0.17 (a 0.32 m square platform
     /// matches the base mass and yaw inertia).
-    pub half_track: f64,
+    pub half_track: T,
     /// Mass of one wheel, kg. Table 1: 0.159.
-    pub wheel_mass: f64,
+    pub wheel_mass: T,
     /// Inertia of one wheel about its axle, kg m^2. Table 1: 2.0e-4 (= m r^2 / 2).
-    pub wheel_spin_inertia: f64,
+    pub wheel_spin_inertia: T,
     /// Inertia of one wheel about a vertical diameter, kg m^2. Choice: m r^2 / 4 (thin disc).
-    pub wheel_diam_inertia: f64,
+    pub wheel_diam_inertia: T,
     /// The arm's shoulder (joint 1) is this far ahead of the base CM, m. Choice: 0.100 (at P_a).
-    pub mount_offset: f64,
+    pub mount_offset: T,
     /// L: the look-ahead point P_a is this far ahead of the base CM, m. Table 1: 0.100.
-    pub lookahead: f64,
+    pub lookahead: T,
     /// l_1, m. Table 1: 0.514.
-    pub link1_length: f64,
+    pub link1_length: T,
     /// kg. Table 1: 2.56.
-    pub link1_mass: f64,
+    pub link1_mass: T,
     /// Yaw inertia of link 1 about its CM, kg m^2. Table 1: 0.148.
-    pub link1_inertia: f64,
+    pub link1_inertia: T,
     /// Distance of link 1's CM from joint 1, m. Choice: mid-link, 0.257.
-    pub link1_com: f64,
+    pub link1_com: T,
     /// l_2, m. Table 1: 0.362.
-    pub link2_length: f64,
+    pub link2_length: T,
     /// kg. Table 1: 1.07.
-    pub link2_mass: f64,
+    pub link2_mass: T,
     /// Yaw inertia of link 2 about its CM, kg m^2. Table 1: 0.0228.
-    pub link2_inertia: f64,
+    pub link2_inertia: T,
     /// Distance of link 2's CM from joint 2, m. Choice: mid-link, 0.181.
-    pub link2_com: f64,
+    pub link2_com: T,
 }
 
 impl Default for WmmParams {
@@ -79,7 +79,7 @@ impl Default for WmmParams {
 /// Calls `$m!` with the field names in declaration order: the one list of names.
 macro_rules! fields {
     ($m:ident) => {
-        $m!(
+        $m! {
             base_mass,
             base_inertia,
             cm_offset,
@@ -98,12 +98,25 @@ macro_rules! fields {
             link2_mass,
             link2_inertia,
             link2_com
-        )
+        }
     };
 }
 
 macro_rules! names {
     ($($f:ident),*) => { [$(stringify!($f)),*] };
+}
+
+macro_rules! gather {
+    ($($f:ident),*) => {
+        /// The parameters of `T::LANES` agents side by side: lane `k` holds `agent(k)`'s.
+        pub fn gather<'a>(agent: impl Fn(usize) -> &'a WmmParams) -> Self {
+            WmmParams { $($f: T::from_fn(|k| agent(k).$f)),* }
+        }
+    };
+}
+
+impl<T: crate::lanes::Real> WmmParams<T> {
+    fields!(gather);
 }
 
 /// The names of the fields, in declaration order (the Python keyword names).

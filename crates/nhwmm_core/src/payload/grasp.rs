@@ -17,7 +17,8 @@
 
 use super::linkage::{select_members, Topology};
 use crate::error::{Error, Result};
-use crate::math::{perp, rotate, Mat2, Mat3, Mat3x2, Rot2, Vec2, Vec3};
+use crate::lanes::Real;
+use crate::math::{perp, rotate, M3x2, Mat2, Mat3, Rot2, Vec2, Vec3, V2};
 use nalgebra::DMatrix;
 
 /// A member of the virtual truss between grasp points `a < b`.
@@ -46,10 +47,11 @@ pub struct VirtualLinkage {
 }
 
 /// `W_i` (3 x 2) for a grasp at `r` (any frame): `[I_2; (z x r)^T]`.
-#[inline]
-pub fn grasp_map(r: Vec2) -> Mat3x2 {
+#[inline(always)]
+pub fn grasp_map<T: Real>(r: V2<T>) -> M3x2<T> {
     let p = perp(r);
-    Mat3x2::new(1.0, 0.0, 0.0, 1.0, p.x, p.y)
+    let (one, zero) = (T::one(), T::zero());
+    M3x2::new(one, zero, zero, one, p.x, p.y)
 }
 
 pub use super::linkage::{MIN_BRACING_SINE, MIN_GRASP_SEPARATION};

@@ -2,11 +2,18 @@
 //! RK4 over each control period with the torques held. The evaluation at the period's start is
 //! RK4's first stage and what the record reads; one more evaluation at the new state, with the
 //! torques just held, gives the grasp forces the wrist sensors sample.
+//!
+//! That last evaluation and the next period's first stage are at the same state: the
+//! torque-free half ([`Collective::prepare`]: reduced terms, factorizations, the payload system)
+//! is computed once for both, and only the torque half ([`Collective::finish`]) twice. Four
+//! preparations per step instead of five; the results are bitwise those of five full
+//! evaluations.
 
 use super::collective::{Collective, Workspace};
 use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
 use super::{AgentSensors, Rk4, StateLayout};
 use crate::error::{Error, Result};
+use crate::lanes::Kernel;
 use crate::math::{Nu, Vec2};
 
 /// The closed-chain plant: the physical collective, its state and every buffer, allocated once.
@@ -18,13 +25,19 @@ pub struct ClosedChain {
     rk: Rk4,
     /// The wrist force each agent's sensor reads next.
     sensed: Vec<Vec2>,
-    /// Scratch derivative of the sensors' evaluation.
-    xdot: Vec<f64>,
+    /// `ws` holds the torque-free half at the current state `x`.
+    prepared: bool,
 }
 
 impl ClosedChain {
-    /// The plant at state `x0`; the first wrist reading is the grasp force at zero torques.
+    /// The plant at state `x0` on the scalar kernel; the first wrist reading is the grasp force
+    /// at zero torques.
     pub fn new(collective: Collective, x0: Vec<f64>) -> Result<Self> {
+        Self::with_kernel(collective, x0, Kernel::Scalar)
+    }
+
+    /// [`new`](Self::new) on the kernel build `kernel`.
+    pub fn with_kernel(collective: Collective, x0: Vec<f64>, kernel: Kernel) -> Result<Self> {
         let n = collective.len();
         let len = collective.state_len();
         if x0.len() != len {
@@ -34,14 +47,14 @@ impl ClosedChain {
                 got: format!("{}", x0.len()),
             });
         }
-        let mut ws = Workspace::new(n);
-        let mut xdot = vec![0.0; len];
-        collective.forward_dynamics(&x0, &vec![Nu::zeros(); n], &mut ws, &mut xdot)?;
+        let mut ws = Workspace::for_kernel(&collective, kernel);
+        collective.prepare(&x0, &mut ws)?;
+        collective.finish(&x0, &vec![Nu::zeros(); n], &mut ws, None)?;
         Ok(ClosedChain {
             sensed: ws.grasp_forces.clone(),
             rk: Rk4::new(len),
             ws,
-            xdot,
+            prepared: true,
             x: x0,
             collective,
         })
@@ -67,10 +80,16 @@ impl Plant for ClosedChain {
     }
 
     fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
-        let (c, ws) = (&self.collective, &mut self.ws);
+        let (c, ws, prepared) = (&self.collective, &mut self.ws, self.prepared);
         self.rk.begin(&self.x, t, dt, |_, x, xd| {
-            c.forward_dynamics(x, tau, ws, xd)
-        })
+            if prepared {
+                c.finish(x, tau, ws, Some(xd))
+            } else {
+                c.forward_dynamics(x, tau, ws, xd)
+            }
+        })?;
+        self.prepared = true;
+        Ok(())
     }
 
     fn closure_violation(&self, limit: f64) -> Option<usize> {
@@ -127,6 +146,8 @@ impl Plant for ClosedChain {
     }
 
     fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
+        // the stages overwrite the workspace, and the state moves
+        self.prepared = false;
         let (c, ws) = (&self.collective, &mut self.ws);
         self.rk.finish(&mut self.x, t, dt, |_, x, xd| {
             c.forward_dynamics(x, tau, ws, xd)
@@ -134,8 +155,9 @@ impl Plant for ClosedChain {
     }
 
     fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()> {
-        self.collective
-            .forward_dynamics(&self.x, tau, &mut self.ws, &mut self.xdot)?;
+        self.collective.prepare(&self.x, &mut self.ws)?;
+        self.prepared = true;
+        self.collective.finish(&self.x, tau, &mut self.ws, None)?;
         self.sensed.copy_from_slice(&self.ws.grasp_forces);
         Ok(())
     }

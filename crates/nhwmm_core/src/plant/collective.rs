@@ -16,8 +16,10 @@
 //! yields the grasp forces (what the wrist force sensors read).
 
 use crate::error::{Error, Result};
+use crate::lanes::{F64x4, Kernel, Real};
 use crate::math::{
-    inverse2, perp, rotate, wrap_angle, Chol4, Ldl, Mat2, Mat3, Mat4x2, Nu, Rot2, Vec2, Vec3, Q,
+    inverse2_lanes, perp, rotate, wrap_angle, Ldl, M3x2, M4x2, Mat3, Nu, Rot2, Vec2, Vec3, M2, M3,
+    Q, V2, V3, V4, V7,
 };
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
@@ -53,23 +55,146 @@ pub struct Collective {
     pub baumgarte: Baumgarte,
 }
 
-/// Per-agent scratch of the forward dynamics, kept between its two passes.
+/// The torque-free half of one chunk's evaluation ([`Collective::prepare`]): a chunk is one
+/// agent (`T = f64`) or `T::LANES` agents side by side. Kept for the torque half
+/// ([`Collective::finish`]), which a plant may run more than once per preparation.
 #[derive(Debug, Clone, Copy, Default)]
-struct AgentScratch {
-    /// The factorization `M~ = L D L^T`.
-    chol: Chol4,
-    /// `L^-1 (tau - h~)` and `L^-1 J^T`: forward halves of the solves, finished in the second pass.
-    y_free: Nu,
-    y_jt: Mat4x2,
-    lambda: Mat2,
-    b: Vec2,
-    r: Vec2,
+struct Prepared<T: Real> {
+    /// `M~ = L D L^T`.
+    chol: Ldl<4, T>,
+    /// `h~`.
+    bias: V4<T>,
+    /// `L^-1 J^T`, by columns.
+    y0: V4<T>,
+    y1: V4<T>,
+    /// `Lambda = (J M~^-1 J^T)^-1`.
+    lambda: M2<T>,
+    /// `r = R(psi) rho`, world frame.
+    r: V2<T>,
+    /// `W Lambda`.
+    wl: M3x2<T>,
+    /// The torque-free terms of `b`, kept apart so that `b` sums them in one fixed order:
+    /// `Jdot nu`, `psidot^2 r`, `2 alpha phid`, `beta^2 phi`.
+    b_terms: [V2<T>; 4],
+    /// `qdot = S nu`.
+    qdot: V7<T>,
+    /// `W Lambda W^T`: this chunk's part of the payload system.
+    k_part: M3<T>,
+    /// Lanes whose M~ is not positive definite, and whose `J M~^-1 J^T` is singular.
+    bad_chol: u32,
+    bad_lambda: u32,
 }
 
-/// Workspace of the forward dynamics, sized once for N agents.
+/// The torque half of one chunk's evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+struct Finished<T: Real> {
+    /// `L^-1 (tau - h~)`.
+    y_free: V4<T>,
+    /// `b = J M~^-1 (tau - h~) + Jdot nu + ...`.
+    b: V2<T>,
+    /// `W Lambda b`: this chunk's part of the payload system's right-hand side.
+    rhs_part: V3<T>,
+}
+
+/// Per-chunk storage of one kernel build.
+#[derive(Debug, Clone, Default)]
+struct Chunks<T: Real> {
+    /// Agent parameters and grasp points side by side (empty for `T = f64`, which reads the
+    /// collective's own).
+    params: Vec<WmmParams<T>>,
+    grasps: Vec<V2<T>>,
+    prepared: Vec<Prepared<T>>,
+    finished: Vec<Finished<T>>,
+}
+
+impl<T: Real> Chunks<T> {
+    fn new(c: Option<&Collective>, chunks: usize) -> Self {
+        let gather = |c: &Collective| {
+            let n = c.len();
+            let agent = |ch: usize, k: usize| (ch * T::LANES + k).min(n - 1);
+            (
+                (0..chunks)
+                    .map(|ch| WmmParams::<T>::gather(|k| &c.agents[agent(ch, k)]))
+                    .collect(),
+                (0..chunks)
+                    .map(|ch| {
+                        V2::new(
+                            T::from_fn(|k| c.grasps[agent(ch, k)].x),
+                            T::from_fn(|k| c.grasps[agent(ch, k)].y),
+                        )
+                    })
+                    .collect(),
+            )
+        };
+        let (params, grasps) = match c {
+            Some(c) if !c.is_empty() && c.grasps.len() == c.len() => gather(c),
+            _ => (Vec::new(), Vec::new()),
+        };
+        Chunks {
+            params,
+            grasps,
+            prepared: vec![Prepared::default(); chunks],
+            finished: vec![Finished::default(); chunks],
+        }
+    }
+}
+
+/// A kernel number type with its storage in the [`Workspace`].
+trait KernelReal: Real {
+    /// This build's storage.
+    fn pick<'a>(scalar: &'a mut Chunks<f64>, lanes: &'a mut Chunks<F64x4>) -> &'a mut Chunks<Self>;
+    /// The parameters of a chunk's agents (the collective's own for one lane).
+    fn params<'a>(
+        c: &'a Collective,
+        gathered: &'a [WmmParams<Self>],
+        chunk: usize,
+    ) -> &'a WmmParams<Self>;
+    /// The grasp points `rho` of a chunk's agents, payload frame.
+    fn grasp(c: &Collective, gathered: &[V2<Self>], chunk: usize) -> V2<Self>;
+}
+
+impl KernelReal for f64 {
+    #[inline(always)]
+    fn pick<'a>(scalar: &'a mut Chunks<f64>, _: &'a mut Chunks<F64x4>) -> &'a mut Chunks<f64> {
+        scalar
+    }
+    #[inline(always)]
+    fn params<'a>(c: &'a Collective, _: &'a [WmmParams<f64>], chunk: usize) -> &'a WmmParams<f64> {
+        &c.agents[chunk]
+    }
+    #[inline(always)]
+    fn grasp(c: &Collective, _: &[V2<f64>], chunk: usize) -> V2<f64> {
+        c.grasps[chunk]
+    }
+}
+
+impl KernelReal for F64x4 {
+    #[inline(always)]
+    fn pick<'a>(_: &'a mut Chunks<f64>, lanes: &'a mut Chunks<F64x4>) -> &'a mut Chunks<F64x4> {
+        lanes
+    }
+    #[inline(always)]
+    fn params<'a>(
+        _: &'a Collective,
+        p: &'a [WmmParams<F64x4>],
+        chunk: usize,
+    ) -> &'a WmmParams<F64x4> {
+        &p[chunk]
+    }
+    #[inline(always)]
+    fn grasp(_: &Collective, g: &[V2<F64x4>], chunk: usize) -> V2<F64x4> {
+        g[chunk]
+    }
+}
+
+/// Workspace of the forward dynamics, sized once for N agents and one kernel build.
 #[derive(Debug, Clone)]
 pub struct Workspace {
-    scratch: Vec<AgentScratch>,
+    kernel: Kernel,
+    scalar: Chunks<f64>,
+    lanes: Chunks<F64x4>,
+    /// `M_o + sum W Lambda W^T` of the last preparation, factorized.
+    payload_system: Ldl<3>,
     /// F_i of the last evaluation, world frame (what each end-effector applies to the payload).
     pub grasp_forces: Vec<Vec2>,
     /// Payload acceleration of the last evaluation.
@@ -98,13 +223,35 @@ pub struct AgentEvaluation {
 }
 
 impl Workspace {
+    /// A workspace of the scalar kernel (the reference path) for N agents.
     pub fn new(n: usize) -> Self {
         Workspace {
-            scratch: vec![AgentScratch::default(); n],
+            kernel: Kernel::Scalar,
+            scalar: Chunks::new(None, n),
+            lanes: Chunks::default(),
+            payload_system: Ldl::default(),
             grasp_forces: vec![Vec2::zeros(); n],
             payload_acceleration: Vec3::zeros(),
             agents: vec![AgentEvaluation::default(); n],
         }
+    }
+
+    /// A workspace for `collective` on the kernel build `kernel` (the lane builds hold the
+    /// agents' parameters side by side, so the workspace belongs to this collective).
+    pub fn for_kernel(collective: &Collective, kernel: Kernel) -> Self {
+        let n = collective.len();
+        let mut ws = Workspace::new(n);
+        if kernel != Kernel::Scalar {
+            ws.kernel = kernel;
+            ws.scalar = Chunks::default();
+            ws.lanes = Chunks::new(Some(collective), n.div_ceil(F64x4::LANES));
+        }
+        ws
+    }
+
+    /// The kernel build this workspace runs.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
     }
 }
 
@@ -208,7 +355,8 @@ impl Collective {
     }
 
     /// Forward dynamics: `xdot` for motor torques `tau` (one per agent). Fills `ws.grasp_forces`
-    /// and `ws.payload_acceleration`. O(N), allocation-free.
+    /// and `ws.payload_acceleration`. O(N), allocation-free. [`prepare`](Self::prepare) then
+    /// [`finish`](Self::finish).
     pub fn forward_dynamics(
         &self,
         x: &[f64],
@@ -216,81 +364,37 @@ impl Collective {
         ws: &mut Workspace,
         xdot: &mut [f64],
     ) -> Result<()> {
-        let (pose, twist) = (payload_pose(x), payload_twist(x));
-        let p_o = Vec2::new(pose.x, pose.y);
-        let v_o = Vec2::new(twist.x, twist.y);
-        let psid = twist.z;
-        let (alpha, beta) = (self.baumgarte.alpha, self.baumgarte.beta);
-        let rot = Rot2::new(pose.z);
-        let mut k = self.payload.mass_matrix();
-        let mut rhs = Vec3::zeros();
-        for (i, p) in self.agents.iter().enumerate() {
-            let (q, nu) = (agent_q(x, i), agent_nu(x, i));
-            let t = reduced_terms(p, &q, &nu);
-            let chol = Chol4::new(&t.mass).ok_or_else(|| Error::NonFinite {
-                quantity: format!("state of agent {i}"),
-            })?;
-            let j = &t.ee.jacobian;
-            // M~^-1 = L^-T D^-1 L^-1: J M~^-1 J^T and J M~^-1 (tau - h~) need only the forward halves
-            let y_free = chol.forward(&(tau[i] - t.bias));
-            let (y0, y1) = (
-                chol.forward(&j.row(0).transpose()),
-                chol.forward(&j.row(1).transpose()),
-            );
-            let c01 = chol.inner(&y0, &y1);
-            let compliance = Mat2::new(chol.inner(&y0, &y0), c01, c01, chol.inner(&y1, &y1));
-            let lambda = inverse2(&compliance).ok_or_else(|| Error::Singular {
-                what: format!("J M~^-1 J^T of agent {i}"),
-            })?;
-            let j_nudot_free = Vec2::new(chol.inner(&y0, &y_free), chol.inner(&y1, &y_free));
-            let r = rot.apply(self.grasps[i]);
-            let phi = t.ee.position - (p_o + r);
-            let phid = j * nu - (v_o + perp(r) * psid);
-            let b = j_nudot_free
-                + t.ee.bias
-                + r * (psid * psid)
-                + phid * (2.0 * alpha)
-                + phi * (beta * beta);
-            let w = grasp_map(r);
-            let wl = w * lambda;
-            k += wl * w.transpose();
-            rhs += wl * b;
-            ws.agents[i] = AgentEvaluation {
-                ee: t.ee.position,
-                lookahead: t.lookahead.position,
-                closure: phi,
-                momentum: t.mass * nu,
-                // a grasp at the reference point itself has no direction: 0 then
-                inertia_along_grasp: match r.try_normalize(0.0) {
-                    Some(d) => d.dot(&(lambda * d)),
-                    None => 0.0,
-                },
-            };
-            ws.scratch[i] = AgentScratch {
-                chol,
-                y_free,
-                y_jt: Mat4x2::from_columns(&[y0, y1]),
-                lambda,
-                b,
-                r,
-            };
-            let o = LAYOUT.agent(i);
-            xdot[o..o + 7].copy_from_slice(t.qdot.as_slice());
+        self.prepare(x, ws)?;
+        self.finish(x, tau, ws, Some(xdot))
+    }
+
+    /// The torque-free half of the forward dynamics at state `x`: every agent's reduced terms,
+    /// the factorization of M~, `Lambda`, the closure terms, and the payload system
+    /// `M_o + sum W Lambda W^T` factorized. Fills `ws.agents`. [`finish`](Self::finish) then
+    /// gives the accelerations and grasp forces for any torques at this state.
+    pub fn prepare(&self, x: &[f64], ws: &mut Workspace) -> Result<()> {
+        match ws.kernel {
+            Kernel::Scalar => prepare_all::<f64>(self, x, ws),
+            Kernel::Lanes => prepare_all::<F64x4>(self, x, ws),
+            Kernel::LanesAvx2 => avx2::prepare(self, x, ws),
         }
-        let acc = solve3(&k, &rhs).ok_or_else(|| Error::Singular {
-            what: "payload system M_o + sum W Lambda W^T".into(),
-        })?;
-        ws.payload_acceleration = acc;
-        xdot[0..3].copy_from_slice(twist.as_slice());
-        xdot[3..6].copy_from_slice(acc.as_slice());
-        for (i, s) in ws.scratch.iter().enumerate() {
-            let f = s.lambda * (s.b - grasp_map(s.r).transpose() * acc);
-            ws.grasp_forces[i] = f;
-            let nudot = s.chol.back(&(s.y_free - s.y_jt * f));
-            let o = LAYOUT.agent(i) + 7;
-            xdot[o..o + 4].copy_from_slice(nudot.as_slice());
+    }
+
+    /// The torque half at the state of the last [`prepare`](Self::prepare) (`x` must be that
+    /// state): the payload acceleration and grasp forces for `tau` (`ws`), and, if `xdot` is
+    /// given, the whole state derivative.
+    pub fn finish(
+        &self,
+        x: &[f64],
+        tau: &[Nu],
+        ws: &mut Workspace,
+        xdot: Option<&mut [f64]>,
+    ) -> Result<()> {
+        match ws.kernel {
+            Kernel::Scalar => finish_all::<f64>(self, x, tau, ws, xdot),
+            Kernel::Lanes => finish_all::<F64x4>(self, x, tau, ws, xdot),
+            Kernel::LanesAvx2 => avx2::finish(self, x, tau, ws, xdot),
         }
-        Ok(())
     }
 
     /// What agent i's sensors read at state `x`, with its wrist force reading `wrist_force`.
@@ -309,8 +413,297 @@ impl Collective {
     }
 }
 
-/// Solves a symmetric positive definite 3 x 3 system by Cholesky.
-#[inline]
-fn solve3(a: &Mat3, b: &Vec3) -> Option<Vec3> {
-    Ldl::<3>::new(a).map(|c| c.solve(b))
+/// The payload's pose and twist as every lane sees them.
+struct PayloadLanes<T: Real> {
+    p_o: V2<T>,
+    v_o: V2<T>,
+    psid: T,
+    rot: Rot2<T>,
+    /// `psidot^2`, `2 alpha`, `beta^2`, computed once in f64 as the scalar path does.
+    psid2: T,
+    alpha2: T,
+    beta2: T,
+}
+
+/// Lane `k`'s agent in chunk `chunk` (the last chunk's spare lanes repeat the last agent).
+#[inline(always)]
+fn lane_agent<T: Real>(n: usize, chunk: usize, k: usize) -> usize {
+    (chunk * T::LANES + k).min(n - 1)
+}
+
+/// Lanes of chunk `chunk` that hold an agent.
+#[inline(always)]
+fn valid_lanes<T: Real>(n: usize, chunk: usize) -> usize {
+    (n - chunk * T::LANES).min(T::LANES)
+}
+
+#[inline(always)]
+fn lane_v2<T: Real>(v: &V2<T>, k: usize) -> Vec2 {
+    Vec2::new(v.x.lane(k), v.y.lane(k))
+}
+
+/// [`Collective::prepare`] for one kernel build.
+#[inline(always)]
+fn prepare_all<T: KernelReal>(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
+    let n = c.len();
+    let (pose, twist) = (payload_pose(x), payload_twist(x));
+    let rot = Rot2::new(pose.z);
+    let (alpha, beta) = (c.baumgarte.alpha, c.baumgarte.beta);
+    let pay = PayloadLanes::<T> {
+        p_o: V2::new(T::splat(pose.x), T::splat(pose.y)),
+        v_o: V2::new(T::splat(twist.x), T::splat(twist.y)),
+        psid: T::splat(twist.z),
+        rot: Rot2 {
+            c: T::splat(rot.c),
+            s: T::splat(rot.s),
+        },
+        psid2: T::splat(twist.z * twist.z),
+        alpha2: T::splat(2.0 * alpha),
+        beta2: T::splat(beta * beta),
+    };
+    let Workspace {
+        scalar,
+        lanes,
+        agents,
+        payload_system,
+        ..
+    } = ws;
+    let Chunks {
+        params,
+        grasps,
+        prepared,
+        ..
+    } = T::pick(scalar, lanes);
+    // each chunk writes only its own slots: the chunks are independent
+    for (ci, (pr, out)) in prepared
+        .iter_mut()
+        .zip(agents.chunks_mut(T::LANES))
+        .enumerate()
+    {
+        let at = |j: usize| T::from_fn(|k| x[LAYOUT.agent(lane_agent::<T>(n, ci, k)) + j]);
+        let q = V7::<T>::from_fn(|j, _| at(j));
+        let nu = V4::<T>::from_fn(|j, _| at(7 + j));
+        let p = T::params(c, params, ci);
+        let rho = T::grasp(c, grasps, ci);
+        let ev;
+        (*pr, ev) = prepare_chunk(p, &q, &nu, rho, &pay);
+        for (lane, out) in out.iter_mut().enumerate() {
+            *out = AgentEvaluation {
+                ee: lane_v2(&ev.ee, lane),
+                lookahead: lane_v2(&ev.lookahead, lane),
+                closure: lane_v2(&ev.closure, lane),
+                momentum: Nu::from_fn(|j, _| ev.momentum[j].lane(lane)),
+                inertia_along_grasp: ev.inertia_along_grasp.lane(lane),
+            };
+        }
+    }
+    // in agent order, as one agent at a time would: the first failure, the payload system
+    let mut k = c.payload.mass_matrix();
+    for (ci, pr) in prepared.iter().enumerate() {
+        let valid = valid_lanes::<T>(n, ci);
+        let bad = (pr.bad_chol | pr.bad_lambda) & ((1u32 << valid) - 1);
+        if bad != 0 {
+            let lane = bad.trailing_zeros();
+            let i = ci * T::LANES + lane as usize;
+            return Err(if pr.bad_chol & (1 << lane) != 0 {
+                Error::NonFinite {
+                    quantity: format!("state of agent {i}"),
+                }
+            } else {
+                Error::Singular {
+                    what: format!("J M~^-1 J^T of agent {i}"),
+                }
+            });
+        }
+        for lane in 0..valid {
+            k += Mat3::from_fn(|r, col| pr.k_part[(r, col)].lane(lane));
+        }
+    }
+    *payload_system = Ldl::<3>::new(&k).ok_or_else(|| Error::Singular {
+        what: "payload system M_o + sum W Lambda W^T".into(),
+    })?;
+    Ok(())
+}
+
+/// What recording reads of one chunk, lane by lane.
+struct EvaluationLanes<T: Real> {
+    ee: V2<T>,
+    lookahead: V2<T>,
+    closure: V2<T>,
+    momentum: V4<T>,
+    inertia_along_grasp: T,
+}
+
+/// The torque-free half for one chunk.
+#[inline(always)]
+fn prepare_chunk<T: Real>(
+    p: &WmmParams<T>,
+    q: &V7<T>,
+    nu: &V4<T>,
+    rho: V2<T>,
+    pay: &PayloadLanes<T>,
+) -> (Prepared<T>, EvaluationLanes<T>) {
+    let t = reduced_terms(p, q, nu);
+    let (chol, bad_chol) = Ldl::<4, T>::factor(&t.mass);
+    let j = &t.ee.jacobian;
+    // M~^-1 = L^-T D^-1 L^-1: J M~^-1 J^T needs only the forward halves
+    let (y0, y1) = (
+        chol.forward(&j.row(0).transpose()),
+        chol.forward(&j.row(1).transpose()),
+    );
+    let c01 = chol.inner(&y0, &y1);
+    let compliance = M2::new(chol.inner(&y0, &y0), c01, c01, chol.inner(&y1, &y1));
+    let (lambda, bad_lambda) = inverse2_lanes(&compliance);
+    let r = pay.rot.apply(rho);
+    let phi = t.ee.position - (pay.p_o + r);
+    let phid = j * nu - (pay.v_o + perp(r) * pay.psid);
+    let w = grasp_map(r);
+    let wl = w * lambda;
+    // a grasp at the reference point itself has no direction: 0 then
+    let norm = (r.x * r.x + r.y * r.y).sqrt();
+    let d = r / norm;
+    let inertia = T::zero_where_not_above_zero(norm, d.dot(&(lambda * d)));
+    (
+        Prepared {
+            chol,
+            bias: t.bias,
+            y0,
+            y1,
+            lambda,
+            r,
+            wl,
+            b_terms: [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2],
+            qdot: t.qdot,
+            k_part: wl * w.transpose(),
+            bad_chol,
+            bad_lambda,
+        },
+        EvaluationLanes {
+            ee: t.ee.position,
+            lookahead: t.lookahead.position,
+            closure: phi,
+            momentum: t.mass * nu,
+            inertia_along_grasp: inertia,
+        },
+    )
+}
+
+/// [`Collective::finish`] for one kernel build.
+#[inline(always)]
+fn finish_all<T: KernelReal>(
+    c: &Collective,
+    x: &[f64],
+    tau: &[Nu],
+    ws: &mut Workspace,
+    mut xdot: Option<&mut [f64]>,
+) -> Result<()> {
+    let n = c.len();
+    let Workspace {
+        scalar,
+        lanes,
+        payload_system,
+        grasp_forces,
+        payload_acceleration,
+        ..
+    } = ws;
+    let Chunks {
+        prepared, finished, ..
+    } = T::pick(scalar, lanes);
+    for (ci, (pr, fin)) in prepared.iter().zip(finished.iter_mut()).enumerate() {
+        let tau_c = V4::<T>::from_fn(|j, _| T::from_fn(|k| tau[lane_agent::<T>(n, ci, k)][j]));
+        let y_free = pr.chol.forward(&(tau_c - pr.bias));
+        let j_nudot_free = V2::new(
+            pr.chol.inner(&pr.y0, &y_free),
+            pr.chol.inner(&pr.y1, &y_free),
+        );
+        let [jdot_nu, centripetal, damping, stiffness] = pr.b_terms;
+        let b = j_nudot_free + jdot_nu + centripetal + damping + stiffness;
+        *fin = Finished {
+            y_free,
+            b,
+            rhs_part: pr.wl * b,
+        };
+    }
+    let mut rhs = Vec3::zeros();
+    for (ci, fin) in finished.iter().enumerate() {
+        for lane in 0..valid_lanes::<T>(n, ci) {
+            rhs += Vec3::from_fn(|r, _| fin.rhs_part[r].lane(lane));
+        }
+    }
+    let acc = payload_system.solve(&rhs);
+    *payload_acceleration = acc;
+    if let Some(xd) = xdot.as_deref_mut() {
+        let twist = payload_twist(x);
+        xd[0..3].copy_from_slice(twist.as_slice());
+        xd[3..6].copy_from_slice(acc.as_slice());
+    }
+    let acc_l = V3::new(T::splat(acc.x), T::splat(acc.y), T::splat(acc.z));
+    for (ci, (pr, fin)) in prepared.iter().zip(finished.iter()).enumerate() {
+        let f = pr.lambda * (fin.b - grasp_map(pr.r).transpose() * acc_l);
+        let valid = valid_lanes::<T>(n, ci);
+        for lane in 0..valid {
+            grasp_forces[ci * T::LANES + lane] = lane_v2(&f, lane);
+        }
+        if let Some(xd) = xdot.as_deref_mut() {
+            let y_jt = M4x2::from_columns(&[pr.y0, pr.y1]);
+            let nudot = pr.chol.back(&(fin.y_free - y_jt * f));
+            for lane in 0..valid {
+                let o = LAYOUT.agent(ci * T::LANES + lane);
+                for j in 0..7 {
+                    xd[o + j] = pr.qdot[j].lane(lane);
+                }
+                for j in 0..4 {
+                    xd[o + 7 + j] = nudot[j].lane(lane);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The lane kernels compiled for AVX2, called only where the CPU has it.
+mod avx2 {
+    use super::{finish_all, prepare_all, Collective, F64x4, Nu, Result, Workspace};
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn prepare_avx2(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
+        prepare_all::<F64x4>(c, x, ws)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn finish_avx2(
+        c: &Collective,
+        x: &[f64],
+        tau: &[Nu],
+        ws: &mut Workspace,
+        xdot: Option<&mut [f64]>,
+    ) -> Result<()> {
+        finish_all::<F64x4>(c, x, tau, ws, xdot)
+    }
+
+    pub(super) fn prepare(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::avx2_available() {
+            // SAFETY: the CPU has AVX2 (detected just now).
+            return unsafe { prepare_avx2(c, x, ws) };
+        }
+        prepare_all::<F64x4>(c, x, ws)
+    }
+
+    pub(super) fn finish(
+        c: &Collective,
+        x: &[f64],
+        tau: &[Nu],
+        ws: &mut Workspace,
+        xdot: Option<&mut [f64]>,
+    ) -> Result<()> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::avx2_available() {
+            // SAFETY: the CPU has AVX2 (detected just now).
+            return unsafe { finish_avx2(c, x, tau, ws, xdot) };
+        }
+        finish_all::<F64x4>(c, x, tau, ws, xdot)
+    }
 }

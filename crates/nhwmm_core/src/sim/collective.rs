@@ -82,7 +82,11 @@ impl<P: Plant> Simulation<P, Cooperative> {
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
-        let plant = ClosedChain::new(setup.collective.clone(), setup.x0.clone())?;
+        let plant = ClosedChain::with_kernel(
+            setup.collective.clone(),
+            setup.x0.clone(),
+            setup.run.kernel.resolve()?,
+        )?;
         Simulation::assemble(plant, setup)
     }
 }

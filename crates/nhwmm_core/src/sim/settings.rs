@@ -4,6 +4,10 @@
 
 use crate::config::{TableReader, Value};
 use crate::error::{Error, Result};
+use crate::lanes::KernelChoice;
+
+/// The most threads one run may split its agents over (`threads`).
+pub const MAX_THREADS: usize = 1024;
 
 /// The most steps a run may take.
 pub const MAX_STEPS: f64 = 1e10;
@@ -31,6 +35,15 @@ pub struct RunSettings {
     /// `record_limit`: the largest record the run may reserve, bytes, at least 1 (default
     /// `None`: the limit of [`crate::memory`], env `NHWMM_RECORD_LIMIT`).
     pub record_limit: Option<u64>,
+    /// `kernel`: the build of the plant's per-agent kernels, `"auto" | "scalar" | "sse2" |
+    /// "avx2"` ([`KernelChoice`]): `"scalar"` is the reference path (one agent at a time),
+    /// the others run four agents per SIMD lane vector; `"auto"` takes AVX2 where the CPU has
+    /// it. The plants without the closed chain's kernels (the single agent, rapier) ignore it.
+    /// Default `"auto"`.
+    pub kernel: KernelChoice,
+    /// `threads`: threads the closed-chain plant splits its agents over within each step (1: the
+    /// calling thread only), from 1 to 1024. Results do not depend on it. Default 1.
+    pub threads: usize,
 }
 
 impl Default for RunSettings {
@@ -42,6 +55,8 @@ impl Default for RunSettings {
             divergence_limit: 1e6,
             closure_limit: 1e-3,
             record_limit: None,
+            kernel: KernelChoice::Auto,
+            threads: 1,
         }
     }
 }
@@ -121,6 +136,13 @@ impl RunSettings {
                 requirement: "a number of bytes from 1 to 1.8e19",
             });
         }
+        if !(1..=MAX_THREADS).contains(&self.threads) {
+            return Err(Error::InvalidParameter {
+                name: "threads".into(),
+                value: self.threads as f64,
+                requirement: "from 1 to 1024",
+            });
+        }
         Ok(())
     }
 
@@ -135,6 +157,17 @@ impl RunSettings {
         if keys == SettingsKeys::All {
             s.closure_limit = r.f64_or("closure_limit", s.closure_limit)?;
         }
+        if r.has("kernel") {
+            let name = r.text_or("kernel", "auto")?;
+            s.kernel = KernelChoice::parse(&name).ok_or_else(|| Error::Config {
+                key: r.path("kernel"),
+                message: format!(
+                    "unknown kernel `{name}`; known: {}",
+                    KernelChoice::NAMES.join(", ")
+                ),
+            })?;
+        }
+        s.threads = r.usize_or("threads", s.threads)?;
         s.record_limit = match r.opt_f64("record_limit")? {
             None => s.record_limit,
             Some(v) if (1.0..1.8e19).contains(&v) => Some(v as u64),
@@ -159,6 +192,9 @@ impl RunSettings {
         if keys == SettingsKeys::All {
             v = v.with("closure_limit", self.closure_limit);
         }
+        v = v
+            .with("kernel", self.kernel.name())
+            .with("threads", self.threads);
         match self.record_limit {
             Some(l) => v.with("record_limit", l as f64),
             None => v,
