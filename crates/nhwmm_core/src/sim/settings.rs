@@ -405,6 +405,8 @@ mod tests {
             divergence_limit: 1e5,
             closure_limit: 2e-3,
             record_limit: Some(123_456),
+            kernel: KernelChoice::Sse2,
+            threads: 2,
         };
         assert_eq!(
             read(
