@@ -80,6 +80,7 @@ fn meta_dict<'py>(py: Python<'py>, m: &ResultMeta) -> PyResult<Bound<'py, PyDict
             meta.set_item("reach_min_arm_sine_time", r.time)?;
             meta.set_item("reach_min_clearance", r.min_clearance)?;
         }
+        meta.set_item("kernel", c.kernel)?;
         meta.set_item("n_internal", c.members.len())?;
         let members = Array2::from_shape_fn((c.members.len(), 2), |(r, k)| {
             let (a, b) = c.members[r];

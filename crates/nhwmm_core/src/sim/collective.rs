@@ -51,6 +51,10 @@ impl Scenario {
                     None
                 },
                 scenario: self.to_value(),
+                kernel: match self.plant {
+                    PlantChoice::Analytic => self.run.kernel.resolve().ok().map(|k| k.name()),
+                    PlantChoice::Rapier(_) => None,
+                },
             }),
         }
     }

@@ -38,4 +38,7 @@ pub struct CollectiveMeta {
     pub reach: Option<crate::scenario::ReachReport>,
     /// The resolved scenario, as [`crate::scenario::Scenario::from_value`] reads it back.
     pub scenario: Value,
+    /// The kernel build the plant ran (`"scalar"`, `"sse2"`, `"avx2"`), `None` for a plant
+    /// without the closed chain's kernels (rapier).
+    pub kernel: Option<&'static str>,
 }
