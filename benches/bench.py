@@ -68,7 +68,12 @@ import nhwmm._core as core
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-AGENTS = (2, 8, 32, 128, 512, 1024)
+AGENTS = (2, 8, 32, 128, 256, 512, 1024, 4096, 10000)
+QUICK_AGENTS = (2, 32, 256, 1024)
+FIT_FROM = 256
+"""The fitted exponent of table 2 is taken from N = FIT_FROM on (the issue's range 256..10,000)."""
+KERNELS = ("scalar", "auto")
+"""Table rows compare the scalar reference path with the SIMD lanes (``kernel = "auto"``)."""
 BATCH_RUNS = 16
 MUJOCO_STOP_US = 10_000.0
 """A MuJoCo solver is not tried on larger N once a size takes more than this per step, us."""
@@ -111,11 +116,16 @@ def median_walls(fns, reps):
 
 
 def bench_case1(reps):
-    """Rows of table 1: case I recording every step, and recording every 100 steps."""
-    full = core.preset("case1")
-    decimated = core.preset("case1")
-    decimated["record_every"] = 100
-    configs = {"every step": full, "record_every = 100": decimated}
+    """Rows of table 1: case I recording every step, and recording every 100 steps, on the
+    scalar path and on the SIMD lanes."""
+    configs = {}
+    for kernel in KERNELS:
+        for every in (1, 100):
+            cfg = core.preset("case1")
+            cfg["record_every"] = every
+            cfg["kernel"] = kernel
+            label = "every step" if every == 1 else "record_every = 100"
+            configs[f"{label}, kernel = {kernel}"] = cfg
     for cfg in configs.values():
         core.simulate(cfg)
     calls = [lambda cfg=cfg: core.simulate(cfg) for cfg in configs.values()]
@@ -127,6 +137,7 @@ def bench_case1(reps):
             "samples": len(run["signals"]["t"]),
             "wall": wall,
             "rtf": cfg["duration"] / wall,
+            "kernel": run["meta"]["kernel"],
         }
         for (label, cfg), wall, run in zip(configs.items(), walls, runs, strict=True)
     ]
@@ -150,28 +161,56 @@ def bench_rapier(reps, quick):
     return out
 
 
+SCALING_VARIANTS = (
+    ("scalar", 1),
+    ("auto", 1),
+    ("auto", os.cpu_count() or 1),
+)
+"""Table 2's nhwmm columns: (kernel, threads within a step)."""
+
+
 def bench_scaling(reps, quick):
-    """Per-N results of table 2 (nhwmm columns) and the fitted exponent k."""
+    """Per-N results of table 2 (nhwmm columns: scalar, SIMD on one core, SIMD on every core
+    within each step), interleaved per N, and the fitted exponents k of the one-core columns."""
     results = []
-    for n in AGENTS:
-        cfg = core.preset("formation", n_agents=n)
-        cfg["duration"] = max(0.1, 200.0 / n) if quick else max(0.2, 400.0 / n)
-        cfg["record_every"] = 10**9
-        (wall,), (run,) = median_walls([lambda cfg=cfg: core.simulate(cfg)], reps)
-        steps = run["meta"]["steps"]
-        us_step = 1e6 * wall / steps
-        results.append(
-            {
-                "n": n,
-                "steps": steps,
-                "wall": wall,
-                "us_step": us_step,
-                "us_agent_step": us_step / n,
-                "rtf": cfg["dt"] * 1e6 / us_step,
-            }
-        )
-    k, _ = np.polyfit(np.log(AGENTS), np.log([r["us_step"] for r in results]), 1)
-    return results, float(k)
+    agents = QUICK_AGENTS if quick else AGENTS
+    for n in agents:
+        cfgs = []
+        for kernel, threads in SCALING_VARIANTS:
+            cfg = core.preset("formation", n_agents=n)
+            cfg["duration"] = max(0.05, 100.0 / n) if quick else max(0.05, 400.0 / n)
+            cfg["record_every"] = 10**9
+            cfg["kernel"] = kernel
+            cfg["threads"] = threads
+            cfgs.append(cfg)
+        walls, runs = median_walls([lambda cfg=cfg: core.simulate(cfg) for cfg in cfgs], reps)
+        row = {"n": n, "steps": runs[0]["meta"]["steps"], "variants": []}
+        for cfg, wall, run in zip(cfgs, walls, runs, strict=True):
+            us_step = 1e6 * wall / run["meta"]["steps"]
+            row["variants"].append(
+                {
+                    "kernel": run["meta"]["kernel"],
+                    "threads": cfg["threads"],
+                    "wall": wall,
+                    "us_step": us_step,
+                    "us_agent_step": us_step / n,
+                    "rtf": cfg["dt"] * 1e6 / us_step,
+                }
+            )
+        results.append(row)
+    fits = []
+    for v in range(len(SCALING_VARIANTS)):
+        rows = [r for r in results if r["n"] >= FIT_FROM]
+        if len(rows) >= 2:
+            k, _ = np.polyfit(
+                np.log([r["n"] for r in rows]),
+                np.log([r["variants"][v]["us_step"] for r in rows]),
+                1,
+            )
+            fits.append(float(k))
+        else:
+            fits.append(float("nan"))
+    return results, fits
 
 
 def _same_signals(a, b):
@@ -362,9 +401,11 @@ def _title(text, markdown):
 
 
 def case1_lines(rows, markdown):
-    headers = ["case I (2 agents, 20 s, dt = 1 ms)", "steps", "samples", "wall [ms]", "RTF"]
+    headers = ["case I (2 agents, 20 s, dt = 1 ms)", "kernel ran", "steps", "samples",
+               "wall [ms]", "RTF"]
     table = [
-        [r["label"], r["steps"], r["samples"], _fmt(1e3 * r["wall"]), f"{r['rtf']:,.0f}x"]
+        [r["label"], r["kernel"], r["steps"], r["samples"], _fmt(1e3 * r["wall"]),
+         f"{r['rtf']:,.0f}x"]
         for r in rows
     ]
     return _title("1. Case I end to end", markdown) + render(headers, table, markdown)
@@ -379,15 +420,18 @@ def _mujoco_cells(mujoco_results, n, solver):
     return [_fmt(result["us_step"]), f"{result['rtf']:,.2f}x"]
 
 
-def scaling_lines(results, k, pin_us, mujoco_results, markdown, rapier=None):
+def scaling_lines(results, fits, pin_us, mujoco_results, markdown, rapier=None):
     rapier = rapier or {}
+    variant_headers = []
+    for kernel, threads in SCALING_VARIANTS:
+        name = f"{'scalar' if kernel == 'scalar' else 'SIMD'}, {threads} thread" + (
+            "s" if threads > 1 else ""
+        )
+        variant_headers += [f"{name}: us/agent-step", f"{name}: RTF"]
     headers = [
         "N",
         "steps",
-        "wall [ms]",
-        "us/step",
-        "us/agent-step",
-        "RTF",
+        *variant_headers,
         "rapier plant us/agent-step [c]",
         "Pinocchio us/agent-step [a]",
         "MuJoCo Newton us/step [b]",
@@ -400,10 +444,11 @@ def scaling_lines(results, k, pin_us, mujoco_results, markdown, rapier=None):
         [
             r["n"],
             r["steps"],
-            _fmt(1e3 * r["wall"]),
-            _fmt(r["us_step"]),
-            _fmt(r["us_agent_step"], 2),
-            f"{r['rtf']:,.1f}x",
+            *[
+                cell
+                for v in r["variants"]
+                for cell in (_fmt(v["us_agent_step"], 3), f"{v['rtf']:,.1f}x")
+            ],
             _fmt(rapier[r["n"]], 1) if r["n"] in rapier else "-",
             pin_cell,
             *_mujoco_cells(mujoco_results, r["n"], "Newton"),
@@ -413,11 +458,23 @@ def scaling_lines(results, k, pin_us, mujoco_results, markdown, rapier=None):
     ]
     lines = _title("2. Cost per RK4 step, formation of N agents", markdown)
     lines += render(headers, table, markdown)
-    lines += ["", f"fitted exponent: us/step ~ N^k with k = {k:.3f}", ""]
+    kernels = sorted({v["kernel"] for r in results for v in r["variants"]})
+    lines += [
+        "",
+        f"fitted exponent of us/step ~ N^k for N >= {FIT_FROM}: "
+        + ", ".join(
+            f"{kernel} with {threads} thread{'s' if threads > 1 else ''}: k = {k:.3f}"
+            for (kernel, threads), k in zip(SCALING_VARIANTS, fits, strict=True)
+        ),
+        "",
+    ]
     lines += notes(
         [
             "nhwmm: the whole closed-loop simulation (dynamics of the closed chain, closure "
-            "stabilization, decentralized control of every agent), Python call included.",
+            "stabilization, decentralized control of every agent), Python call included. "
+            "Columns: kernel = \"scalar\" (the reference path) and kernel = \"auto\" (SIMD "
+            f"lanes; ran: {', '.join(kernels)}), with threads = 1 and threads = CPU count "
+            "(agents split across threads within each step).",
             "[a] Pinocchio: model terms of one agent only, 4 x (crba + nonLinearEffects + "
             "computeJointJacobians + getFrameJacobian) per RK4 step, called in a Python loop "
             "under timeit: includes the Python/binding overhead of 16 calls, no constraint "
@@ -537,13 +594,23 @@ def results_lines(res, markdown):
     return _title("4. Result tools at N = 256", markdown) + render(headers, rows, markdown)
 
 
-def summary_line(case1, results, k, batch):
-    per_agent = [r["us_agent_step"] for r in results]
+def summary_line(case1, results, fits, batch):
+    def per_agent(v):
+        return [r["variants"][v]["us_agent_step"] for r in results if r["n"] >= 32]
+
+    scalar, simd = per_agent(0), per_agent(1)
+    by_label = {r["label"]: r for r in case1}
+    simd1 = by_label["every step, kernel = auto"]
+    simd100 = by_label["record_every = 100, kernel = auto"]
+    largest = results[-1]
     return (
-        f"summary: us per agent-step (N={AGENTS[0]}..{AGENTS[-1]}): "
-        f"{min(per_agent):.2f}..{max(per_agent):.2f} | case I wall: "
-        f"{1e3 * case1[0]['wall']:.1f} ms ({case1[0]['rtf']:,.0f}x real time; "
-        f"{1e3 * case1[1]['wall']:.1f} ms decimated) | exponent: k = {k:.3f} | "
+        f"summary: us per agent-step at N >= 32, one core: scalar {min(scalar):.3f}.."
+        f"{max(scalar):.3f}, SIMD {min(simd):.3f}..{max(simd):.3f} | case I wall (SIMD): "
+        f"{1e3 * simd100['wall']:.1f} ms with record_every = 100, "
+        f"{1e3 * simd1['wall']:.1f} ms every step (+"
+        f"{100 * (simd1['wall'] / simd100['wall'] - 1):.0f} %) | N = {largest['n']}: "
+        f"{largest['variants'][2]['rtf']:.2f}x real time on {largest['variants'][2]['threads']} "
+        f"threads | exponent (SIMD, one core, N >= {FIT_FROM}): k = {fits[1]:.3f} | "
         f"batch speedup: {batch['speedup']:.2f}x on {os.cpu_count()} CPUs "
         f"({'bitwise identical' if batch['identical'] else 'RESULTS DIFFER'})"
     )
@@ -566,7 +633,7 @@ def main():
 
     start = time.perf_counter()
     case1 = bench_case1(reps)
-    results, k = bench_scaling(reps, args.quick)
+    results, fits = bench_scaling(reps, args.quick)
     rapier = bench_rapier(reps, args.quick)
     batch = bench_batch(reps)
     pin_us = bench_pinocchio(reps)
@@ -576,14 +643,14 @@ def main():
 
     lines = header_lines(args.quick, reps, args.markdown)
     lines += case1_lines(case1, args.markdown)
-    lines += scaling_lines(results, k, pin_us, mujoco_results, args.markdown, rapier)
+    lines += scaling_lines(results, fits, pin_us, mujoco_results, args.markdown, rapier)
     lines += batch_lines(batch, args.markdown)
     lines += results_lines(res, args.markdown)
     lines += [""]
     lines += notes(
         [f"load average at end: {_load()}; benchmark took {elapsed:.0f} s"], args.markdown
     )
-    lines += ["", summary_line(case1, results, k, batch)]
+    lines += ["", summary_line(case1, results, fits, batch)]
     print("\n".join(lines))
 
 

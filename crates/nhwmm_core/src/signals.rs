@@ -10,7 +10,7 @@
 use crate::math::{Nu, Vec2, Q};
 
 /// What one agent measures.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sensors {
     /// Joint, wheel and base pose coordinates (odometry / localization).
     pub q: Q,
@@ -22,7 +22,7 @@ pub struct Sensors {
 
 /// What one agent of the collective senses: its own state and wrist force, and the passive grasp
 /// joint's angle and rate (payload heading relative to link 2).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AgentSensors {
     pub own: Sensors,
     /// rad, wrapped to (-pi, pi].

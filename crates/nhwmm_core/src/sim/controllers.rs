@@ -7,7 +7,7 @@ use crate::control::{
     AgentCommand, AgentController, AvoidanceReport, ControlOutput, CooperativeAgent,
     CooperativeOutput, SharedPlan,
 };
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::plant::AgentSensors;
 use crate::reference::LineSine;
 use crate::signals::Proximity;
@@ -75,6 +75,23 @@ pub trait Controllers {
 
     /// Agent i's output at time `t` from its own sensor reading (and its own filter state).
     fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<Self::Output>;
+
+    /// Every agent's [`control`](Self::control) at time `t`, agent i from `sensors[i]`, into
+    /// `out` (emptied first, then N outputs in agent order); on failure the first failing
+    /// agent's index and error. Agents are independent, so this default, one after another, is
+    /// what a parallel implementation must equal bitwise.
+    fn control_all(
+        &mut self,
+        t: f64,
+        sensors: &[AgentSensors],
+        out: &mut Vec<Self::Output>,
+    ) -> std::result::Result<(), (usize, Error)> {
+        out.clear();
+        for (i, s) in sensors.iter().enumerate() {
+            out.push(self.control(i, t, s).map_err(|e| (i, e))?);
+        }
+        Ok(())
+    }
 
     /// Agent i's proximity reading for its next [`control`](Self::control) (obstacles and other
     /// bases within its sensing range, `sim/surroundings.rs`); controllers without avoidance

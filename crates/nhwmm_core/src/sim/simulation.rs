@@ -29,7 +29,7 @@ use super::surroundings::Surroundings;
 use super::{check_state, Outcome};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2};
-use crate::plant::{ClosedChain, Plant};
+use crate::plant::{AgentSensors, ClosedChain, Plant};
 use crate::record::Record;
 use crate::signals::Proximity;
 
@@ -52,6 +52,8 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
     /// Sensors (noise, bias, sample-and-hold) and motors (torque limits); off by default.
     sensing: Sensing,
     outputs: Vec<C::Output>,
+    /// Each agent's sensor reading of the current period.
+    readings: Vec<AgentSensors>,
     /// Scratch of the recorded internal forces (one per virtual member).
     internal: Vec<f64>,
     /// The last period (recorded, not integrated) is done: the run is over.
@@ -111,6 +113,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             saturated: vec![Nu::zeros(); n],
             sensing: Sensing::off(n),
             outputs: Vec::with_capacity(n),
+            readings: vec![AgentSensors::default(); n],
             internal: vec![0.0; m],
             finished: false,
             diverged: None,
@@ -156,24 +159,24 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     /// Sense and control: every agent computes its torques from its own sensors.
     fn control(&mut self) -> Result<()> {
         let (t, step) = (self.t, self.step);
-        self.outputs.clear();
         if let Some(env) = &mut self.surroundings {
             env.observe(&self.plant);
         }
-        for i in 0..self.tau.len() {
+        // sense: each agent's own reading (and proximity reading) first, then control them all
+        for (i, reading) in self.readings.iter_mut().enumerate() {
             if let Some(env) = &self.surroundings {
                 env.reading(i, t, &mut self.proximity);
                 self.controllers.sense(i, &self.proximity);
             }
-            let s = self.sensing.read(i, step, self.plant.sensors(i));
-            let out = self
-                .controllers
-                .control(i, t, &s)
-                .map_err(|e| diverged(t, step, e, Some(i)))?;
+            *reading = self.sensing.read(i, step, self.plant.sensors(i));
+        }
+        self.controllers
+            .control_all(t, &self.readings, &mut self.outputs)
+            .map_err(|(i, e)| diverged(t, step, e, Some(i)))?;
+        for (i, out) in self.outputs.iter().enumerate() {
             let tau = out.control().tau;
             self.commanded[i] = tau;
             self.tau[i] = self.sensing.saturate(tau, &mut self.saturated[i]);
-            self.outputs.push(out);
         }
         Ok(())
     }
