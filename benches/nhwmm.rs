@@ -1,8 +1,10 @@
 //! `cargo bench`: single-agent model terms, one agent's controller, one forward-dynamics solve of
-//! the collective, one closed-loop RK4 step for N = 2 ... 1024, and case I end to end.
-//! Setup is kept out of the timed part; the step bench prints a table of us per agent-step.
+//! the collective, one closed-loop RK4 step for N = 2 ... 1024, case I end to end, and the
+//! four-lane sine/cosine against libm. Setup is kept out of the timed part; the step bench prints
+//! a table of us per agent-step, the sincos bench one of ns per four angles.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
+use nhwmm_core::lanes::sincos::sin_cos4;
 use nhwmm_core::math::{Nu, Vec2, Q};
 use nhwmm_core::model::{bias_forces, mass_matrix, reduced_terms, WmmParams};
 use nhwmm_core::plant::{Plant, Workspace};
@@ -134,5 +136,106 @@ fn case1(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, model_terms, controller, forward, step, case1);
+/// One batch of the sincos bench: this many calls of four angles.
+const SINCOS_CALLS: usize = 256;
+
+type SinCos4 = ([f64; 4], [f64; 4]);
+/// One way to fill a batch's sines and cosines.
+type SinCosBatch = fn(&[[f64; 4]], &mut [SinCos4]);
+
+fn sincos_libm(x: &[[f64; 4]], out: &mut [SinCos4]) {
+    for (o, a) in out.iter_mut().zip(x) {
+        let r = a.map(f64::sin_cos);
+        *o = (r.map(|v| v.0), r.map(|v| v.1));
+    }
+}
+
+fn sincos_lanes(x: &[[f64; 4]], out: &mut [SinCos4]) {
+    for (o, a) in out.iter_mut().zip(x) {
+        *o = sin_cos4(*a);
+    }
+}
+
+/// The same loop compiled for AVX2, as a dispatched kernel would be.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sincos_lanes_avx2(x: &[[f64; 4]], out: &mut [SinCos4]) {
+    for (o, a) in out.iter_mut().zip(x) {
+        *o = sin_cos4(*a);
+    }
+}
+
+/// sin and cos of 1024 seeded angles in [-pi, pi] (256 calls of four): `f64::sin_cos` four
+/// times per call, `sin_cos4` in the default build (SSE2 on x86_64), and `sin_cos4` compiled
+/// for AVX2 where the CPU has it. Prints the median and the fastest ns per four angles of 31
+/// plain timings (on a shared machine the fastest is the least disturbed).
+fn sincos(c: &mut Criterion) {
+    let mut state = 15u64;
+    let mut uniform = || {
+        // SplitMix64
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        let u = ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64;
+        std::f64::consts::PI * (2.0 * u - 1.0)
+    };
+    let x: Vec<[f64; 4]> = (0..SINCOS_CALLS)
+        .map(|_| [uniform(), uniform(), uniform(), uniform()])
+        .collect();
+    let mut out = vec![([0.0; 4], [0.0; 4]); SINCOS_CALLS];
+    let mut kernels: Vec<(&str, SinCosBatch)> = vec![
+        ("4 x f64::sin_cos", sincos_libm),
+        ("sin_cos4, default build", sincos_lanes),
+    ];
+    #[cfg(target_arch = "x86_64")]
+    if is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 was detected just above
+        kernels.push(("sin_cos4, AVX2", |x, out| unsafe {
+            sincos_lanes_avx2(x, out)
+        }));
+    }
+    let mut g = c.benchmark_group("sincos");
+    g.throughput(Throughput::Elements(4 * SINCOS_CALLS as u64));
+    let mut table = Vec::new();
+    for (name, f) in kernels {
+        g.bench_function(name, |b| b.iter(|| f(black_box(&x), &mut out)));
+        black_box(&out);
+        // a plain timing for the summary table
+        let mut ns: Vec<f64> = (0..31)
+            .map(|_| {
+                let t0 = Instant::now();
+                for _ in 0..200 {
+                    f(black_box(&x), &mut out);
+                }
+                t0.elapsed().as_secs_f64() * 1e9 / (200 * SINCOS_CALLS) as f64
+            })
+            .collect();
+        black_box(&out);
+        ns.sort_by(f64::total_cmp);
+        table.push((name, ns[ns.len() / 2], ns[0]));
+    }
+    g.finish();
+    println!(
+        "\n{:<26} {:>24} {:>24}",
+        "sin and cos", "ns / four angles, median", "fastest"
+    );
+    for (name, median, fastest) in &table {
+        println!("{name:<26} {median:>24.2} {fastest:>24.2}");
+    }
+    println!();
+}
+
+criterion_group!(
+    benches,
+    model_terms,
+    controller,
+    forward,
+    step,
+    case1,
+    sincos
+);
 criterion_main!(benches);

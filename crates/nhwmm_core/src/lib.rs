@@ -28,6 +28,7 @@ pub mod config;
 pub mod control;
 pub mod error;
 pub mod formation_shape;
+pub mod lanes;
 pub mod math;
 pub mod memory;
 pub mod model;
