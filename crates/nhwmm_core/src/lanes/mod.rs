@@ -18,6 +18,8 @@ use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssi
 
 use crate::error::{Error, Result};
 
+pub mod sincos;
+
 /// The number type of a kernel: `f64` (one lane) or [`F64x4`] (four lanes).
 ///
 /// Lane masks are bit sets, bit `k` for lane `k`.
@@ -306,18 +308,5 @@ pub fn avx2_available() -> bool {
     #[cfg(not(target_arch = "x86_64"))]
     {
         false
-    }
-}
-
-pub mod sincos {
-    //! Placeholder until the vectorized polynomial lands: the platform's `sin_cos` per lane.
-    #[inline(always)]
-    pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-        let mut s = [0.0; 4];
-        let mut c = [0.0; 4];
-        for k in 0..4 {
-            (s[k], c[k]) = x[k].sin_cos();
-        }
-        (s, c)
     }
 }

@@ -665,15 +665,19 @@ fn finish_all<T: KernelReal>(
 mod avx2 {
     use super::{finish_all, prepare_all, Collective, F64x4, Nu, Result, Workspace};
 
+    /// # Safety
+    /// The CPU must have AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn prepare_avx2(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
+    unsafe fn prepare_avx2(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
         prepare_all::<F64x4>(c, x, ws)
     }
 
+    /// # Safety
+    /// The CPU must have AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn finish_avx2(
+    unsafe fn finish_avx2(
         c: &Collective,
         x: &[f64],
         tau: &[Nu],
