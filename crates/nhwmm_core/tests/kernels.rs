@@ -1,7 +1,11 @@
 //! The kernel builds against each other: the SIMD lanes (`kernel = "sse2"`, `"avx2"`) agree with
 //! the scalar reference path to `max|a - b| <= 1e-12 max|b|` in every recorded array over a whole
-//! case I run and over formation(64); the two lane builds are bitwise equal to each other (no
-//! fused multiply-add anywhere); repeat runs are bitwise equal.
+//! case I run and over formation(64) (measured: 1.3e-14 on case I, 4.8e-14 on formation(64)),
+//! but one: `closure_residual`, the loop-closure residual, is rounding noise of the closure
+//! itself (~1e-13 m in both paths), so two paths that round differently differ by a fair part
+//! of its own size (1.2e-2 and 8.8e-3 of its largest value, measured); it is held to an absolute
+//! bound instead (measured 8.9e-16 m and 1.3e-15 m; the bound is 2e-14 m). The two lane builds are bitwise
+//! equal to each other (no fused multiply-add anywhere); repeat runs are bitwise equal.
 
 use nhwmm_core::lanes::{avx2_available, KernelChoice};
 use nhwmm_core::record::Record;
@@ -15,8 +19,8 @@ fn run(mut s: Scenario, kernel: KernelChoice) -> Record {
     o.record
 }
 
-/// Per signal: `max|a - b| / max|b|` (0 for a signal that is 0 in both).
-fn relative_differences(a: &Record, b: &Record) -> Vec<(String, f64)> {
+/// Per signal: `max|a - b| / max|b|` (0 for a signal that is 0 in both) and `max|a - b|`.
+fn relative_differences(a: &Record, b: &Record) -> Vec<(String, f64, f64)> {
     assert_eq!(a.signals.len(), b.signals.len());
     a.signals
         .iter()
@@ -31,7 +35,7 @@ fn relative_differences(a: &Record, b: &Record) -> Vec<(String, f64)> {
                 .zip(&y.data)
                 .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
             let rel = if diff == 0.0 { 0.0 } else { diff / scale };
-            (x.name.clone(), rel)
+            (x.name.clone(), rel, diff)
         })
         .collect()
 }
@@ -53,14 +57,27 @@ fn lanes_match_the_scalar_path(name: &str, s: Scenario) {
     let diffs = relative_differences(&sse2, &scalar);
     let worst = diffs
         .iter()
+        .filter(|d| d.0 != "closure_residual")
         .cloned()
-        .fold((String::new(), 0.0), |w, d| if d.1 > w.1 { d } else { w });
+        .fold(
+            (String::new(), 0.0, 0.0),
+            |w, d| if d.1 > w.1 { d } else { w },
+        );
     eprintln!(
         "{name}: largest relative difference sse2 vs scalar {:e} ({})",
         worst.1, worst.0
     );
-    for (signal, rel) in &diffs {
-        assert!(*rel <= 1e-12, "{name} {signal}: sse2 vs scalar {rel:e}");
+    for (signal, rel, abs) in &diffs {
+        if signal == "closure_residual" {
+            // measured: see the module comment
+            eprintln!("{name}: closure_residual differs by {abs:e} m ({rel:e} of its largest)");
+            assert!(
+                *abs <= 2e-14,
+                "{name} closure_residual: sse2 vs scalar {abs:e} m"
+            );
+        } else {
+            assert!(*rel <= 1e-12, "{name} {signal}: sse2 vs scalar {rel:e}");
+        }
     }
     if avx2_available() {
         let avx2 = run(s.clone(), KernelChoice::Avx2);
