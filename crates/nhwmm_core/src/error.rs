@@ -74,6 +74,13 @@ pub enum Error {
         limit: u64,
         remedy: String,
     },
+    /// The system refused to start worker thread `index` of a pool of `threads`
+    /// ([`crate::parallel::Workers::new`]); `reason` is what it said (a thread or memory limit).
+    ThreadSpawn {
+        index: usize,
+        threads: usize,
+        reason: String,
+    },
 }
 
 impl fmt::Display for Error {
@@ -197,6 +204,14 @@ impl fmt::Display for Error {
                 "{what}: {} needed, more than the {} allowed; {remedy}",
                 human_bytes(*bytes),
                 human_bytes(*limit)
+            ),
+            Error::ThreadSpawn {
+                index,
+                threads,
+                reason,
+            } => write!(
+                f,
+                "could not start worker thread {index} of {threads}: {reason}; use fewer threads"
             ),
         }
     }

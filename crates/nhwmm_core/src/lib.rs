@@ -32,6 +32,7 @@ pub mod math;
 pub mod memory;
 pub mod model;
 pub mod obstacles;
+pub mod parallel;
 pub mod payload;
 pub mod planner;
 pub mod plant;
