@@ -476,10 +476,10 @@ where
     let parts = len.div_ceil(chunk);
     w.run(parts, &|i| {
         let start = i * chunk;
-        let end = (start + chunk).min(len);
-        // SAFETY: `run` calls each part index in 0..parts exactly once, so the ranges
-        // `i * chunk .. min((i + 1) * chunk, len)` are disjoint and within `len`; `items` was
-        // borrowed for 'a by the caller and given up to us.
+        let end = start + chunk.min(len - start); // no overflow near usize::MAX (zero-sized T)
+                                                  // SAFETY: `run` calls each part index in 0..parts exactly once, so the ranges
+                                                  // `i * chunk .. min((i + 1) * chunk, len)` are disjoint and within `len`; `items` was
+                                                  // borrowed for 'a by the caller and given up to us.
         f(i, unsafe { S::piece(raw, start..end) });
     });
 }
