@@ -1,11 +1,19 @@
 //! Case study I of the paper from Rust: `cargo run --release -p nhwmm_core --example case1`.
+//! An optional argument sets `record_every` (default 1, every step recorded):
+//! `cargo run --release -p nhwmm_core --example case1 -- 100`.
 
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::simulate;
 use std::time::Instant;
 
 fn main() -> Result<(), nhwmm_core::Error> {
-    let scenario = Scenario::paper_case1();
+    let mut scenario = Scenario::paper_case1();
+    if let Some(every) = std::env::args().nth(1) {
+        scenario.run.record_every = every.parse().map_err(|_| nhwmm_core::Error::Config {
+            key: "record_every".into(),
+            message: format!("expected a positive integer, got {every}"),
+        })?;
+    }
     let start = Instant::now();
     let outcome = simulate(&scenario)?;
     let wall = start.elapsed().as_secs_f64();

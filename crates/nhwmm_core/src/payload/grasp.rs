@@ -170,14 +170,16 @@ impl VirtualLinkage {
     /// two members not solved yet.
     pub fn internal_forces(&self, psi: f64, forces: &[Vec2], out: &mut [f64]) {
         debug_assert_eq!(out.len(), self.n_internal());
+        // world to payload frame: one sin_cos for all 2N rotations (bitwise `rotate(-psi, f)`)
+        let to_payload = Rot2::new(-psi);
         // resultant in the payload frame
         let mut w = Vec3::zeros();
         for (g, f) in self.grasps.iter().zip(forces) {
-            w += grasp_map(*g) * rotate(-psi, *f);
+            w += grasp_map(*g) * to_payload.apply(*f);
         }
         // residual at node k = F_k - W_k^T (W W^T)^-1 F_o
         self.solve_joints(
-            |k| rotate(-psi, forces[k]) - self.resultant_share[k] * w,
+            |k| to_payload.apply(forces[k]) - self.resultant_share[k] * w,
             out,
         );
     }
