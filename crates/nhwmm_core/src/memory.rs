@@ -74,6 +74,89 @@ pub fn try_reserve(v: &mut Vec<f64>, n: usize, what: &str, remedy: &str) -> Resu
     })
 }
 
+/// Page-table population of reserved but untouched memory (Linux: `madvise(MADV_POPULATE_WRITE)`,
+/// kernel 5.14+; elsewhere, or where the kernel refuses, nothing happens).
+#[cfg(target_os = "linux")]
+mod populate {
+    const MADV_POPULATE_WRITE: i32 = 23;
+    const PAGE: usize = 4096;
+
+    unsafe extern "C" {
+        fn madvise(addr: *mut core::ffi::c_void, len: usize, advice: i32) -> i32;
+    }
+
+    /// Faults in, writable, the pages of `[addr, addr + len)` without changing their contents.
+    pub fn range(addr: usize, len: usize) {
+        if len == 0 {
+            return;
+        }
+        let start = addr & !(PAGE - 1);
+        // SAFETY: MADV_POPULATE_WRITE populates page tables as write faults would; it neither
+        // reads nor changes memory contents (so it cannot race with the owner's writes), and a
+        // range not mapped (any more) is an error (ENOMEM), not undefined behaviour.
+        unsafe {
+            madvise(start as *mut _, addr + len - start, MADV_POPULATE_WRITE);
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+mod populate {
+    pub fn range(_addr: usize, _len: usize) {}
+}
+
+/// Reserved bytes below which [`Prefault::start`] does nothing (a thread costs tens of us;
+/// 1 MB is 256 page faults, about as long).
+pub const PREFAULT_MIN_BYTES: usize = 1 << 20;
+
+/// Rounds in which [`Prefault`] walks its ranges: round k faults in the k-th sixteenth of every
+/// range, in the order a columnar record first writes them.
+const PREFAULT_ROUNDS: usize = 16;
+
+/// The spare capacity of `v` (reserved, not yet written) as an address range, bytes.
+pub fn spare_range(v: &mut Vec<f64>) -> (usize, usize) {
+    let spare = v.spare_capacity_mut();
+    (spare.as_mut_ptr() as usize, std::mem::size_of_val(spare))
+}
+
+/// A second thread that faults in the pages of a freshly reserved record while the run fills it,
+/// so the first-touch page faults (and the kernel's zeroing of 4 KB per page) leave the stepping
+/// thread. It changes no memory contents: what is recorded is the same with or without it. Its
+/// drop waits for the thread (it has finished long before in any run it pays for).
+#[derive(Debug, Default)]
+pub struct Prefault(Option<std::thread::JoinHandle<()>>);
+
+impl Prefault {
+    /// Starts faulting in `ranges` (from [`spare_range`]) if they add up to
+    /// [`PREFAULT_MIN_BYTES`] or more; nothing if the thread cannot be spawned.
+    pub fn start(ranges: Vec<(usize, usize)>) -> Self {
+        let total: usize = ranges.iter().map(|r| r.1).sum();
+        if total < PREFAULT_MIN_BYTES || cfg!(not(target_os = "linux")) {
+            return Prefault(None);
+        }
+        let walk = move || {
+            for k in 0..PREFAULT_ROUNDS {
+                for &(a, n) in &ranges {
+                    let (lo, hi) = (n * k / PREFAULT_ROUNDS, n * (k + 1) / PREFAULT_ROUNDS);
+                    populate::range(a + lo, hi - lo);
+                }
+            }
+        };
+        let thread = std::thread::Builder::new()
+            .name("nhwmm-prefault".into())
+            .spawn(walk);
+        Prefault(thread.ok())
+    }
+}
+
+impl Drop for Prefault {
+    fn drop(&mut self) {
+        if let Some(t) = self.0.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

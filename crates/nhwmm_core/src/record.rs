@@ -72,6 +72,17 @@ impl Record {
         Ok(())
     }
 
+    /// Starts faulting in the reserved storage on a second thread ([`crate::memory::Prefault`]);
+    /// keep the value while the record is filled.
+    pub fn prefault(&mut self) -> crate::memory::Prefault {
+        let ranges = self
+            .signals
+            .iter_mut()
+            .map(|s| crate::memory::spare_range(&mut s.data))
+            .collect();
+        crate::memory::Prefault::start(ranges)
+    }
+
     /// Appends one sample (its length must equal the signal's width).
     #[inline]
     pub fn push(&mut self, id: SignalId, values: &[f64]) {

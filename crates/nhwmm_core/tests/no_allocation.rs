@@ -122,13 +122,19 @@ fn recorded_runs_allocate_the_same_for_any_length() {
             assert!(o.error.is_none());
         })
     };
+    // a record of PREFAULT_MIN_BYTES (1 MB) or more is faulted in by a second thread, spawned
+    // once at setup (a few allocations more): compare runs on the same side of that size,
+    // below it (case I records 920 B per sample: 0.5 s is 0.46 MB) and above it (20 s is 2.6 MB
+    // at record_every = 7)
     for every in [1, 7] {
-        let short = run(0.02, every);
-        let long = run(2.0, every);
-        assert_eq!(
-            short, long,
-            "record_every {every}: {short} allocations for 20 steps, {long} for 2000"
-        );
+        for (short_s, long_s) in [(0.02, 0.5), (20.0, 40.0)] {
+            let short = run(short_s, every);
+            let long = run(long_s, every);
+            assert_eq!(
+                short, long,
+                "record_every {every}: {short} allocations for {short_s} s, {long} for {long_s} s"
+            );
+        }
     }
 }
 

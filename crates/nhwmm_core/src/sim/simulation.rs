@@ -69,6 +69,8 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
 pub struct Recording {
     record: Record,
     signals: Signals,
+    /// Faults in the record's pages on a second thread while the run fills them (joined on drop).
+    _prefault: crate::memory::Prefault,
 }
 
 impl Recording {
@@ -284,7 +286,11 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     pub fn recording(&self) -> Result<Recording> {
         let (mut record, signals) = self.declare_record();
         record.reserve(self.settings.record_limit_or_default()?, RECORD_REMEDY)?;
-        Ok(Recording { record, signals })
+        Ok(Recording {
+            _prefault: record.prefault(),
+            record,
+            signals,
+        })
     }
 
     /// Has the run recorded its last step (nothing more to run)?
