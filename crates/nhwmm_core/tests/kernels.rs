@@ -5,7 +5,8 @@
 //! itself (~1e-13 m in both paths), so two paths that round differently differ by a fair part
 //! of its own size (1.2e-2 and 8.8e-3 of its largest value, measured); it is held to an absolute
 //! bound instead (measured 8.9e-16 m and 1.3e-15 m; the bound is 2e-14 m). The two lane builds are bitwise
-//! equal to each other (no fused multiply-add anywhere); repeat runs are bitwise equal.
+//! equal to each other (no fused multiply-add anywhere); repeat runs are bitwise equal; a run is
+//! bitwise the same with any number of threads (`threads`).
 
 use nhwmm_core::lanes::{avx2_available, KernelChoice};
 use nhwmm_core::record::Record;
@@ -102,4 +103,22 @@ fn formation64_on_the_lanes_matches_the_scalar_path() {
     let mut s = Scenario::formation(64).expect("formation(64)");
     s.run.duration = 2.0;
     lanes_match_the_scalar_path("formation64", s);
+}
+
+#[test]
+fn any_thread_count_gives_bitwise_the_same_run() {
+    for kernel in [KernelChoice::Scalar, KernelChoice::Sse2, KernelChoice::Auto] {
+        let mut s = Scenario::formation(64).expect("formation(64)");
+        s.run.duration = 0.5;
+        s.run.kernel = kernel;
+        let one = run(s.clone(), kernel);
+        for threads in [2, 3, 7] {
+            let mut t = s.clone();
+            t.run.threads = threads;
+            assert!(
+                bitwise_equal(&run(t, kernel), &one),
+                "{kernel:?}: threads = {threads} differs from threads = 1"
+            );
+        }
+    }
 }

@@ -1,8 +1,13 @@
-//! `Workers::run` allocates nothing after the first call, on any thread: a counting global
-//! allocator with one global counter (all threads, unlike tests/no_allocation.rs, which counts
-//! the test's own thread). One test in its own binary, so nothing else allocates meanwhile.
+//! `Workers::run` allocates nothing after the first call, on any thread, and neither does a
+//! step of a simulation whose plant splits its agents over threads (`threads = 2`, SIMD
+//! lanes): a counting global allocator with one global counter (all threads, unlike
+//! tests/no_allocation.rs, which counts the test's own thread). One test in its own binary, so
+//! nothing else allocates meanwhile.
 
+use nhwmm_core::lanes::KernelChoice;
 use nhwmm_core::parallel::{for_each_chunk_mut, Workers};
+use nhwmm_core::scenario::Scenario;
+use nhwmm_core::sim::Simulation;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
@@ -63,5 +68,25 @@ fn a_thousand_runs_allocate_nothing_on_any_thread() {
         // the parts really ran: 1001 runs of parts 0..64, 1000 of the 11 chunks
         assert_eq!(sum.load(Ordering::Relaxed), 1001 * (63 * 64 / 2));
         assert_eq!(out[1023], (0..1000u64).map(|i| 10 + i).sum::<u64>());
+    }
+    // a run on two threads: its steps allocate nothing either (recorded or not)
+    for kernel in [KernelChoice::Scalar, KernelChoice::Sse2] {
+        let mut s = Scenario::formation(64).unwrap();
+        s.run.kernel = kernel;
+        s.run.threads = 2;
+        s.run.duration = 1.0;
+        let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+        for _ in 0..5 {
+            sim.step().unwrap();
+        }
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+        let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        assert_eq!(
+            allocations, 0,
+            "{kernel:?}, threads = 2: allocations in 200 steps"
+        );
     }
 }

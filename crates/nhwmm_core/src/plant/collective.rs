@@ -22,8 +22,10 @@ use crate::math::{
     Q, V2, V3, V4, V7,
 };
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
+use crate::parallel::{for_each_mut, Workers};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
+use std::sync::Arc;
 
 use super::layout::StateLayout;
 
@@ -83,6 +85,8 @@ struct Prepared<T: Real> {
     /// Lanes whose M~ is not positive definite, and whose `J M~^-1 J^T` is singular.
     bad_chol: u32,
     bad_lambda: u32,
+    /// What recording reads, lane by lane.
+    ev: EvaluationLanes<T>,
 }
 
 /// The torque half of one chunk's evaluation.
@@ -94,6 +98,10 @@ struct Finished<T: Real> {
     b: V2<T>,
     /// `W Lambda b`: this chunk's part of the payload system's right-hand side.
     rhs_part: V3<T>,
+    /// The grasp forces `F = Lambda (b - W^T xdd_o)` and `nudot` (the latter only when the
+    /// state derivative is asked for).
+    force: V2<T>,
+    nudot: V4<T>,
 }
 
 /// Per-chunk storage of one kernel build.
@@ -195,6 +203,8 @@ pub struct Workspace {
     lanes: Chunks<F64x4>,
     /// `M_o + sum W Lambda W^T` of the last preparation, factorized.
     payload_system: Ldl<3>,
+    /// The threads the chunks are split over within each evaluation (`None`: the caller's).
+    workers: Option<Arc<Workers>>,
     /// F_i of the last evaluation, world frame (what each end-effector applies to the payload).
     pub grasp_forces: Vec<Vec2>,
     /// Payload acceleration of the last evaluation.
@@ -230,6 +240,7 @@ impl Workspace {
             scalar: Chunks::new(None, n),
             lanes: Chunks::default(),
             payload_system: Ldl::default(),
+            workers: None,
             grasp_forces: vec![Vec2::zeros(); n],
             payload_acceleration: Vec3::zeros(),
             agents: vec![AgentEvaluation::default(); n],
@@ -252,6 +263,12 @@ impl Workspace {
     /// The kernel build this workspace runs.
     pub fn kernel(&self) -> Kernel {
         self.kernel
+    }
+
+    /// Splits the agents over `workers`' threads within each evaluation (`None`: the calling
+    /// thread only). The results do not depend on it.
+    pub fn set_workers(&mut self, workers: Option<Arc<Workers>>) {
+        self.workers = workers;
     }
 }
 
@@ -466,37 +483,31 @@ fn prepare_all<T: KernelReal>(c: &Collective, x: &[f64], ws: &mut Workspace) -> 
         lanes,
         agents,
         payload_system,
+        workers,
         ..
     } = ws;
+    let workers = workers.as_deref();
     let Chunks {
         params,
         grasps,
         prepared,
         ..
     } = T::pick(scalar, lanes);
-    // each chunk writes only its own slots: the chunks are independent
-    for (ci, (pr, out)) in prepared
-        .iter_mut()
-        .zip(agents.chunks_mut(T::LANES))
-        .enumerate()
-    {
+    // each chunk writes only its own slot: the chunks are independent
+    for_each_mut(workers, prepared, |ci, pr| {
         let at = |j: usize| T::from_fn(|k| x[LAYOUT.agent(lane_agent::<T>(n, ci, k)) + j]);
-        let q = V7::<T>::from_fn(|j, _| at(j));
-        let nu = V4::<T>::from_fn(|j, _| at(7 + j));
+        let mut q = V7::<T>::zeros();
+        for (j, v) in q.iter_mut().enumerate() {
+            *v = at(j);
+        }
+        let mut nu = V4::<T>::zeros();
+        for (j, v) in nu.iter_mut().enumerate() {
+            *v = at(7 + j);
+        }
         let p = T::params(c, params, ci);
         let rho = T::grasp(c, grasps, ci);
-        let ev;
-        (*pr, ev) = prepare_chunk(p, &q, &nu, rho, &pay);
-        for (lane, out) in out.iter_mut().enumerate() {
-            *out = AgentEvaluation {
-                ee: lane_v2(&ev.ee, lane),
-                lookahead: lane_v2(&ev.lookahead, lane),
-                closure: lane_v2(&ev.closure, lane),
-                momentum: Nu::from_fn(|j, _| ev.momentum[j].lane(lane)),
-                inertia_along_grasp: ev.inertia_along_grasp.lane(lane),
-            };
-        }
-    }
+        *pr = prepare_chunk(p, &q, &nu, rho, &pay);
+    });
     // in agent order, as one agent at a time would: the first failure, the payload system
     let mut k = c.payload.mass_matrix();
     for (ci, pr) in prepared.iter().enumerate() {
@@ -515,8 +526,25 @@ fn prepare_all<T: KernelReal>(c: &Collective, x: &[f64], ws: &mut Workspace) -> 
                 }
             });
         }
+        let ev = &pr.ev;
         for lane in 0..valid {
-            k += Mat3::from_fn(|r, col| pr.k_part[(r, col)].lane(lane));
+            let mut part = Mat3::zeros();
+            for (to, from) in part.iter_mut().zip(pr.k_part.iter()) {
+                *to = from.lane(lane);
+            }
+            k += part;
+            agents[ci * T::LANES + lane] = AgentEvaluation {
+                ee: lane_v2(&ev.ee, lane),
+                lookahead: lane_v2(&ev.lookahead, lane),
+                closure: lane_v2(&ev.closure, lane),
+                momentum: Nu::new(
+                    ev.momentum[0].lane(lane),
+                    ev.momentum[1].lane(lane),
+                    ev.momentum[2].lane(lane),
+                    ev.momentum[3].lane(lane),
+                ),
+                inertia_along_grasp: ev.inertia_along_grasp.lane(lane),
+            };
         }
     }
     *payload_system = Ldl::<3>::new(&k).ok_or_else(|| Error::Singular {
@@ -526,6 +554,7 @@ fn prepare_all<T: KernelReal>(c: &Collective, x: &[f64], ws: &mut Workspace) -> 
 }
 
 /// What recording reads of one chunk, lane by lane.
+#[derive(Debug, Clone, Copy, Default)]
 struct EvaluationLanes<T: Real> {
     ee: V2<T>,
     lookahead: V2<T>,
@@ -542,7 +571,7 @@ fn prepare_chunk<T: Real>(
     nu: &V4<T>,
     rho: V2<T>,
     pay: &PayloadLanes<T>,
-) -> (Prepared<T>, EvaluationLanes<T>) {
+) -> Prepared<T> {
     let t = reduced_terms(p, q, nu);
     let (chol, bad_chol) = Ldl::<4, T>::factor(&t.mass);
     let j = &t.ee.jacobian;
@@ -563,29 +592,27 @@ fn prepare_chunk<T: Real>(
     let norm = (r.x * r.x + r.y * r.y).sqrt();
     let d = r / norm;
     let inertia = T::zero_where_not_above_zero(norm, d.dot(&(lambda * d)));
-    (
-        Prepared {
-            chol,
-            bias: t.bias,
-            y0,
-            y1,
-            lambda,
-            r,
-            wl,
-            b_terms: [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2],
-            qdot: t.qdot,
-            k_part: wl * w.transpose(),
-            bad_chol,
-            bad_lambda,
-        },
-        EvaluationLanes {
+    Prepared {
+        chol,
+        bias: t.bias,
+        y0,
+        y1,
+        lambda,
+        r,
+        wl,
+        b_terms: [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2],
+        qdot: t.qdot,
+        k_part: wl * w.transpose(),
+        bad_chol,
+        bad_lambda,
+        ev: EvaluationLanes {
             ee: t.ee.position,
             lookahead: t.lookahead.position,
             closure: phi,
             momentum: t.mass * nu,
             inertia_along_grasp: inertia,
         },
-    )
+    }
 }
 
 /// [`Collective::finish`] for one kernel build.
@@ -604,13 +631,20 @@ fn finish_all<T: KernelReal>(
         payload_system,
         grasp_forces,
         payload_acceleration,
+        workers,
         ..
     } = ws;
+    let workers = workers.as_deref();
     let Chunks {
         prepared, finished, ..
     } = T::pick(scalar, lanes);
-    for (ci, (pr, fin)) in prepared.iter().zip(finished.iter_mut()).enumerate() {
-        let tau_c = V4::<T>::from_fn(|j, _| T::from_fn(|k| tau[lane_agent::<T>(n, ci, k)][j]));
+    let prepared = &*prepared;
+    for_each_mut(workers, finished, |ci, fin| {
+        let pr = &prepared[ci];
+        let mut tau_c = V4::<T>::zeros();
+        for (j, v) in tau_c.iter_mut().enumerate() {
+            *v = T::from_fn(|k| tau[lane_agent::<T>(n, ci, k)][j]);
+        }
         let y_free = pr.chol.forward(&(tau_c - pr.bias));
         let j_nudot_free = V2::new(
             pr.chol.inner(&pr.y0, &y_free),
@@ -618,16 +652,18 @@ fn finish_all<T: KernelReal>(
         );
         let [jdot_nu, centripetal, damping, stiffness] = pr.b_terms;
         let b = j_nudot_free + jdot_nu + centripetal + damping + stiffness;
-        *fin = Finished {
-            y_free,
-            b,
-            rhs_part: pr.wl * b,
-        };
-    }
+        fin.y_free = y_free;
+        fin.b = b;
+        fin.rhs_part = pr.wl * b;
+    });
     let mut rhs = Vec3::zeros();
     for (ci, fin) in finished.iter().enumerate() {
         for lane in 0..valid_lanes::<T>(n, ci) {
-            rhs += Vec3::from_fn(|r, _| fin.rhs_part[r].lane(lane));
+            rhs += Vec3::new(
+                fin.rhs_part[0].lane(lane),
+                fin.rhs_part[1].lane(lane),
+                fin.rhs_part[2].lane(lane),
+            );
         }
     }
     let acc = payload_system.solve(&rhs);
@@ -638,22 +674,26 @@ fn finish_all<T: KernelReal>(
         xd[3..6].copy_from_slice(acc.as_slice());
     }
     let acc_l = V3::new(T::splat(acc.x), T::splat(acc.y), T::splat(acc.z));
-    for (ci, (pr, fin)) in prepared.iter().zip(finished.iter()).enumerate() {
-        let f = pr.lambda * (fin.b - grasp_map(pr.r).transpose() * acc_l);
-        let valid = valid_lanes::<T>(n, ci);
-        for lane in 0..valid {
-            grasp_forces[ci * T::LANES + lane] = lane_v2(&f, lane);
-        }
-        if let Some(xd) = xdot.as_deref_mut() {
+    let with_nudot = xdot.is_some();
+    for_each_mut(workers, finished, |ci, fin| {
+        let pr = &prepared[ci];
+        fin.force = pr.lambda * (fin.b - grasp_map(pr.r).transpose() * acc_l);
+        if with_nudot {
             let y_jt = M4x2::from_columns(&[pr.y0, pr.y1]);
-            let nudot = pr.chol.back(&(fin.y_free - y_jt * f));
-            for lane in 0..valid {
-                let o = LAYOUT.agent(ci * T::LANES + lane);
+            fin.nudot = pr.chol.back(&(fin.y_free - y_jt * fin.force));
+        }
+    });
+    for (ci, (pr, fin)) in prepared.iter().zip(finished.iter()).enumerate() {
+        for lane in 0..valid_lanes::<T>(n, ci) {
+            let i = ci * T::LANES + lane;
+            grasp_forces[i] = lane_v2(&fin.force, lane);
+            if let Some(xd) = xdot.as_deref_mut() {
+                let o = LAYOUT.agent(i);
                 for j in 0..7 {
                     xd[o + j] = pr.qdot[j].lane(lane);
                 }
                 for j in 0..4 {
-                    xd[o + 7 + j] = nudot[j].lane(lane);
+                    xd[o + 7 + j] = fin.nudot[j].lane(lane);
                 }
             }
         }

@@ -86,11 +86,16 @@ impl<P: Plant> Simulation<P, Cooperative> {
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
-        let plant = ClosedChain::with_kernel(
+        let mut plant = ClosedChain::with_kernel(
             setup.collective.clone(),
             setup.x0.clone(),
             setup.run.kernel.resolve()?,
         )?;
+        if setup.run.threads > 1 {
+            setup.run.validate()?;
+            let workers = crate::parallel::Workers::new(setup.run.threads)?;
+            plant.set_workers(Some(std::sync::Arc::new(workers)));
+        }
         Simulation::assemble(plant, setup)
     }
 }

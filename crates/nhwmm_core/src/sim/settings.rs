@@ -6,8 +6,7 @@ use crate::config::{TableReader, Value};
 use crate::error::{Error, Result};
 use crate::lanes::KernelChoice;
 
-/// The most threads one run may split its agents over (`threads`).
-pub const MAX_THREADS: usize = 1024;
+use crate::parallel::MAX_THREADS;
 
 /// The most steps a run may take.
 pub const MAX_STEPS: f64 = 1e10;
