@@ -391,9 +391,12 @@ impl Collective {
     /// gives the accelerations and grasp forces for any torques at this state.
     pub fn prepare(&self, x: &[f64], ws: &mut Workspace) -> Result<()> {
         match ws.kernel {
-            Kernel::Scalar => prepare_all::<f64>(self, x, ws),
-            Kernel::Lanes => prepare_all::<F64x4>(self, x, ws),
-            Kernel::LanesAvx2 => avx2::prepare(self, x, ws),
+            Kernel::Scalar => prepare_all::<f64, Baseline>(self, x, ws),
+            Kernel::Lanes => prepare_all::<F64x4, Baseline>(self, x, ws),
+            Kernel::LanesAvx2 => match Avx2::detect() {
+                Some(_) => prepare_all::<F64x4, Avx2>(self, x, ws),
+                None => prepare_all::<F64x4, Baseline>(self, x, ws),
+            },
         }
     }
 
@@ -408,9 +411,12 @@ impl Collective {
         xdot: Option<&mut [f64]>,
     ) -> Result<()> {
         match ws.kernel {
-            Kernel::Scalar => finish_all::<f64>(self, x, tau, ws, xdot),
-            Kernel::Lanes => finish_all::<F64x4>(self, x, tau, ws, xdot),
-            Kernel::LanesAvx2 => avx2::finish(self, x, tau, ws, xdot),
+            Kernel::Scalar => finish_all::<f64, Baseline>(self, x, tau, ws, xdot),
+            Kernel::Lanes => finish_all::<F64x4, Baseline>(self, x, tau, ws, xdot),
+            Kernel::LanesAvx2 => match Avx2::detect() {
+                Some(_) => finish_all::<F64x4, Avx2>(self, x, tau, ws, xdot),
+                None => finish_all::<F64x4, Baseline>(self, x, tau, ws, xdot),
+            },
         }
     }
 
@@ -459,9 +465,209 @@ fn lane_v2<T: Real>(v: &V2<T>, k: usize) -> Vec2 {
     Vec2::new(v.x.lane(k), v.y.lane(k))
 }
 
+/// The state-dependent inputs of every chunk's preparation.
+struct PrepareInputs<'a, T: Real> {
+    c: &'a Collective,
+    x: &'a [f64],
+    params: &'a [WmmParams<T>],
+    grasps: &'a [V2<T>],
+    pay: PayloadLanes<T>,
+}
+
+/// Gathers chunk `ci`'s agents from the flat state and runs the torque-free kernel on them.
+#[inline(always)]
+fn prepare_chunk_at<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+    let n = inp.c.len();
+    let x = inp.x;
+    let at = |j: usize| T::from_fn(|k| x[LAYOUT.agent(lane_agent::<T>(n, ci, k)) + j]);
+    let mut q = V7::<T>::zeros();
+    for (j, v) in q.iter_mut().enumerate() {
+        *v = at(j);
+    }
+    let mut nu = V4::<T>::zeros();
+    for (j, v) in nu.iter_mut().enumerate() {
+        *v = at(7 + j);
+    }
+    let p = T::params(inp.c, inp.params, ci);
+    let rho = T::grasp(inp.c, inp.grasps, ci);
+    *pr = prepare_chunk(p, &q, &nu, rho, &inp.pay);
+}
+
+/// The torque half of chunk `ci` up to its part of the payload system's right-hand side.
+#[inline(always)]
+fn torque_chunk_at<T: KernelReal>(
+    pr: &Prepared<T>,
+    tau: &[Nu],
+    n: usize,
+    ci: usize,
+    fin: &mut Finished<T>,
+) {
+    let mut tau_c = V4::<T>::zeros();
+    for (j, v) in tau_c.iter_mut().enumerate() {
+        *v = T::from_fn(|k| tau[lane_agent::<T>(n, ci, k)][j]);
+    }
+    let y_free = pr.chol.forward(&(tau_c - pr.bias));
+    let j_nudot_free = V2::new(
+        pr.chol.inner(&pr.y0, &y_free),
+        pr.chol.inner(&pr.y1, &y_free),
+    );
+    let [jdot_nu, centripetal, damping, stiffness] = pr.b_terms;
+    let b = j_nudot_free + jdot_nu + centripetal + damping + stiffness;
+    fin.y_free = y_free;
+    fin.b = b;
+    fin.rhs_part = pr.wl * b;
+}
+
+/// The grasp forces of chunk `ci` for the payload acceleration `acc`, and `nudot` if asked.
+#[inline(always)]
+fn force_chunk_at<T: KernelReal>(
+    pr: &Prepared<T>,
+    acc: &V3<T>,
+    nudot: bool,
+    fin: &mut Finished<T>,
+) {
+    fin.force = pr.lambda * (fin.b - grasp_map(pr.r).transpose() * acc);
+    if nudot {
+        let y_jt = M4x2::from_columns(&[pr.y0, pr.y1]);
+        fin.nudot = pr.chol.back(&(fin.y_free - y_jt * fin.force));
+    }
+}
+
+/// The instruction set a chunk's kernels are compiled for: each method is one chunk's kernel,
+/// a function of its own (the pool calls it from any thread), so that its whole body, inlined
+/// kernels included, is compiled for that instruction set.
+trait Isa {
+    fn prepare<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>);
+    fn torque<T: KernelReal>(
+        pr: &Prepared<T>,
+        tau: &[Nu],
+        n: usize,
+        ci: usize,
+        fin: &mut Finished<T>,
+    );
+    fn force<T: KernelReal>(pr: &Prepared<T>, acc: &V3<T>, nudot: bool, fin: &mut Finished<T>);
+}
+
+/// The baseline instruction set of the target (SSE2 on x86_64).
+struct Baseline;
+
+impl Isa for Baseline {
+    #[inline(always)]
+    fn prepare<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+        prepare_chunk_at(inp, ci, pr)
+    }
+    #[inline(always)]
+    fn torque<T: KernelReal>(
+        pr: &Prepared<T>,
+        tau: &[Nu],
+        n: usize,
+        ci: usize,
+        fin: &mut Finished<T>,
+    ) {
+        torque_chunk_at(pr, tau, n, ci, fin)
+    }
+    #[inline(always)]
+    fn force<T: KernelReal>(pr: &Prepared<T>, acc: &V3<T>, nudot: bool, fin: &mut Finished<T>) {
+        force_chunk_at(pr, acc, nudot, fin)
+    }
+}
+
+/// AVX2: a value of this type exists only once the CPU is known to have it ([`Avx2::detect`]).
+struct Avx2(());
+
+impl Avx2 {
+    fn detect() -> Option<Avx2> {
+        crate::lanes::avx2_available().then_some(Avx2(()))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    //! The chunk kernels compiled under AVX2.
+    use super::{
+        force_chunk_at, prepare_chunk_at, torque_chunk_at, Finished, KernelReal, Nu, PrepareInputs,
+        Prepared, V3,
+    };
+
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn prepare<T: KernelReal>(
+        inp: &PrepareInputs<'_, T>,
+        ci: usize,
+        pr: &mut Prepared<T>,
+    ) {
+        prepare_chunk_at(inp, ci, pr)
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn torque<T: KernelReal>(
+        pr: &Prepared<T>,
+        tau: &[Nu],
+        n: usize,
+        ci: usize,
+        fin: &mut Finished<T>,
+    ) {
+        torque_chunk_at(pr, tau, n, ci, fin)
+    }
+
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn force<T: KernelReal>(
+        pr: &Prepared<T>,
+        acc: &V3<T>,
+        nudot: bool,
+        fin: &mut Finished<T>,
+    ) {
+        force_chunk_at(pr, acc, nudot, fin)
+    }
+}
+
+impl Isa for Avx2 {
+    #[inline(always)]
+    fn prepare<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Avx2` is only used after `Avx2::detect` found AVX2 on this CPU.
+        unsafe {
+            avx2::prepare(inp, ci, pr)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        prepare_chunk_at(inp, ci, pr)
+    }
+    #[inline(always)]
+    fn torque<T: KernelReal>(
+        pr: &Prepared<T>,
+        tau: &[Nu],
+        n: usize,
+        ci: usize,
+        fin: &mut Finished<T>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        unsafe {
+            avx2::torque(pr, tau, n, ci, fin)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        torque_chunk_at(pr, tau, n, ci, fin)
+    }
+    #[inline(always)]
+    fn force<T: KernelReal>(pr: &Prepared<T>, acc: &V3<T>, nudot: bool, fin: &mut Finished<T>) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        unsafe {
+            avx2::force(pr, acc, nudot, fin)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        force_chunk_at(pr, acc, nudot, fin)
+    }
+}
+
 /// [`Collective::prepare`] for one kernel build.
 #[inline(always)]
-fn prepare_all<T: KernelReal>(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
+fn prepare_all<T: KernelReal, I: Isa>(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
     let n = c.len();
     let (pose, twist) = (payload_pose(x), payload_twist(x));
     let rot = Rot2::new(pose.z);
@@ -493,21 +699,15 @@ fn prepare_all<T: KernelReal>(c: &Collective, x: &[f64], ws: &mut Workspace) -> 
         prepared,
         ..
     } = T::pick(scalar, lanes);
+    let inp = PrepareInputs {
+        c,
+        x,
+        params,
+        grasps,
+        pay,
+    };
     // each chunk writes only its own slot: the chunks are independent
-    for_each_mut(workers, prepared, |ci, pr| {
-        let at = |j: usize| T::from_fn(|k| x[LAYOUT.agent(lane_agent::<T>(n, ci, k)) + j]);
-        let mut q = V7::<T>::zeros();
-        for (j, v) in q.iter_mut().enumerate() {
-            *v = at(j);
-        }
-        let mut nu = V4::<T>::zeros();
-        for (j, v) in nu.iter_mut().enumerate() {
-            *v = at(7 + j);
-        }
-        let p = T::params(c, params, ci);
-        let rho = T::grasp(c, grasps, ci);
-        *pr = prepare_chunk(p, &q, &nu, rho, &pay);
-    });
+    for_each_mut(workers, prepared, |ci, pr| I::prepare(&inp, ci, pr));
     // in agent order, as one agent at a time would: the first failure, the payload system
     let mut k = c.payload.mass_matrix();
     for (ci, pr) in prepared.iter().enumerate() {
@@ -617,7 +817,7 @@ fn prepare_chunk<T: Real>(
 
 /// [`Collective::finish`] for one kernel build.
 #[inline(always)]
-fn finish_all<T: KernelReal>(
+fn finish_all<T: KernelReal, I: Isa>(
     c: &Collective,
     x: &[f64],
     tau: &[Nu],
@@ -640,21 +840,7 @@ fn finish_all<T: KernelReal>(
     } = T::pick(scalar, lanes);
     let prepared = &*prepared;
     for_each_mut(workers, finished, |ci, fin| {
-        let pr = &prepared[ci];
-        let mut tau_c = V4::<T>::zeros();
-        for (j, v) in tau_c.iter_mut().enumerate() {
-            *v = T::from_fn(|k| tau[lane_agent::<T>(n, ci, k)][j]);
-        }
-        let y_free = pr.chol.forward(&(tau_c - pr.bias));
-        let j_nudot_free = V2::new(
-            pr.chol.inner(&pr.y0, &y_free),
-            pr.chol.inner(&pr.y1, &y_free),
-        );
-        let [jdot_nu, centripetal, damping, stiffness] = pr.b_terms;
-        let b = j_nudot_free + jdot_nu + centripetal + damping + stiffness;
-        fin.y_free = y_free;
-        fin.b = b;
-        fin.rhs_part = pr.wl * b;
+        I::torque(&prepared[ci], tau, n, ci, fin)
     });
     let mut rhs = Vec3::zeros();
     for (ci, fin) in finished.iter().enumerate() {
@@ -676,12 +862,7 @@ fn finish_all<T: KernelReal>(
     let acc_l = V3::new(T::splat(acc.x), T::splat(acc.y), T::splat(acc.z));
     let with_nudot = xdot.is_some();
     for_each_mut(workers, finished, |ci, fin| {
-        let pr = &prepared[ci];
-        fin.force = pr.lambda * (fin.b - grasp_map(pr.r).transpose() * acc_l);
-        if with_nudot {
-            let y_jt = M4x2::from_columns(&[pr.y0, pr.y1]);
-            fin.nudot = pr.chol.back(&(fin.y_free - y_jt * fin.force));
-        }
+        I::force(&prepared[ci], &acc_l, with_nudot, fin)
     });
     for (ci, (pr, fin)) in prepared.iter().zip(finished.iter()).enumerate() {
         for lane in 0..valid_lanes::<T>(n, ci) {
@@ -699,55 +880,4 @@ fn finish_all<T: KernelReal>(
         }
     }
     Ok(())
-}
-
-/// The lane kernels compiled for AVX2, called only where the CPU has it.
-mod avx2 {
-    use super::{finish_all, prepare_all, Collective, F64x4, Nu, Result, Workspace};
-
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn prepare_avx2(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
-        prepare_all::<F64x4>(c, x, ws)
-    }
-
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn finish_avx2(
-        c: &Collective,
-        x: &[f64],
-        tau: &[Nu],
-        ws: &mut Workspace,
-        xdot: Option<&mut [f64]>,
-    ) -> Result<()> {
-        finish_all::<F64x4>(c, x, tau, ws, xdot)
-    }
-
-    pub(super) fn prepare(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if crate::lanes::avx2_available() {
-            // SAFETY: the CPU has AVX2 (detected just now).
-            return unsafe { prepare_avx2(c, x, ws) };
-        }
-        prepare_all::<F64x4>(c, x, ws)
-    }
-
-    pub(super) fn finish(
-        c: &Collective,
-        x: &[f64],
-        tau: &[Nu],
-        ws: &mut Workspace,
-        xdot: Option<&mut [f64]>,
-    ) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if crate::lanes::avx2_available() {
-            // SAFETY: the CPU has AVX2 (detected just now).
-            return unsafe { finish_avx2(c, x, tau, ws, xdot) };
-        }
-        finish_all::<F64x4>(c, x, tau, ws, xdot)
-    }
 }
