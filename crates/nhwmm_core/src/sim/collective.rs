@@ -68,6 +68,7 @@ impl<P: Plant> Simulation<P, Cooperative> {
         let controllers = Cooperative {
             agents: setup.agents,
             plan: setup.plan,
+            workers: None,
         };
         let sim = Simulation::from_parts(plant, controllers, setup.run)?
             .with_sensing(setup.sensors, setup.motors)?;
@@ -91,12 +92,17 @@ impl Simulation<ClosedChain, Cooperative> {
             setup.x0.clone(),
             setup.run.kernel.resolve()?,
         )?;
-        if setup.run.threads > 1 {
+        let workers = if setup.run.threads > 1 {
             setup.run.validate()?;
-            let workers = crate::parallel::Workers::new(setup.run.threads)?;
-            plant.set_workers(Some(std::sync::Arc::new(workers)));
-        }
-        Simulation::assemble(plant, setup)
+            let workers = std::sync::Arc::new(crate::parallel::Workers::new(setup.run.threads)?);
+            plant.set_workers(Some(workers.clone()));
+            Some(workers)
+        } else {
+            None
+        };
+        let mut sim = Simulation::assemble(plant, setup)?;
+        sim.controllers.workers = workers;
+        Ok(sim)
     }
 }
 

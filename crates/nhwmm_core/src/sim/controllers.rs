@@ -8,10 +8,11 @@ use crate::control::{
     CooperativeOutput, SharedPlan,
 };
 use crate::error::{Error, Result};
+use crate::parallel::{for_each_chunk_mut, Workers};
 use crate::plant::AgentSensors;
 use crate::reference::LineSine;
 use crate::signals::Proximity;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// What one agent's controller gave in one period, as the record reads it.
 pub trait AgentOutput: Copy {
@@ -108,6 +109,10 @@ pub trait Controllers {
 pub struct Cooperative {
     pub agents: Vec<CooperativeAgent>,
     pub plan: Arc<SharedPlan>,
+    /// Threads the agents' controllers are split over within each period (`None`: the
+    /// calling thread). Each agent computes from its own reading and state alone, so the
+    /// outputs do not depend on it.
+    pub workers: Option<Arc<Workers>>,
 }
 
 impl Controllers for Cooperative {
@@ -119,6 +124,52 @@ impl Controllers for Cooperative {
 
     fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<CooperativeOutput> {
         self.agents[i].control(t, sensors)
+    }
+
+    fn control_all(
+        &mut self,
+        t: f64,
+        sensors: &[AgentSensors],
+        out: &mut Vec<CooperativeOutput>,
+    ) -> std::result::Result<(), (usize, Error)> {
+        let n = self.agents.len();
+        let w = match self.workers.as_deref() {
+            // the first period fills `out`; the parallel pass writes into its slots
+            Some(w) if w.threads() > 1 && out.len() == n && sensors.len() == n => w,
+            _ => {
+                out.clear();
+                for (i, (a, s)) in self.agents.iter_mut().zip(sensors).enumerate() {
+                    out.push(a.control(t, s).map_err(|e| (i, e))?);
+                }
+                return Ok(());
+            }
+        };
+        let first_error: Mutex<Option<(usize, Error)>> = Mutex::new(None);
+        let chunk = n.div_ceil(w.threads());
+        for_each_chunk_mut(
+            w,
+            (&mut self.agents[..], &mut out[..]),
+            chunk,
+            |c, (agents, outs)| {
+                for (k, (a, o)) in agents.iter_mut().zip(outs.iter_mut()).enumerate() {
+                    let i = c * chunk + k;
+                    match a.control(t, &sensors[i]) {
+                        Ok(v) => *o = v,
+                        Err(e) => {
+                            let mut first = first_error.lock().unwrap_or_else(|p| p.into_inner());
+                            if first.as_ref().is_none_or(|(j, _)| i < *j) {
+                                *first = Some((i, e));
+                            }
+                            return;
+                        }
+                    }
+                }
+            },
+        );
+        match first_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
     }
 
     fn sense(&mut self, i: usize, reading: &Proximity) {
