@@ -12,14 +12,21 @@ conversion of the recorded signals to numpy arrays. The real-time factor RTF is 
 divided by wall time (1 ms / wall time per step).
 
 1. Case I end to end: ``simulate(preset("case1"))`` (2 agents, 20 s at dt = 1 ms, every step
-   recorded), and the same with ``record_every = 100``. Reported: steps, recorded samples,
-   median wall time, and the real-time factor RTF = simulated time / wall time.
-2. Scaling in N: ``preset("formation", n_agents=N)`` for N in 2, 8, 32, 128, 512, 1024, with
-   ``duration = max(0.2, 400 / N)`` s (``--quick``: ``max(0.1, 200 / N)``), i.e. a constant
-   number of agent-steps per run, and ``record_every = 10**9`` (only the first and last samples).
-   Reported: us per RK4 step (wall / steps), us per agent-step (that / N), RTF
-   (dt / wall per step), and the exponent k of the least-squares fit
-   log(us per step) = a + k log N (k = 1 is linear scaling).
+   recorded), and the same with ``record_every = 100``, each on the scalar path
+   (``kernel = "scalar"``) and on the SIMD lanes (``kernel = "auto"``), all four interleaved.
+   Reported: the kernel that ran (``meta["kernel"]``), steps, recorded samples, median wall time,
+   and the real-time factor RTF = simulated time / wall time.
+2. Scaling in N: ``preset("formation", n_agents=N)`` for N in 2, 8, 32, 128, 256, 512, 1024, 4096,
+   10000 (``--quick``: 2, 32, 256, 1024), with ``duration = max(0.2, 400 / N)`` s (``--quick``:
+   ``max(0.05, 100 / N)``), i.e. a constant number of agent-steps per run, and
+   ``record_every = 10**9`` (only the first and last samples), in three variants interleaved per
+   N: the scalar path on one thread, the SIMD lanes on one thread, and the SIMD lanes with
+   ``threads`` = the CPU count (agents split across threads within each step). Each variant is
+   also run for one step, and that wall time (setup, the reach check along the reference, the
+   conversion: 0.42 s at N = 10,000) is subtracted, so the columns are the stepping's cost.
+   Reported per variant: us per agent-step ((wall - 1-step wall) / (steps - 1) / N) and RTF
+   (dt / that per step), and the exponent k of the least-squares fit
+   log(us per step) = a + k log N over N >= 256 (k = 1 is linear).
 3. Batch: 16 copies of case I (5 s, ``record_every = 100``) through ``simulate_many`` with
    ``threads=1`` and with the default (all cores). Reported: both median wall times, their
    ratio (the speedup), and whether every signal array of every run is bitwise equal
@@ -49,9 +56,11 @@ divided by wall time (1 ms / wall time per step).
    agent signal, and ``nhwmm.view(result, save=...)`` (an ``.rrd``; "not installed" without
    rerun-sdk). The aim for figures + animation together: under 5 s (reported, not asserted).
 6. A header (platform, CPU, CPU count, Python, numpy, nhwmm, pinocchio and mujoco versions,
-   load average) and a closing summary of the targets: the range of us per agent-step over
-   N = 2..1024, the case I wall time (every step recorded, then decimated), the exponent k and
-   the batch speedup with the bitwise-equality verdict.
+   load average) and a closing summary of the targets: the range of us per agent-step at
+   N >= 32 on one core (scalar and SIMD), the case I wall time on the lanes (record_every = 100,
+   then every step, and the recording's extra cost), the real-time factor of the largest N on
+   every core, the exponent k of the SIMD column and the batch speedup with the
+   bitwise-equality verdict.
 """
 
 import argparse
@@ -175,18 +184,24 @@ def bench_scaling(reps, quick):
     results = []
     agents = QUICK_AGENTS if quick else AGENTS
     for n in agents:
-        cfgs = []
+        cfgs, setups = [], []
         for kernel, threads in SCALING_VARIANTS:
             cfg = core.preset("formation", n_agents=n)
-            cfg["duration"] = max(0.05, 100.0 / n) if quick else max(0.05, 400.0 / n)
+            cfg["duration"] = max(0.05, 100.0 / n) if quick else max(0.2, 400.0 / n)
             cfg["record_every"] = 10**9
             cfg["kernel"] = kernel
             cfg["threads"] = threads
             cfgs.append(cfg)
-        walls, runs = median_walls([lambda cfg=cfg: core.simulate(cfg) for cfg in cfgs], reps)
+            one = dict(cfg)
+            one["duration"] = cfg["dt"]
+            setups.append(one)
+        calls = [lambda cfg=cfg: core.simulate(cfg) for cfg in cfgs + setups]
+        walls, runs = median_walls(calls, reps)
         row = {"n": n, "steps": runs[0]["meta"]["steps"], "variants": []}
-        for cfg, wall, run in zip(cfgs, walls, runs, strict=True):
-            us_step = 1e6 * wall / run["meta"]["steps"]
+        k = len(cfgs)
+        for cfg, wall, one_wall, run in zip(cfgs, walls[:k], walls[k:], runs[:k], strict=True):
+            # the stepping alone: a 1-step run's wall (setup, reach check, conversion) subtracted
+            us_step = 1e6 * (wall - one_wall) / (run["meta"]["steps"] - 1)
             row["variants"].append(
                 {
                     "kernel": run["meta"]["kernel"],

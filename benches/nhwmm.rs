@@ -1,10 +1,13 @@
 //! `cargo bench`: single-agent model terms, one agent's controller, one forward-dynamics solve of
-//! the collective, one closed-loop RK4 step for N = 2 ... 1024, case I end to end, and the
-//! four-lane sine/cosine against libm. Setup is kept out of the timed part; the step bench prints
-//! a table of us per agent-step, the sincos bench one of ns per four angles.
+//! the collective (scalar path and SIMD lanes, N = 2 and 256), one closed-loop RK4 step for
+//! N = 2 ... 4096 on the scalar path, on the lanes, and on the lanes with two threads, case I end
+//! to end on both paths, and the four-lane sine/cosine against libm. Setup is kept out of the
+//! timed part; the step bench prints a table of us per agent-step, the sincos bench one of ns per
+//! four angles.
 
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use nhwmm_core::lanes::sincos::sin_cos4;
+use nhwmm_core::lanes::{Kernel, KernelChoice};
 use nhwmm_core::math::{Nu, Vec2, Q};
 use nhwmm_core::model::{bias_forces, mass_matrix, reduced_terms, WmmParams};
 use nhwmm_core::plant::{Plant, Workspace};
@@ -13,7 +16,7 @@ use nhwmm_core::sim::{simulate, Simulation};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-const AGENTS: [usize; 6] = [2, 8, 32, 128, 512, 1024];
+const AGENTS: [usize; 7] = [2, 8, 32, 128, 256, 1024, 4096];
 
 fn model_terms(c: &mut Criterion) {
     let p = WmmParams::default();
@@ -48,22 +51,32 @@ fn controller(c: &mut Criterion) {
     });
 }
 
+/// The kernel builds compared: the scalar reference path and the lanes this CPU runs fastest.
+fn kernels() -> [(&'static str, Kernel); 2] {
+    let fast = KernelChoice::Auto.resolve().unwrap();
+    [("scalar", Kernel::Scalar), (fast.name(), fast)]
+}
+
 fn forward(c: &mut Criterion) {
-    let setup = Scenario::paper_case1().build().unwrap();
-    let col = setup.collective.clone();
-    let x = setup.x0.clone();
-    let tau = vec![Nu::new(0.1, 0.2, -0.1, 0.05); col.len()];
-    let mut ws = Workspace::new(col.len());
-    let mut xd = vec![0.0; col.state_len()];
-    c.bench_function(
-        "plant/forward dynamics, N = 2 (accelerations + grasp forces)",
-        |b| {
-            b.iter(|| {
-                col.forward_dynamics(black_box(&x), black_box(&tau), &mut ws, &mut xd)
-                    .unwrap()
-            })
-        },
-    );
+    let mut g = c.benchmark_group("plant/forward dynamics (accelerations + grasp forces)");
+    for n in [2usize, 256] {
+        let setup = Scenario::formation(n).unwrap().build().unwrap();
+        let col = setup.collective.clone();
+        let x = setup.x0.clone();
+        let tau = vec![Nu::new(0.1, 0.2, -0.1, 0.05); col.len()];
+        let mut xd = vec![0.0; col.state_len()];
+        g.throughput(Throughput::Elements(n as u64));
+        for (name, kernel) in kernels() {
+            let mut ws = Workspace::for_kernel(&col, kernel);
+            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+                b.iter(|| {
+                    col.forward_dynamics(black_box(&x), black_box(&tau), &mut ws, &mut xd)
+                        .unwrap()
+                })
+            });
+        }
+    }
+    g.finish();
 }
 
 fn step(c: &mut Criterion) {
@@ -72,60 +85,84 @@ fn step(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500))
         .sample_size(20);
     let mut table = Vec::new();
+    let variants = [
+        ("scalar", KernelChoice::Scalar, 1),
+        ("SIMD", KernelChoice::Auto, 1),
+        ("SIMD, 2 threads", KernelChoice::Auto, 2),
+    ];
     for n in AGENTS {
-        let setup = Scenario::formation(n).unwrap().build().unwrap();
         g.throughput(Throughput::Elements(n as u64));
-        let mut sim = Simulation::new(setup.clone()).unwrap();
-        g.bench_with_input(BenchmarkId::new("closed-loop RK4 step", n), &n, |b, _| {
-            b.iter(|| sim.step().unwrap())
-        });
-        // a plain timing for the summary table
-        let mut sim = Simulation::new(setup).unwrap();
-        let steps = (20_000 / n).max(20);
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            sim.step().unwrap();
+        let mut row = Vec::new();
+        for (name, kernel, threads) in variants {
+            let mut s = Scenario::formation(n).unwrap();
+            s.run.kernel = kernel;
+            s.run.threads = threads;
+            let setup = s.build().unwrap();
+            let mut sim = Simulation::new(setup.clone()).unwrap();
+            g.bench_with_input(
+                BenchmarkId::new(format!("closed-loop RK4 step, {name}"), n),
+                &n,
+                |b, _| b.iter(|| sim.step().unwrap()),
+            );
+            // a plain timing for the summary table
+            let mut sim = Simulation::new(setup).unwrap();
+            let steps = (20_000 / n).max(20);
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                sim.step().unwrap();
+            }
+            row.push(t0.elapsed().as_secs_f64() / steps as f64);
         }
-        let per_step = t0.elapsed().as_secs_f64() / steps as f64;
-        table.push((n, per_step));
+        table.push((n, row));
     }
     g.finish();
-    println!(
-        "\n{:>6} {:>14} {:>18} {:>14}",
-        "N", "us / step", "us / agent-step", "x real time"
-    );
-    for (n, s) in &table {
-        println!(
-            "{n:>6} {:>14.2} {:>18.3} {:>14.1}",
-            s * 1e6,
-            s * 1e6 / *n as f64,
-            1e-3 / s
-        );
+    print!("\n{:>6}", "N");
+    for (name, _, _) in variants {
+        print!(" {:>24}", format!("{name}: us/agent-step"));
     }
-    let (lx, ly): (Vec<f64>, Vec<f64>) = table
-        .iter()
-        .map(|(n, s)| ((*n as f64).ln(), s.ln()))
-        .unzip();
-    let (mx, my) = (
-        lx.iter().sum::<f64>() / lx.len() as f64,
-        ly.iter().sum::<f64>() / ly.len() as f64,
-    );
-    let k = lx
-        .iter()
-        .zip(&ly)
-        .map(|(x, y)| (x - mx) * (y - my))
-        .sum::<f64>()
-        / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
-    println!("fitted exponent of time per step in N: {k:.3}\n");
+    println!();
+    for (n, row) in &table {
+        print!("{n:>6}");
+        for s in row {
+            print!(" {:>24.3}", s * 1e6 / *n as f64);
+        }
+        println!();
+    }
+    for (v, (name, _, _)) in variants.iter().enumerate() {
+        let (lx, ly): (Vec<f64>, Vec<f64>) = table
+            .iter()
+            .filter(|(n, _)| *n >= 256)
+            .map(|(n, row)| ((*n as f64).ln(), row[v].ln()))
+            .unzip();
+        let (mx, my) = (
+            lx.iter().sum::<f64>() / lx.len() as f64,
+            ly.iter().sum::<f64>() / ly.len() as f64,
+        );
+        let k = lx
+            .iter()
+            .zip(&ly)
+            .map(|(x, y)| (x - mx) * (y - my))
+            .sum::<f64>()
+            / lx.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+        println!("{name}: fitted exponent of time per step in N (N >= 256): {k:.3}");
+    }
+    println!();
 }
 
 fn case1(c: &mut Criterion) {
     let mut g = c.benchmark_group("case I end to end (20 s, 20000 steps)");
     g.sample_size(10).measurement_time(Duration::from_secs(8));
-    for every in [1usize, 100] {
+    for (every, kernel) in [
+        (1usize, KernelChoice::Scalar),
+        (100, KernelChoice::Scalar),
+        (1, KernelChoice::Auto),
+        (100, KernelChoice::Auto),
+    ] {
         let mut s = Scenario::paper_case1();
         s.run.record_every = every;
-        g.bench_with_input(BenchmarkId::new("record_every", every), &s, |b, s| {
+        s.run.kernel = kernel;
+        let id = format!("kernel {}, record_every", kernel.name());
+        g.bench_with_input(BenchmarkId::new(id, every), &s, |b, s| {
             b.iter_batched(
                 || s.clone(),
                 |s| simulate(&s).unwrap(),

@@ -14,6 +14,10 @@ fn main() -> Result<(), nhwmm_core::Error> {
     s.run.duration = duration;
     s.run.record_every = 1_000_000_000;
     s.run.kernel = kernel;
+    s.run.threads = std::env::var("NHWMM_THREADS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(1);
     let o = simulate(&s)?;
     println!("{} steps", o.steps);
     Ok(())

@@ -484,6 +484,31 @@ where
     });
 }
 
+/// `f(i, &mut items[i])` for every item: on the pool's threads in contiguous blocks, one per
+/// thread, or one after another on the caller without a pool (`None`, or one thread). The
+/// results are the same either way when `f` writes only its own item.
+pub fn for_each_mut<T: Send>(
+    workers: Option<&Workers>,
+    items: &mut [T],
+    f: impl Fn(usize, &mut T) + Sync,
+) {
+    match workers {
+        Some(w) if w.threads() > 1 && items.len() > 1 => {
+            let chunk = items.len().div_ceil(w.threads());
+            for_each_chunk_mut(w, items, chunk, |c, piece: &mut [T]| {
+                for (k, item) in piece.iter_mut().enumerate() {
+                    f(c * chunk + k, item);
+                }
+            });
+        }
+        _ => {
+            for (i, item) in items.iter_mut().enumerate() {
+                f(i, item);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -541,30 +566,5 @@ mod tests {
         let mut a = [0u8; 3];
         let mut b = [0u8; 4];
         for_each_chunk_mut(&w, (&mut a[..], &mut b[..]), 2, |_, _| {});
-    }
-}
-
-/// `f(i, &mut items[i])` for every item: on the pool's threads in contiguous blocks, one per
-/// thread, or one after another on the caller without a pool (`None`, or one thread). The
-/// results are the same either way when `f` writes only its own item.
-pub fn for_each_mut<T: Send>(
-    workers: Option<&Workers>,
-    items: &mut [T],
-    f: impl Fn(usize, &mut T) + Sync,
-) {
-    match workers {
-        Some(w) if w.threads() > 1 && items.len() > 1 => {
-            let chunk = items.len().div_ceil(w.threads());
-            for_each_chunk_mut(w, items, chunk, |c, piece: &mut [T]| {
-                for (k, item) in piece.iter_mut().enumerate() {
-                    f(c * chunk + k, item);
-                }
-            });
-        }
-        _ => {
-            for (i, item) in items.iter_mut().enumerate() {
-                f(i, item);
-            }
-        }
     }
 }
