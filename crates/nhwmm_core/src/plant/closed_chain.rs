@@ -161,6 +161,8 @@ impl Plant for ClosedChain {
     }
 
     fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()> {
+        // a preparation that fails part-way leaves the workspace holding no state's
+        self.prepared = false;
         self.collective.prepare(&self.x, &mut self.ws)?;
         self.prepared = true;
         self.collective.finish(&self.x, tau, &mut self.ws, None)?;

@@ -80,7 +80,9 @@ pub trait Controllers {
     /// Every agent's [`control`](Self::control) at time `t`, agent i from `sensors[i]`, into
     /// `out` (emptied first, then N outputs in agent order); on failure the first failing
     /// agent's index and error. Agents are independent, so this default, one after another, is
-    /// what a parallel implementation must equal bitwise.
+    /// what a parallel implementation must equal bitwise when every agent succeeds; after an
+    /// error, which other agents have run (and so advanced their filters and estimators) and
+    /// what `out` holds are unspecified (the run stops there).
     fn control_all(
         &mut self,
         t: f64,

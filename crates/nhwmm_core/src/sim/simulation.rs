@@ -69,10 +69,11 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
 /// The record of a run, declared and reserved once, filled by [`Simulation::run_to`] and kept
 /// between its calls.
 pub struct Recording {
+    /// Faults in the record's pages on a second thread while the run fills them. Declared
+    /// first so that it is dropped (the thread joined) before the record's buffers are freed.
+    _prefault: crate::memory::Prefault,
     record: Record,
     signals: Signals,
-    /// Faults in the record's pages on a second thread while the run fills them (joined on drop).
-    _prefault: crate::memory::Prefault,
 }
 
 impl Recording {
