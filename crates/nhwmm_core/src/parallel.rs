@@ -418,6 +418,58 @@ impl<'a, T: Send> SplitMut<'a> for &'a mut [T] {
     }
 }
 
+/// A slice split in groups of `stride` items (the last group may be short): item `i` of the
+/// split is `slice[i * stride .. (i + 1) * stride]`, so it pairs with another slice of one item
+/// per group (a chunk of `stride` agents with its per-agent outputs, say).
+pub struct Groups<'a, T> {
+    /// The slice.
+    pub slice: &'a mut [T],
+    /// Items per group, at least 1.
+    pub stride: usize,
+}
+
+#[doc(hidden)]
+pub struct RawGroups<T> {
+    ptr: *mut T,
+    len: usize,
+    stride: usize,
+}
+
+impl<T> Clone for RawGroups<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for RawGroups<T> {}
+// SAFETY: as RawSlice: pieces are handed out disjointly, for items that are Send.
+unsafe impl<T: Send> Send for RawGroups<T> {}
+// SAFETY: as above.
+unsafe impl<T: Send> Sync for RawGroups<T> {}
+
+impl<'a, T: Send> SplitMut<'a> for Groups<'a, T> {
+    type Piece = &'a mut [T];
+    type Raw = RawGroups<T>;
+    fn into_raw(self) -> (RawGroups<T>, usize) {
+        assert!(self.stride > 0, "Groups: stride must be at least 1");
+        let len = self.slice.len();
+        (
+            RawGroups {
+                ptr: self.slice.as_mut_ptr(),
+                len,
+                stride: self.stride,
+            },
+            len.div_ceil(self.stride),
+        )
+    }
+    unsafe fn piece(raw: RawGroups<T>, range: Range<usize>) -> &'a mut [T] {
+        let start = (range.start * raw.stride).min(raw.len);
+        let end = (range.end.saturating_mul(raw.stride)).min(raw.len);
+        // SAFETY: the caller's contract (disjoint group ranges within the split) makes these
+        // item ranges disjoint and within the slice, borrowed for 'a.
+        unsafe { std::slice::from_raw_parts_mut(raw.ptr.add(start), end - start) }
+    }
+}
+
 impl<'a, A: SplitMut<'a>, B: SplitMut<'a>> SplitMut<'a> for (A, B) {
     type Piece = (A::Piece, B::Piece);
     type Raw = (A::Raw, B::Raw);
@@ -504,6 +556,28 @@ pub fn for_each_mut<T: Send>(
         _ => {
             for (i, item) in items.iter_mut().enumerate() {
                 f(i, item);
+            }
+        }
+    }
+}
+
+/// `f(i, piece_i)` for every item `i` of a split (a slice, [`Groups`], or a pair or triple of
+/// them with as many items each): on the pool's threads in contiguous blocks of items, or one
+/// after another on the caller without a pool (`None`, or one thread). The results are the same
+/// either way when `f` writes only its own pieces.
+pub fn for_each_part<'a, S: SplitMut<'a>>(
+    workers: Option<&Workers>,
+    items: S,
+    f: impl Fn(usize, S::Piece) + Sync,
+) {
+    match workers {
+        Some(w) if w.threads() > 1 => for_each_chunk_mut(w, items, 1, f),
+        _ => {
+            let (raw, len) = items.into_raw();
+            for i in 0..len {
+                // SAFETY: one item at a time, each once, within the split: the pieces are
+                // disjoint and borrowed for 'a, as `for_each_chunk_mut` hands them out.
+                f(i, unsafe { S::piece(raw, i..i + 1) });
             }
         }
     }

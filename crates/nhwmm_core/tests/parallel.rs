@@ -2,7 +2,9 @@
 //! on the thread count, panics reach the caller, concurrent and nested use, drop.
 //! (Zero allocations per `run`: tests/parallel_no_allocation.rs, a binary of its own.)
 
-use nhwmm_core::parallel::{for_each_chunk_mut, share, Workers, MAX_THREADS};
+use nhwmm_core::parallel::{
+    for_each_chunk_mut, for_each_part, share, Groups, Workers, MAX_THREADS,
+};
 use std::panic::{self, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -323,4 +325,38 @@ fn speedup_of_step_sized_regions() {
         println!("threads {threads}: {per_step:.1} us per step of 10 regions");
     }
     println!("speedup {:.2}", times[0] / times[1]);
+}
+
+#[test]
+fn groups_pair_with_one_item_per_group_and_the_last_group_may_be_short() {
+    // 10 chunks of up to 4 agents (the last one of 2) and their 38 agents' outputs
+    let run = |threads: usize| {
+        let w = Workers::new(threads).unwrap();
+        let mut chunks = vec![0usize; 10];
+        let mut agents = vec![usize::MAX; 38];
+        let split = (
+            &mut chunks[..],
+            Groups {
+                slice: &mut agents[..],
+                stride: 4,
+            },
+        );
+        for_each_part(Some(&w), split, |c, (chunk, agents)| {
+            chunk[0] = agents.len();
+            for (k, a) in agents.iter_mut().enumerate() {
+                *a = 4 * c + k;
+            }
+        });
+        (chunks, agents)
+    };
+    let (chunks, agents) = run(1);
+    assert_eq!(chunks, [4, 4, 4, 4, 4, 4, 4, 4, 4, 2]);
+    assert_eq!(agents, (0..38).collect::<Vec<_>>());
+    for threads in [2, 3, 8] {
+        assert_eq!(
+            run(threads),
+            (chunks.clone(), agents.clone()),
+            "threads {threads}"
+        );
+    }
 }

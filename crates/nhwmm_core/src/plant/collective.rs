@@ -22,12 +22,12 @@ use crate::math::{
     Q, V2, V3, V4, V7,
 };
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
-use crate::parallel::{for_each_mut, Workers};
+use crate::parallel::{for_each_mut, for_each_part, Groups, Workers};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
 use std::sync::Arc;
 
-use super::layout::StateLayout;
+use super::layout::{StateLayout, AGENT_STATE};
 
 /// Baumgarte stabilization of the loop closure: `phidd + 2 alpha phid + beta^2 phi = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -448,6 +448,14 @@ struct PayloadLanes<T: Real> {
     beta2: T,
 }
 
+/// A chunk's grasp forces into its agents' slots.
+#[inline(always)]
+fn scatter_forces<T: Real>(fin: &Finished<T>, forces: &mut [Vec2]) {
+    for (lane, f) in forces.iter_mut().enumerate() {
+        *f = lane_v2(&fin.force, lane);
+    }
+}
+
 /// Lane `k`'s agent in chunk `chunk` (the last chunk's spare lanes repeat the last agent).
 #[inline(always)]
 fn lane_agent<T: Real>(n: usize, chunk: usize, k: usize) -> usize {
@@ -706,8 +714,34 @@ fn prepare_all<T: KernelReal, I: Isa>(c: &Collective, x: &[f64], ws: &mut Worksp
         grasps,
         pay,
     };
-    // each chunk writes only its own slot: the chunks are independent
-    for_each_mut(workers, prepared, |ci, pr| I::prepare(&inp, ci, pr));
+    // each chunk writes only its own slot and its agents' records: the chunks are independent
+    let records = Groups {
+        slice: &mut agents[..],
+        stride: T::LANES,
+    };
+    for_each_part(
+        workers,
+        (&mut prepared[..], records),
+        |ci, (pr, records)| {
+            let pr = &mut pr[0];
+            I::prepare(&inp, ci, pr);
+            let ev = &pr.ev;
+            for (lane, out) in records.iter_mut().enumerate() {
+                *out = AgentEvaluation {
+                    ee: lane_v2(&ev.ee, lane),
+                    lookahead: lane_v2(&ev.lookahead, lane),
+                    closure: lane_v2(&ev.closure, lane),
+                    momentum: Nu::new(
+                        ev.momentum[0].lane(lane),
+                        ev.momentum[1].lane(lane),
+                        ev.momentum[2].lane(lane),
+                        ev.momentum[3].lane(lane),
+                    ),
+                    inertia_along_grasp: ev.inertia_along_grasp.lane(lane),
+                };
+            }
+        },
+    );
     // in agent order, as one agent at a time would: the first failure, the payload system
     let mut k = c.payload.mass_matrix();
     for (ci, pr) in prepared.iter().enumerate() {
@@ -726,25 +760,12 @@ fn prepare_all<T: KernelReal, I: Isa>(c: &Collective, x: &[f64], ws: &mut Worksp
                 }
             });
         }
-        let ev = &pr.ev;
         for lane in 0..valid {
             let mut part = Mat3::zeros();
             for (to, from) in part.iter_mut().zip(pr.k_part.iter()) {
                 *to = from.lane(lane);
             }
             k += part;
-            agents[ci * T::LANES + lane] = AgentEvaluation {
-                ee: lane_v2(&ev.ee, lane),
-                lookahead: lane_v2(&ev.lookahead, lane),
-                closure: lane_v2(&ev.closure, lane),
-                momentum: Nu::new(
-                    ev.momentum[0].lane(lane),
-                    ev.momentum[1].lane(lane),
-                    ev.momentum[2].lane(lane),
-                    ev.momentum[3].lane(lane),
-                ),
-                inertia_along_grasp: ev.inertia_along_grasp.lane(lane),
-            };
         }
     }
     *payload_system = Ldl::<3>::new(&k).ok_or_else(|| Error::Singular {
@@ -860,24 +881,39 @@ fn finish_all<T: KernelReal, I: Isa>(
         xd[3..6].copy_from_slice(acc.as_slice());
     }
     let acc_l = V3::new(T::splat(acc.x), T::splat(acc.y), T::splat(acc.z));
-    let with_nudot = xdot.is_some();
-    for_each_mut(workers, finished, |ci, fin| {
-        I::force(&prepared[ci], &acc_l, with_nudot, fin)
-    });
-    for (ci, (pr, fin)) in prepared.iter().zip(finished.iter()).enumerate() {
-        for lane in 0..valid_lanes::<T>(n, ci) {
-            let i = ci * T::LANES + lane;
-            grasp_forces[i] = lane_v2(&fin.force, lane);
-            if let Some(xd) = xdot.as_deref_mut() {
-                let o = LAYOUT.agent(i);
-                for j in 0..7 {
-                    xd[o + j] = pr.qdot[j].lane(lane);
-                }
-                for j in 0..4 {
-                    xd[o + 7 + j] = fin.nudot[j].lane(lane);
-                }
-            }
+    let forces = Groups {
+        slice: &mut grasp_forces[..],
+        stride: T::LANES,
+    };
+    match xdot.as_deref_mut() {
+        Some(xd) => {
+            let rates = Groups {
+                slice: &mut xd[LAYOUT.agent(0)..],
+                stride: T::LANES * AGENT_STATE,
+            };
+            for_each_part(
+                workers,
+                (&mut finished[..], forces, rates),
+                |ci, (fin, forces, rates)| {
+                    let (pr, fin) = (&prepared[ci], &mut fin[0]);
+                    I::force(pr, &acc_l, true, fin);
+                    scatter_forces(fin, forces);
+                    for (lane, xd) in rates.chunks_exact_mut(AGENT_STATE).enumerate() {
+                        for j in 0..7 {
+                            xd[j] = pr.qdot[j].lane(lane);
+                        }
+                        for j in 0..4 {
+                            xd[7 + j] = fin.nudot[j].lane(lane);
+                        }
+                    }
+                },
+            );
         }
+        None => for_each_part(workers, (&mut finished[..], forces), |ci, (fin, forces)| {
+            let fin = &mut fin[0];
+            I::force(&prepared[ci], &acc_l, false, fin);
+            scatter_forces(fin, forces);
+        }),
     }
     Ok(())
 }
