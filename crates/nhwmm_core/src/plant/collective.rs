@@ -885,7 +885,7 @@ fn finish_all<T: KernelReal, I: Isa>(
         slice: &mut grasp_forces[..],
         stride: T::LANES,
     };
-    match xdot.as_deref_mut() {
+    match xdot {
         Some(xd) => {
             let rates = Groups {
                 slice: &mut xd[LAYOUT.agent(0)..],
@@ -899,11 +899,12 @@ fn finish_all<T: KernelReal, I: Isa>(
                     I::force(pr, &acc_l, true, fin);
                     scatter_forces(fin, forces);
                     for (lane, xd) in rates.chunks_exact_mut(AGENT_STATE).enumerate() {
-                        for j in 0..7 {
-                            xd[j] = pr.qdot[j].lane(lane);
+                        let (q_rate, nu_rate) = xd.split_at_mut(7);
+                        for (to, from) in q_rate.iter_mut().zip(pr.qdot.iter()) {
+                            *to = from.lane(lane);
                         }
-                        for j in 0..4 {
-                            xd[7 + j] = fin.nudot[j].lane(lane);
+                        for (to, from) in nu_rate.iter_mut().zip(fin.nudot.iter()) {
+                            *to = from.lane(lane);
                         }
                     }
                 },
