@@ -391,11 +391,11 @@ impl Collective {
     /// gives the accelerations and grasp forces for any torques at this state.
     pub fn prepare(&self, x: &[f64], ws: &mut Workspace) -> Result<()> {
         match ws.kernel {
-            Kernel::Scalar => prepare_all::<f64, Baseline>(self, x, ws),
-            Kernel::Lanes => prepare_all::<F64x4, Baseline>(self, x, ws),
+            Kernel::Scalar => prepare_all::<f64, _>(Baseline, self, x, ws),
+            Kernel::Lanes => prepare_all::<F64x4, _>(Baseline, self, x, ws),
             Kernel::LanesAvx2 => match Avx2::detect() {
-                Some(_) => prepare_all::<F64x4, Avx2>(self, x, ws),
-                None => prepare_all::<F64x4, Baseline>(self, x, ws),
+                Some(avx2) => prepare_all::<F64x4, _>(avx2, self, x, ws),
+                None => prepare_all::<F64x4, _>(Baseline, self, x, ws),
             },
         }
     }
@@ -411,11 +411,11 @@ impl Collective {
         xdot: Option<&mut [f64]>,
     ) -> Result<()> {
         match ws.kernel {
-            Kernel::Scalar => finish_all::<f64, Baseline>(self, x, tau, ws, xdot),
-            Kernel::Lanes => finish_all::<F64x4, Baseline>(self, x, tau, ws, xdot),
+            Kernel::Scalar => finish_all::<f64, _>(Baseline, self, x, tau, ws, xdot),
+            Kernel::Lanes => finish_all::<F64x4, _>(Baseline, self, x, tau, ws, xdot),
             Kernel::LanesAvx2 => match Avx2::detect() {
-                Some(_) => finish_all::<F64x4, Avx2>(self, x, tau, ws, xdot),
-                None => finish_all::<F64x4, Baseline>(self, x, tau, ws, xdot),
+                Some(avx2) => finish_all::<F64x4, _>(avx2, self, x, tau, ws, xdot),
+                None => finish_all::<F64x4, _>(Baseline, self, x, tau, ws, xdot),
             },
         }
     }
@@ -544,28 +544,37 @@ fn force_chunk_at<T: KernelReal>(
 /// The instruction set a chunk's kernels are compiled for: each method is one chunk's kernel,
 /// a function of its own (the pool calls it from any thread), so that its whole body, inlined
 /// kernels included, is compiled for that instruction set.
-trait Isa {
-    fn prepare<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>);
+trait Isa: Copy + Sync {
+    fn prepare<T: KernelReal>(self, inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>);
     fn torque<T: KernelReal>(
+        self,
         pr: &Prepared<T>,
         tau: &[Nu],
         n: usize,
         ci: usize,
         fin: &mut Finished<T>,
     );
-    fn force<T: KernelReal>(pr: &Prepared<T>, acc: &V3<T>, nudot: bool, fin: &mut Finished<T>);
+    fn force<T: KernelReal>(
+        self,
+        pr: &Prepared<T>,
+        acc: &V3<T>,
+        nudot: bool,
+        fin: &mut Finished<T>,
+    );
 }
 
 /// The baseline instruction set of the target (SSE2 on x86_64).
+#[derive(Clone, Copy)]
 struct Baseline;
 
 impl Isa for Baseline {
     #[inline(always)]
-    fn prepare<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+    fn prepare<T: KernelReal>(self, inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
         prepare_chunk_at(inp, ci, pr)
     }
     #[inline(always)]
     fn torque<T: KernelReal>(
+        self,
         pr: &Prepared<T>,
         tau: &[Nu],
         n: usize,
@@ -575,12 +584,20 @@ impl Isa for Baseline {
         torque_chunk_at(pr, tau, n, ci, fin)
     }
     #[inline(always)]
-    fn force<T: KernelReal>(pr: &Prepared<T>, acc: &V3<T>, nudot: bool, fin: &mut Finished<T>) {
+    fn force<T: KernelReal>(
+        self,
+        pr: &Prepared<T>,
+        acc: &V3<T>,
+        nudot: bool,
+        fin: &mut Finished<T>,
+    ) {
         force_chunk_at(pr, acc, nudot, fin)
     }
 }
 
-/// AVX2: a value of this type exists only once the CPU is known to have it ([`Avx2::detect`]).
+/// AVX2: a value of this type exists only once the CPU is known to have it ([`Avx2::detect`]
+/// is its one constructor), and its kernels take it by value: holding one is the proof.
+#[derive(Clone, Copy)]
 struct Avx2(());
 
 impl Avx2 {
@@ -636,9 +653,9 @@ mod avx2 {
 
 impl Isa for Avx2 {
     #[inline(always)]
-    fn prepare<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+    fn prepare<T: KernelReal>(self, inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Avx2` is only used after `Avx2::detect` found AVX2 on this CPU.
+        // SAFETY: `self` exists, so `Avx2::detect` found AVX2 on this CPU.
         unsafe {
             avx2::prepare(inp, ci, pr)
         }
@@ -647,6 +664,7 @@ impl Isa for Avx2 {
     }
     #[inline(always)]
     fn torque<T: KernelReal>(
+        self,
         pr: &Prepared<T>,
         tau: &[Nu],
         n: usize,
@@ -662,7 +680,13 @@ impl Isa for Avx2 {
         torque_chunk_at(pr, tau, n, ci, fin)
     }
     #[inline(always)]
-    fn force<T: KernelReal>(pr: &Prepared<T>, acc: &V3<T>, nudot: bool, fin: &mut Finished<T>) {
+    fn force<T: KernelReal>(
+        self,
+        pr: &Prepared<T>,
+        acc: &V3<T>,
+        nudot: bool,
+        fin: &mut Finished<T>,
+    ) {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
         unsafe {
@@ -675,7 +699,12 @@ impl Isa for Avx2 {
 
 /// [`Collective::prepare`] for one kernel build.
 #[inline(always)]
-fn prepare_all<T: KernelReal, I: Isa>(c: &Collective, x: &[f64], ws: &mut Workspace) -> Result<()> {
+fn prepare_all<T: KernelReal, I: Isa>(
+    isa: I,
+    c: &Collective,
+    x: &[f64],
+    ws: &mut Workspace,
+) -> Result<()> {
     let n = c.len();
     let (pose, twist) = (payload_pose(x), payload_twist(x));
     let rot = Rot2::new(pose.z);
@@ -724,7 +753,7 @@ fn prepare_all<T: KernelReal, I: Isa>(c: &Collective, x: &[f64], ws: &mut Worksp
         (&mut prepared[..], records),
         |ci, (pr, records)| {
             let pr = &mut pr[0];
-            I::prepare(&inp, ci, pr);
+            isa.prepare(&inp, ci, pr);
             let ev = &pr.ev;
             for (lane, out) in records.iter_mut().enumerate() {
                 *out = AgentEvaluation {
@@ -839,6 +868,7 @@ fn prepare_chunk<T: Real>(
 /// [`Collective::finish`] for one kernel build.
 #[inline(always)]
 fn finish_all<T: KernelReal, I: Isa>(
+    isa: I,
     c: &Collective,
     x: &[f64],
     tau: &[Nu],
@@ -861,7 +891,7 @@ fn finish_all<T: KernelReal, I: Isa>(
     } = T::pick(scalar, lanes);
     let prepared = &*prepared;
     for_each_mut(workers, finished, |ci, fin| {
-        I::torque(&prepared[ci], tau, n, ci, fin)
+        isa.torque(&prepared[ci], tau, n, ci, fin)
     });
     let mut rhs = Vec3::zeros();
     for (ci, fin) in finished.iter().enumerate() {
@@ -896,7 +926,7 @@ fn finish_all<T: KernelReal, I: Isa>(
                 (&mut finished[..], forces, rates),
                 |ci, (fin, forces, rates)| {
                     let (pr, fin) = (&prepared[ci], &mut fin[0]);
-                    I::force(pr, &acc_l, true, fin);
+                    isa.force(pr, &acc_l, true, fin);
                     scatter_forces(fin, forces);
                     for (lane, xd) in rates.chunks_exact_mut(AGENT_STATE).enumerate() {
                         let (q_rate, nu_rate) = xd.split_at_mut(7);
@@ -912,7 +942,7 @@ fn finish_all<T: KernelReal, I: Isa>(
         }
         None => for_each_part(workers, (&mut finished[..], forces), |ci, (fin, forces)| {
             let fin = &mut fin[0];
-            I::force(&prepared[ci], &acc_l, false, fin);
+            isa.force(&prepared[ci], &acc_l, false, fin);
             scatter_forces(fin, forces);
         }),
     }
