@@ -1,6 +1,7 @@
 //! The stepping loop allocates nothing after setup: a counting global allocator shows the number
 //! of allocations of a run does not grow with its number of steps, recorded or not.
 
+use nhwmm_core::lanes::KernelChoice;
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{Simulation, SingleScenario};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -40,10 +41,11 @@ fn allocations_of<F: FnOnce()>(f: F) -> usize {
     ALLOCATIONS.with(|c| c.get()) - before
 }
 
-#[test]
-fn stepping_allocates_nothing() {
-    let mut sim = Simulation::new(Scenario::formation(6).unwrap().build().unwrap()).unwrap();
-    sim.step().unwrap(); // first period sizes the per-agent output buffer
+/// 2000 steps of `s` (after a first one, which sizes the per-agent output buffer) allocate
+/// nothing; the default kernel is the SIMD lanes where the CPU has them.
+fn assert_steps_allocate_nothing(s: Scenario) {
+    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
+    sim.step().unwrap();
     let n = allocations_of(|| {
         for _ in 0..2000 {
             sim.step().unwrap();
@@ -53,20 +55,22 @@ fn stepping_allocates_nothing() {
 }
 
 #[test]
+fn stepping_allocates_nothing() {
+    for kernel in [KernelChoice::Scalar, KernelChoice::Auto] {
+        let mut s = Scenario::formation(6).unwrap();
+        s.run.kernel = kernel;
+        assert_steps_allocate_nothing(s);
+    }
+}
+
+#[test]
 fn stepping_with_adaptation_noisy_held_sensors_and_torque_limits_allocates_nothing() {
     let mut s = Scenario::paper_case2_adaptive();
     s.sensors.wrist_force_noise = 0.1;
     s.sensors.encoder_noise = 1e-5;
     s.sensors.sample_period = 3.0 * s.run.dt;
     s.motors.torque_limit = Some([3.0; 4]);
-    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
-    sim.step().unwrap();
-    let n = allocations_of(|| {
-        for _ in 0..2000 {
-            sim.step().unwrap();
-        }
-    });
-    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+    assert_steps_allocate_nothing(s);
 }
 
 #[test]
@@ -87,14 +91,7 @@ fn stepping_with_derived_base_paths_on_waypoints_allocates_nothing() {
             ),
         );
     let s = Scenario::from_value(&v).unwrap();
-    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
-    sim.step().unwrap();
-    let n = allocations_of(|| {
-        for _ in 0..2000 {
-            sim.step().unwrap();
-        }
-    });
-    assert_eq!(n, 0, "{n} allocations in 2000 steps");
+    assert_steps_allocate_nothing(s);
 }
 
 #[test]

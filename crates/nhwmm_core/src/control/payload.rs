@@ -117,6 +117,17 @@ impl PoseReference {
     }
 }
 
+impl PoseReference {
+    /// The tracking errors `(e, e_dot)` of a payload at `pose`, `twist`: `e = x_d - x` with the
+    /// heading error wrapped to (-pi, pi], `e_dot = xdot_d - xdot`.
+    #[inline]
+    pub fn errors(&self, pose: &Vec3, twist: &Vec3) -> (Vec3, Vec3) {
+        let mut e = self.pose - pose;
+        e.z = wrap_angle(e.z);
+        (e, self.twist - twist)
+    }
+}
+
 /// F_o of eq. (8), world frame, from the estimated inertia `model` and the (estimated) payload
 /// pose and twist. The heading error is wrapped to (-pi, pi].
 pub fn resultant_wrench(
@@ -126,9 +137,7 @@ pub fn resultant_wrench(
     pose: &Vec3,
     twist: &Vec3,
 ) -> Vec3 {
-    let mut e = reference.pose - pose;
-    e.z = wrap_angle(e.z);
-    let ed = reference.twist - twist;
+    let (e, ed) = reference.errors(pose, twist);
     let a = reference.acceleration + gains.kv.component_mul(&ed) + gains.kp.component_mul(&e);
     model.mass_matrix() * a
 }

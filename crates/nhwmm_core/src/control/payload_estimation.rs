@@ -22,7 +22,7 @@
 
 use super::payload::{resultant_wrench, PayloadGains, PoseReference};
 use crate::error::{Error, Result};
-use crate::math::{wrap_angle, Vec3};
+use crate::math::Vec3;
 use crate::payload::PayloadInertia;
 
 /// Which estimate of the payload inertia the agents' payload law uses (`control.adaptation`).
@@ -188,9 +188,7 @@ impl SlotineLi {
         pose: &Vec3,
         twist: &Vec3,
     ) -> Vec3 {
-        let mut e = reference.pose - pose;
-        e.z = wrap_angle(e.z);
-        let ed = reference.twist - twist;
+        let (e, ed) = reference.errors(pose, twist);
         let s = ed + self.lambda.component_mul(&e);
         let ar = reference.acceleration + self.lambda.component_mul(&ed);
         let th = self.estimate;

@@ -92,8 +92,8 @@ impl Simulation<ClosedChain, Cooperative> {
             setup.x0.clone(),
             setup.run.kernel.resolve()?,
         )?;
+        // Workers::new refuses a thread count outside 1..=1024, naming `threads`
         let workers = if setup.run.threads > 1 {
-            setup.run.validate()?;
             let workers = std::sync::Arc::new(crate::parallel::Workers::new(setup.run.threads)?);
             plant.set_workers(Some(workers.clone()));
             Some(workers)

@@ -62,6 +62,20 @@ impl AgentOutput for SingleOutput {
     }
 }
 
+/// Every agent's output one after another into `out` (emptied first): the first error with its
+/// agent's index. The one sequential pass of [`Controllers::control_all`].
+fn control_each<O>(
+    out: &mut Vec<O>,
+    sensors: &[AgentSensors],
+    mut control: impl FnMut(usize, &AgentSensors) -> Result<O>,
+) -> std::result::Result<(), (usize, Error)> {
+    out.clear();
+    for (i, s) in sensors.iter().enumerate() {
+        out.push(control(i, s).map_err(|e| (i, e))?);
+    }
+    Ok(())
+}
+
 /// The controllers of all agents of a run.
 pub trait Controllers {
     type Output: AgentOutput;
@@ -89,11 +103,7 @@ pub trait Controllers {
         sensors: &[AgentSensors],
         out: &mut Vec<Self::Output>,
     ) -> std::result::Result<(), (usize, Error)> {
-        out.clear();
-        for (i, s) in sensors.iter().enumerate() {
-            out.push(self.control(i, t, s).map_err(|e| (i, e))?);
-        }
-        Ok(())
+        control_each(out, sensors, |i, s| self.control(i, t, s))
     }
 
     /// Agent i's proximity reading for its next [`control`](Self::control) (obstacles and other
@@ -139,11 +149,8 @@ impl Controllers for Cooperative {
             // the first period fills `out`; the parallel pass writes into its slots
             Some(w) if w.threads() > 1 && out.len() == n && sensors.len() == n => w,
             _ => {
-                out.clear();
-                for (i, (a, s)) in self.agents.iter_mut().zip(sensors).enumerate() {
-                    out.push(a.control(t, s).map_err(|e| (i, e))?);
-                }
-                return Ok(());
+                let agents = &mut self.agents;
+                return control_each(out, sensors, |i, s| agents[i].control(t, s));
             }
         };
         let first_error: Mutex<Option<(usize, Error)>> = Mutex::new(None);
