@@ -6,6 +6,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::lanes::isa::{choose, Blend};
 use crate::lanes::Real;
 
 /// Generalized coordinates `q = [x, y, phi, theta_R, theta_L, theta_1, theta_2]`.
@@ -121,37 +122,34 @@ impl<T: Real> Rot2<T> {
 }
 
 /// Eigenvalues of a symmetric 2 x 2 matrix, `(l_max, l_min)`.
-#[inline]
-pub fn sym2_eigenvalues(m: &Mat2) -> (f64, f64) {
-    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
-    let mean = 0.5 * (a + c);
-    let h = 0.5 * (a - c);
+#[inline(always)]
+pub fn sym2_eigenvalues<T: Real>(m: &M2<T>) -> (T, T) {
+    let half = T::splat(0.5);
+    let (a, b, c) = (m[(0, 0)], half * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+    let mean = half * (a + c);
+    let h = half * (a - c);
     let rad = (h * h + b * b).sqrt();
     (mean + rad, mean - rad)
 }
 
-/// Eigen-decomposition of a symmetric 2 x 2 matrix: `(l_max, l_min, unit eigenvector of l_max)`.
-pub fn sym2_eigen(m: &Mat2) -> (f64, f64, Vec2) {
-    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+/// Eigen-decomposition of a symmetric 2 x 2 matrix: `(l_max, l_min, unit eigenvector of l_max)`
+/// (`(1, 0)` where the eigenvector found is zero).
+#[inline(always)]
+pub fn sym2_eigen<T: Real>(m: &M2<T>) -> (T, T, V2<T>) {
+    let half = T::splat(0.5);
+    let (a, b, c) = (m[(0, 0)], half * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
     let (l_max, l_min) = sym2_eigenvalues(m);
     // (l_max - c, b) and (b, l_max - a) are both eigenvectors; take the better-conditioned one
-    let v1 = Vec2::new(l_max - c, b);
-    let v2 = Vec2::new(b, l_max - a);
-    let v = if v1.norm_squared() >= v2.norm_squared() {
-        v1
-    } else {
-        v2
-    };
-    let norm = v.norm();
-    (
-        l_max,
-        l_min,
-        if norm > 0.0 {
-            v / norm
-        } else {
-            Vec2::new(1.0, 0.0)
-        },
-    )
+    let v1 = V2::new(l_max - c, b);
+    let v2 = V2::new(b, l_max - a);
+    let v = V2::blend(v1.dot(&v1).ge_mask(v2.dot(&v2)), v1, v2);
+    let norm = v.dot(&v).sqrt();
+    let unit = choose::<T, V2<T>>(
+        norm.gt_mask(T::zero()),
+        || v / norm,
+        || V2::new(T::one(), T::zero()),
+    );
+    (l_max, l_min, unit)
 }
 
 /// All entries finite?

@@ -8,8 +8,10 @@
 //! is then damped (see [`damped_inverse`]) so every output stays finite, and the condition
 //! number is reported.
 
+use crate::lanes::isa::choose;
+use crate::lanes::Real;
 use crate::math::{
-    inverse2, sym2_eigen, sym2_eigenvalues, Chol4, Jac2x4, Mat2, Mat4, Mat4x2, Vec2,
+    inverse2_lanes, sym2_eigen, sym2_eigenvalues, Chol4, Jac2x4, Mat2, Mat4, Mat4x2, M2, V2,
 };
 
 /// The condition number reported for a singular (or worse than this) matrix, so every
@@ -23,30 +25,38 @@ pub const MAX_CONDITION: f64 = 1e16;
 /// below that each eigenvalue is inverted as `c / (c^2 + mu^2)` with the variable damping
 /// `mu^2 = (eps c_max)^2 - c_min^2` (zero at the threshold, `eps c_max` at the singularity), so the
 /// inverse is continuous and bounded by `1 / (2 eps c_max)`.
-pub fn damped_inverse(c: &Mat2, threshold: f64) -> (Mat2, f64) {
+///
+/// Written once over [`Real`]: one task (`f64`) or four agents' tasks side by side, each lane
+/// bitwise what `f64` gives it (the branches are [`choose`]s over lanes).
+#[inline(always)]
+pub fn damped_inverse<T: Real>(c: &M2<T>, threshold: T) -> (M2<T>, T) {
     let (c_max, c_min) = sym2_eigenvalues(c);
-    if !(c_max > 0.0) {
-        return (Mat2::zeros(), MAX_CONDITION);
-    }
-    let c_min = c_min.max(0.0);
-    let condition = if c_min * MAX_CONDITION > c_max {
-        c_max / c_min
-    } else {
-        MAX_CONDITION
-    };
-    let floor = threshold * c_max;
-    if c_min >= floor {
-        if let Some(inv) = inverse2(c) {
-            return (inv, condition);
-        }
-    }
-    let mu2 = (floor * floor - c_min * c_min).max(0.0);
-    let (_, _, v) = sym2_eigen(c);
-    let inv = |x: f64| x / (x * x + mu2);
-    let w = Vec2::new(-v.y, v.x);
-    (
-        v * v.transpose() * inv(c_max) + w * w.transpose() * inv(c_min),
-        condition,
+    let max_condition = T::splat(MAX_CONDITION);
+    choose::<T, (M2<T>, T)>(
+        c_max.gt_mask(T::zero()),
+        || {
+            let c_min = c_min.max(T::zero());
+            let condition = T::select(
+                (c_min * max_condition).gt_mask(c_max),
+                c_max / c_min,
+                max_condition,
+            );
+            let floor = threshold * c_max;
+            let (inverse, singular) = inverse2_lanes(c);
+            let lambda = choose::<T, M2<T>>(
+                c_min.ge_mask(floor) & !singular,
+                || inverse,
+                || {
+                    let mu2 = (floor * floor - c_min * c_min).max(T::zero());
+                    let (_, _, v) = sym2_eigen(c);
+                    let inv = |x: T| x / (x * x + mu2);
+                    let w = V2::new(-v.y, v.x);
+                    v * v.transpose() * inv(c_max) + w * w.transpose() * inv(c_min)
+                },
+            );
+            (lambda, condition)
+        },
+        || (M2::zeros(), max_condition),
     )
 }
 

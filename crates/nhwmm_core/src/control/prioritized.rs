@@ -7,7 +7,8 @@
 //! [`NullSpaceMode::Prioritized`]: super::NullSpaceMode::Prioritized
 
 use super::operational_space::damped_inverse;
-use crate::math::{Chol4, Nu, Vec2};
+use crate::lanes::Real;
+use crate::math::{Ldl, V2, V4};
 use crate::model::ReducedTerms;
 
 /// The strictly prioritized law (primary eqs. 14-15, the base task through `J_a N`), computed with
@@ -20,16 +21,18 @@ use crate::model::ReducedTerms;
 /// F_2 = Lambda_a|1 (u_a - Jdot_a nu - J_a nudot_1),   nudot_1 = M~^-1 (J^T (F_1 - F_E) - h~)
 /// tau = tau_1 + J_a|1^T F_2
 /// ```
-/// Returns the torques and both tasks' condition numbers.
-pub fn prioritized_torques(
-    chol: &Chol4,
-    t: &ReducedTerms,
-    u: &Vec2,
-    ua: &Vec2,
-    force_feedforward: &Vec2,
-    force_measured: &Vec2,
-    threshold: f64,
-) -> (Nu, f64, f64) {
+/// Returns the torques and both tasks' condition numbers. Written once over [`Real`]: one
+/// agent (`f64`) or four side by side, each lane bitwise what `f64` gives it.
+#[inline(always)]
+pub fn prioritized_torques<T: Real>(
+    chol: &Ldl<4, T>,
+    t: &ReducedTerms<T>,
+    u: &V2<T>,
+    ua: &V2<T>,
+    force_feedforward: &V2<T>,
+    force_measured: &V2<T>,
+    threshold: T,
+) -> (V4<T>, T, T) {
     let (j, ja) = (&t.ee.jacobian, &t.lookahead.jacobian);
     let yj = chol.forward_mat(&j.transpose());
     let ya = chol.forward_mat(&ja.transpose());
@@ -44,13 +47,14 @@ pub fn prioritized_torques(
     let ja1 = ja - coupling * j;
     let y_ja1 = ya - yj * coupling.transpose();
     let (lambda_a, base_condition) = damped_inverse(&chol.weighted(&y_ja1, &y_ja1), threshold);
-    let f2 = lambda_a * (ua - t.lookahead.bias - Vec2::new(ja_nudot1[0], ja_nudot1[1]));
+    let f2 = lambda_a * (ua - t.lookahead.bias - V2::new(ja_nudot1[0], ja_nudot1[1]));
     (tau1 + ja1.transpose() * f2, ee_condition, base_condition)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::{Chol4, Nu, Vec2};
     use crate::control::OperationalSpace;
     use crate::model::{reduced_terms, WmmParams};
     use crate::testutil::Rng;

@@ -18,6 +18,7 @@ use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssi
 
 use crate::error::{Error, Result};
 
+pub mod isa;
 pub mod sincos;
 
 /// The number type of a kernel: `f64` (one lane) or [`F64x4`] (four lanes).
@@ -60,6 +61,16 @@ pub trait Real:
     fn zero_or_not_finite(self) -> u32;
     /// Per lane: `0` where `cond <= 0`, else `value` (NaN in `cond` keeps `value`).
     fn zero_where_not_above_zero(cond: Self, value: Self) -> Self;
+    /// Lanes where `self > rhs` (false where either is NaN).
+    fn gt_mask(self, rhs: Self) -> u32;
+    /// Lanes where `self >= rhs` (false where either is NaN).
+    fn ge_mask(self, rhs: Self) -> u32;
+    /// Per lane: `a` where the lane's bit of `mask` is set, else `b`.
+    fn select(mask: u32, a: Self, b: Self) -> Self;
+    /// Per lane, `f64::max` (the non-NaN one where one of the two is NaN).
+    fn max(self, rhs: Self) -> Self;
+    /// The mask of every lane.
+    const ALL: u32 = (1 << Self::LANES) - 1;
 }
 
 impl Real for f64 {
@@ -99,6 +110,26 @@ impl Real for f64 {
         } else {
             value
         }
+    }
+    #[inline(always)]
+    fn gt_mask(self, rhs: Self) -> u32 {
+        u32::from(self > rhs)
+    }
+    #[inline(always)]
+    fn ge_mask(self, rhs: Self) -> u32 {
+        u32::from(self >= rhs)
+    }
+    #[inline(always)]
+    fn select(mask: u32, a: Self, b: Self) -> Self {
+        if mask & 1 != 0 {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline(always)]
+    fn max(self, rhs: Self) -> Self {
+        f64::max(self, rhs)
     }
 }
 
@@ -209,6 +240,30 @@ impl Real for F64x4 {
             }
         }
         out
+    }
+    #[inline(always)]
+    fn gt_mask(self, rhs: Self) -> u32 {
+        let mut m = 0;
+        for k in 0..4 {
+            m |= u32::from(self.0[k] > rhs.0[k]) << k;
+        }
+        m
+    }
+    #[inline(always)]
+    fn ge_mask(self, rhs: Self) -> u32 {
+        let mut m = 0;
+        for k in 0..4 {
+            m |= u32::from(self.0[k] >= rhs.0[k]) << k;
+        }
+        m
+    }
+    #[inline(always)]
+    fn select(mask: u32, a: Self, b: Self) -> Self {
+        F64x4::from_fn(|k| if mask & (1 << k) != 0 { a.0[k] } else { b.0[k] })
+    }
+    #[inline(always)]
+    fn max(self, rhs: Self) -> Self {
+        F64x4::from_fn(|k| f64::max(self.0[k], rhs.0[k]))
     }
 }
 
