@@ -34,8 +34,9 @@ use super::impedance::{hybrid_impedance, ImpedanceGains};
 use super::prioritized::prioritized_torques;
 use super::projected::projected_torques;
 use crate::error::{Error, Result};
-use crate::math::{Chol4, Nu, Vec2};
-use crate::model::{reduced_terms, ReducedTerms, WmmParams};
+use crate::lanes::Real;
+use crate::math::{Chol4, Nu, Vec2, V2};
+use crate::model::{reduced_terms, PointKinematics, ReducedTerms, WmmParams};
 use crate::signals::{AgentCommand, Sensors};
 
 /// Which force eq. (14)'s `J^T tau_E` feeds forward.
@@ -226,48 +227,91 @@ impl AgentController {
         c: &AgentCommand,
         shape: impl FnOnce(&BaseTaskState) -> Vec2,
     ) -> Result<ControlOutput> {
+        let inputs = self.law_inputs(s, &t.ee, &t.lookahead, c, shape);
+        let torques = self.torques(t, &inputs);
+        self.output(&inputs, torques)
+    }
+
+    /// The first part of a period: the wrist reading filtered (the filter advances), the
+    /// end-effector command `u` of eq. (15), the look-ahead command of eq. (19) shaped by
+    /// `shape` (see [`control_shaped`](Self::control_shaped)) and the force eq. (14) feeds
+    /// forward. `ee` and `lookahead` are the two task points by the controller's model at the
+    /// sensed state (the `ee` and `lookahead` of its [`ReducedTerms`]).
+    pub fn law_inputs(
+        &mut self,
+        s: &Sensors,
+        ee: &PointKinematics,
+        lookahead: &PointKinematics,
+        c: &AgentCommand,
+        shape: impl FnOnce(&BaseTaskState) -> Vec2,
+    ) -> LawInputs {
         let f_meas = match self.filtered_force {
             None => s.wrist_force,
             Some(f) => f + (s.wrist_force - f) * self.filter_alpha,
         };
         self.filtered_force = Some(f_meas);
-        let chol = Chol4::new(&t.mass).ok_or_else(|| Error::NonFinite {
-            quantity: "agent state (q, nu)".into(),
-        })?;
         let g = &self.gains;
-        let thr = g.singularity_threshold;
-
-        let j = &t.ee.jacobian;
-        let ja = &t.lookahead.jacobian;
+        let j = &ee.jacobian;
+        let ja = &lookahead.jacobian;
         let u = hybrid_impedance(
             &g.ee,
             &c.ee,
             &c.ee_force,
-            &t.ee.position,
+            &ee.position,
             &(j * s.nu),
             &f_meas,
         );
         let va = ja * s.nu;
         let ua = shape(&BaseTaskState {
-            nominal: lookahead_acceleration(&g.base, &c.base, &t.lookahead.position, &va),
-            lookahead: t.lookahead.position,
+            nominal: lookahead_acceleration(&g.base, &c.base, &lookahead.position, &va),
+            lookahead: lookahead.position,
             lookahead_velocity: va,
-            ee: t.ee.position,
+            ee: ee.position,
             ee_velocity: j * s.nu,
             ee_acceleration: u,
         });
-        let f_ff = match g.force_feedforward {
+        let force_feedforward = match g.force_feedforward {
             ForceFeedforward::Desired => c.ee_force,
             ForceFeedforward::Measured => f_meas,
         };
-        let (tau, ee_condition, base_condition) = match g.null_space {
+        LawInputs {
+            ee_acceleration: u,
+            lookahead_acceleration: ua,
+            force_feedforward,
+            force_measured: f_meas,
+        }
+    }
+
+    /// The second part: the torques of the null-space form in the gains (eqs. 14, 16-19) for
+    /// the law's inputs, with both tasks' condition numbers. Errors if `M~` is not positive
+    /// definite (a non-finite state) or a paper form's `Phi` is singular.
+    pub fn torques(&self, t: &ReducedTerms, inputs: &LawInputs) -> Result<(Nu, f64, f64)> {
+        let chol = Chol4::new(&t.mass).ok_or_else(non_finite_state)?;
+        let g = &self.gains;
+        let thr = g.singularity_threshold;
+        let LawInputs {
+            ee_acceleration: u,
+            lookahead_acceleration: ua,
+            force_feedforward: f_ff,
+            force_measured: f_meas,
+        } = inputs;
+        match g.null_space {
             NullSpaceMode::Prioritized => {
-                prioritized_torques(&chol, t, &u, &ua, &f_ff, &f_meas, thr)
+                Ok(prioritized_torques(&chol, t, u, ua, f_ff, f_meas, thr))
             }
             NullSpaceMode::Paper | NullSpaceMode::PaperInertial => {
-                projected_torques(&chol, t, g.null_space, &u, &ua, &f_ff, &f_meas, thr)?
+                projected_torques(&chol, t, g.null_space, u, ua, f_ff, f_meas, thr)
             }
-        };
+        }
+    }
+
+    /// The last part: the output, once the torques are checked finite.
+    pub fn output(
+        &self,
+        inputs: &LawInputs,
+        torques: Result<(Nu, f64, f64)>,
+    ) -> Result<ControlOutput> {
+        let (tau, ee_condition, base_condition) = torques?;
         if !tau.iter().all(|v| v.is_finite()) {
             return Err(Error::NonFinite {
                 quantity: "tau".into(),
@@ -275,12 +319,33 @@ impl AgentController {
         }
         Ok(ControlOutput {
             tau,
-            ee_acceleration: u,
+            ee_acceleration: inputs.ee_acceleration,
             ee_condition,
             base_condition,
-            wrist_force_filtered: f_meas,
+            wrist_force_filtered: inputs.force_measured,
         })
     }
+}
+
+/// The error of a period whose `M~` is not positive definite.
+pub(crate) fn non_finite_state() -> Error {
+    Error::NonFinite {
+        quantity: "agent state (q, nu)".into(),
+    }
+}
+
+/// What the torques of one period depend on besides the model terms
+/// ([`AgentController::law_inputs`]): one agent's (`f64`) or four side by side.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LawInputs<T: Real = f64> {
+    /// `u` of eq. (15).
+    pub ee_acceleration: V2<T>,
+    /// `xdd_a*` of eq. (19), after the avoidance term if any.
+    pub lookahead_acceleration: V2<T>,
+    /// The force eq. (14) feeds forward (`F_d` or the filtered `F_E`).
+    pub force_feedforward: V2<T>,
+    /// The filtered wrist reading `F_E`.
+    pub force_measured: V2<T>,
 }
 
 #[cfg(test)]

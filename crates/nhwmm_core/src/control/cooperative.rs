@@ -3,15 +3,15 @@
 //! share of eq. (6), and passes that to its low-level controller (eqs. 14-19). Nothing here reads
 //! another agent's state.
 
-use super::agent::{AgentController, ControlOutput};
+use super::agent::{AgentController, ControlOutput, LawInputs};
 use super::avoidance::{safe_acceleration, AvoidanceReport, AvoidanceSettings, Reach};
 use super::payload::{resultant_wrench, PayloadGains, PayloadReference, PoseReference};
 use super::payload_estimation::{Adaptation, PayloadEstimator};
 use crate::base_path::BasePath;
 use crate::error::Result;
 use crate::formation_shape::FormationScale;
-use crate::math::{perp, Rot2, Vec2, Vec3};
-use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, ReducedTerms};
+use crate::math::{perp, Nu, Rot2, Vec2, Vec3};
+use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, PointKinematics};
 use crate::payload::{PayloadInertia, VirtualLinkage};
 use crate::signals::{AgentCommand, AgentSensors, Proximity};
 use std::sync::Arc;
@@ -84,18 +84,18 @@ impl CooperativeAgent {
     /// passive grasp joint, with the known grasp point.
     pub fn estimate_payload(&self, s: &AgentSensors) -> (Vec3, Vec3) {
         let t = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
-        let (pose, twist, _) = self.estimate_from_terms(s, &t);
+        let (pose, twist, _) = self.estimate_from_terms(s, &t.ee);
         (pose, twist)
     }
 
-    fn estimate_from_terms(&self, s: &AgentSensors, t: &ReducedTerms) -> (Vec3, Vec3, Rot2) {
+    fn estimate_from_terms(&self, s: &AgentSensors, ee: &PointKinematics) -> (Vec3, Vec3, Rot2) {
         // the payload heading is link 2's plus the passive grasp joint's angle
         let psi = link2_heading(&s.own.q) + s.grasp_angle;
         let psid = link2_yaw_rate(self.low_level.model(), &s.own.nu) + s.grasp_rate;
         let rot = Rot2::new(psi);
         let r = rot.apply(self.plan.linkage.grasps()[self.index]);
-        let pos = t.ee.position - r;
-        let vel = t.ee.jacobian * s.own.nu - perp(r) * psid;
+        let pos = ee.position - r;
+        let vel = ee.jacobian * s.own.nu - perp(r) * psid;
         (
             Vec3::new(pos.x, pos.y, psi),
             Vec3::new(vel.x, vel.y, psid),
@@ -151,45 +151,112 @@ impl CooperativeAgent {
     /// then the low-level law (eqs. 14-19). The model terms are computed once.
     pub fn control(&mut self, t: f64, s: &AgentSensors) -> Result<CooperativeOutput> {
         let reference = self.plan.reference.at(t);
+        self.control_at(t, &reference, s)
+    }
+
+    /// [`control`](Self::control) with the plan's reference at `t` already evaluated
+    /// (`self.plan.reference.at(t)`: the same for every agent of the plan, so a caller running
+    /// many agents evaluates it once).
+    pub fn control_at(
+        &mut self,
+        t: f64,
+        reference: &PoseReference,
+        s: &AgentSensors,
+    ) -> Result<CooperativeOutput> {
         let terms = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
-        let (pose, twist, rot) = self.estimate_from_terms(s, &terms);
+        let stage = self.begin(t, reference, s, &terms.ee, &terms.lookahead);
+        let torques = self.low_level.torques(&terms, &stage.inputs);
+        self.finish(&stage, torques, s)
+    }
+
+    /// A period up to the low-level torques, from the two task points by the controller's model
+    /// at the sensed state (the `ee` and `lookahead` of `reduced_terms(self.low_level.model(), q,
+    /// nu)`): the payload estimate, eq. (8) (the
+    /// estimator advances), this agent's share of eq. (6), its command, the avoidance term, and
+    /// the inputs of the low-level law (its wrist filter advances).
+    pub fn begin(
+        &mut self,
+        t: f64,
+        reference: &PoseReference,
+        s: &AgentSensors,
+        ee: &PointKinematics,
+        lookahead: &PointKinematics,
+    ) -> Stage {
+        let (pose, twist, rot) = self.estimate_from_terms(s, ee);
         let payload_estimate = self.estimator.estimate();
-        let (command, wrench) = self.command_rotated(&reference, &pose, &twist, &rot, t);
+        let (command, wrench) = self.command_rotated(reference, &pose, &twist, &rot, t);
         let mut avoidance = AvoidanceReport {
             min_barrier: f64::INFINITY,
             ..Default::default()
         };
-        let control = match &self.avoidance {
+        let inputs = match &self.avoidance {
             None => self
                 .low_level
-                .control_with_terms(&s.own, &terms, &command)?,
-            Some(a) => {
-                let out = self
-                    .low_level
-                    .control_shaped(&s.own, &terms, &command, |x| {
-                        let (safe, report) =
-                            safe_acceleration(&a.settings, x, Some(&a.reach), &a.reading);
-                        avoidance = report;
-                        safe
-                    })?;
-                // a damped base task does not realize the safe acceleration exactly
-                let damped =
-                    out.base_condition * self.low_level.gains().singularity_threshold > 1.0;
-                avoidance.infeasible |= avoidance.active && damped;
-                out
-            }
+                .law_inputs(&s.own, ee, lookahead, &command, |x| x.nominal),
+            Some(a) => self
+                .low_level
+                .law_inputs(&s.own, ee, lookahead, &command, |x| {
+                    let (safe, report) =
+                        safe_acceleration(&a.settings, x, Some(&a.reach), &a.reading);
+                    avoidance = report;
+                    safe
+                }),
         };
-        Ok(CooperativeOutput {
-            control,
-            payload_pose: pose,
-            payload_twist: twist,
+        Stage {
+            pose,
+            twist,
             wrench,
             payload_estimate,
             command,
+            inputs,
+            avoidance,
+        }
+    }
+
+    /// The period's output from its [`begin`](Self::begin) and the low-level torques (with
+    /// both tasks' condition numbers) for its inputs.
+    pub fn finish(
+        &self,
+        stage: &Stage,
+        torques: Result<(Nu, f64, f64)>,
+        s: &AgentSensors,
+    ) -> Result<CooperativeOutput> {
+        let control = self.low_level.output(&stage.inputs, torques)?;
+        let mut avoidance = stage.avoidance;
+        if self.avoidance.is_some() {
+            // a damped base task does not realize the safe acceleration exactly
+            let damped =
+                control.base_condition * self.low_level.gains().singularity_threshold > 1.0;
+            avoidance.infeasible |= avoidance.active && damped;
+        }
+        Ok(CooperativeOutput {
+            control,
+            payload_pose: stage.pose,
+            payload_twist: stage.twist,
+            wrench: stage.wrench,
+            payload_estimate: stage.payload_estimate,
+            command: stage.command,
             sensors: *s,
             avoidance,
         })
     }
+}
+
+/// One agent's period up to its low-level torques ([`CooperativeAgent::begin`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stage {
+    /// The agent's estimate of the payload pose and twist.
+    pub pose: Vec3,
+    pub twist: Vec3,
+    /// F_o of eq. (8).
+    pub wrench: Vec3,
+    /// The estimate of M^_o that F_o used.
+    pub payload_estimate: PayloadInertia,
+    pub command: AgentCommand,
+    /// What the low-level torques depend on besides the model terms.
+    pub inputs: LawInputs,
+    /// What the avoidance term did.
+    pub avoidance: AvoidanceReport,
 }
 
 /// Desired grasp force of every agent computed centrally, with the dense G^-1 of eq. (7), from the

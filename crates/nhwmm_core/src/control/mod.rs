@@ -19,6 +19,7 @@ pub mod payload;
 pub mod payload_estimation;
 pub mod prioritized;
 pub mod projected;
+pub mod side_by_side;
 
 /// Defined in [`crate::signals`]; re-exported here for compatibility.
 pub use crate::signals::{AgentCommand, PointReference, Sensors};

@@ -54,8 +54,8 @@ pub fn prioritized_torques<T: Real>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::{Chol4, Nu, Vec2};
     use crate::control::OperationalSpace;
+    use crate::math::{Chol4, Nu, Vec2};
     use crate::model::{reduced_terms, WmmParams};
     use crate::testutil::Rng;
 

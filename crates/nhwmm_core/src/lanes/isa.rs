@@ -102,11 +102,7 @@ impl<T: Real, A: Blend<T>, B: Blend<T>> Blend<T> for (A, B) {
 /// Per lane `if mask { a() } else { b() }`: only the branch every lane takes is run (for `f64`,
 /// always just one); when the lanes differ, both, blended.
 #[inline(always)]
-pub fn choose<T: Real, V: Blend<T>>(
-    mask: u32,
-    a: impl FnOnce() -> V,
-    b: impl FnOnce() -> V,
-) -> V {
+pub fn choose<T: Real, V: Blend<T>>(mask: u32, a: impl FnOnce() -> V, b: impl FnOnce() -> V) -> V {
     let mask = mask & T::ALL;
     if mask == T::ALL {
         a()
@@ -147,8 +143,18 @@ mod tests {
         assert_eq!(ran.0, 1);
         let m = choose::<F64x4, (crate::math::M2<F64x4>, F64x4)>(
             0b0011,
-            || (crate::math::M2::from_element(F64x4::splat(1.0)), F64x4::splat(5.0)),
-            || (crate::math::M2::from_element(F64x4::splat(2.0)), F64x4::splat(6.0)),
+            || {
+                (
+                    crate::math::M2::from_element(F64x4::splat(1.0)),
+                    F64x4::splat(5.0),
+                )
+            },
+            || {
+                (
+                    crate::math::M2::from_element(F64x4::splat(2.0)),
+                    F64x4::splat(6.0),
+                )
+            },
         );
         assert_eq!(m.0[(1, 0)], F64x4([1.0, 1.0, 2.0, 2.0]));
         assert_eq!(m.1, F64x4([5.0, 5.0, 6.0, 6.0]));
@@ -164,7 +170,10 @@ mod tests {
             let m = a.max(b).0[k];
             let want = a.0[k].max(b.0[k]);
             assert!(m == want || (m.is_nan() && want.is_nan()), "lane {k}");
-            assert_eq!(<f64 as Real>::ge_mask(a.0[k], b.0[k]), u32::from(a.0[k] >= b.0[k]));
+            assert_eq!(
+                <f64 as Real>::ge_mask(a.0[k], b.0[k]),
+                u32::from(a.0[k] >= b.0[k])
+            );
         }
         assert_eq!(F64x4::select(0b0110, a, b).0[0], 1.0);
         assert!(F64x4::select(0b0110, a, b).0[1].is_nan());

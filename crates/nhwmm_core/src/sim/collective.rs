@@ -14,6 +14,7 @@ use super::simulation::{Simulation, RECORD_REMEDY};
 use super::surroundings::Surroundings;
 use super::Outcome;
 use crate::error::Result;
+use crate::lanes::Kernel;
 use crate::payload::VirtualLinkage;
 use crate::plant::{ClosedChain, Plant, PlantChoice};
 #[cfg(feature = "rapier")]
@@ -69,6 +70,7 @@ impl<P: Plant> Simulation<P, Cooperative> {
             agents: setup.agents,
             plan: setup.plan,
             workers: None,
+            kernel: Kernel::Scalar,
         };
         let sim = Simulation::from_parts(plant, controllers, setup.run)?
             .with_sensing(setup.sensors, setup.motors)?;
@@ -87,11 +89,9 @@ impl<P: Plant> Simulation<P, Cooperative> {
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
-        let mut plant = ClosedChain::with_kernel(
-            setup.collective.clone(),
-            setup.x0.clone(),
-            setup.run.kernel.resolve()?,
-        )?;
+        let kernel = setup.run.kernel.resolve()?;
+        let mut plant =
+            ClosedChain::with_kernel(setup.collective.clone(), setup.x0.clone(), kernel)?;
         // Workers::new refuses a thread count outside 1..=1024, naming `threads`
         let workers = if setup.run.threads > 1 {
             let workers = std::sync::Arc::new(crate::parallel::Workers::new(setup.run.threads)?);
@@ -102,6 +102,7 @@ impl Simulation<ClosedChain, Cooperative> {
         };
         let mut sim = Simulation::assemble(plant, setup)?;
         sim.controllers.workers = workers;
+        sim.controllers.kernel = kernel;
         Ok(sim)
     }
 }

@@ -3,11 +3,14 @@
 //! estimate, keeps its share of eq. (6) and passes it to its low-level law, eqs. (14)-(19));
 //! [`FixedReferences`] is the single agent's (fixed end-effector and base paths, no force).
 
+use crate::control::side_by_side::{control_group, GROUP};
 use crate::control::{
     AgentCommand, AgentController, AvoidanceReport, ControlOutput, CooperativeAgent,
-    CooperativeOutput, SharedPlan,
+    CooperativeOutput, PoseReference, SharedPlan,
 };
 use crate::error::{Error, Result};
+use crate::lanes::isa::{Avx2, Baseline, Isa};
+use crate::lanes::Kernel;
 use crate::parallel::{for_each_chunk_mut, Workers};
 use crate::plant::AgentSensors;
 use crate::reference::LineSine;
@@ -125,6 +128,11 @@ pub struct Cooperative {
     /// calling thread). Each agent computes from its own reading and state alone, so the
     /// outputs do not depend on it.
     pub workers: Option<Arc<Workers>>,
+    /// The kernel build of the agents' model terms and prioritized torques: agent by agent
+    /// (`Kernel::Scalar`), or four agents side by side in SIMD lanes
+    /// (`control/side_by_side.rs`). An agent's output does not depend on which agents share
+    /// its group.
+    pub kernel: Kernel,
 }
 
 impl Controllers for Cooperative {
@@ -145,32 +153,40 @@ impl Controllers for Cooperative {
         out: &mut Vec<CooperativeOutput>,
     ) -> std::result::Result<(), (usize, Error)> {
         let n = self.agents.len();
+        let kernel = self.kernel;
+        // the plan's reference is a function of time alone: evaluated once for all its agents
+        let plan = &self.plan;
+        let shared = self
+            .agents
+            .iter()
+            .all(|a| Arc::ptr_eq(&a.plan, plan))
+            .then(|| plan.reference.at(t));
+        let shared = shared.as_ref();
         let w = match self.workers.as_deref() {
             // the first period fills `out`; the parallel pass writes into its slots
             Some(w) if w.threads() > 1 && out.len() == n && sensors.len() == n => w,
             _ => {
-                let agents = &mut self.agents;
-                return control_each(out, sensors, |i, s| agents[i].control(t, s));
+                out.clear();
+                return control_range(kernel, &mut self.agents, 0, t, shared, sensors, |_, o| {
+                    out.push(o)
+                });
             }
         };
         let first_error: Mutex<Option<(usize, Error)>> = Mutex::new(None);
-        let chunk = n.div_ceil(w.threads());
+        let chunk = n.div_ceil(w.threads()).next_multiple_of(GROUP);
         for_each_chunk_mut(
             w,
             (&mut self.agents[..], &mut out[..]),
             chunk,
             |c, (agents, outs)| {
-                for (k, (a, o)) in agents.iter_mut().zip(outs.iter_mut()).enumerate() {
-                    let i = c * chunk + k;
-                    match a.control(t, &sensors[i]) {
-                        Ok(v) => *o = v,
-                        Err(e) => {
-                            let mut first = first_error.lock().unwrap_or_else(|p| p.into_inner());
-                            if first.as_ref().is_none_or(|(j, _)| i < *j) {
-                                *first = Some((i, e));
-                            }
-                            return;
-                        }
+                let first = c * chunk;
+                let done = control_range(kernel, agents, first, t, shared, sensors, |i, o| {
+                    outs[i - first] = o
+                });
+                if let Err((i, e)) = done {
+                    let mut slot = first_error.lock().unwrap_or_else(|p| p.into_inner());
+                    if slot.as_ref().is_none_or(|(j, _)| i < *j) {
+                        *slot = Some((i, e));
                     }
                 }
             },
@@ -187,6 +203,56 @@ impl Controllers for Cooperative {
 
     fn plan(&self) -> Option<&SharedPlan> {
         Some(&self.plan)
+    }
+}
+
+/// One period of agents `first..first + agents.len()` (all of them, or one thread's share),
+/// agent i reading `sensors[i]`; each output goes to `emit(i, output)` in agent order. `shared`:
+/// the plan's reference at `t` when every agent has the collective's plan.
+fn control_range(
+    kernel: Kernel,
+    agents: &mut [CooperativeAgent],
+    first: usize,
+    t: f64,
+    shared: Option<&PoseReference>,
+    sensors: &[AgentSensors],
+    mut emit: impl FnMut(usize, CooperativeOutput),
+) -> std::result::Result<(), (usize, Error)> {
+    let reference =
+        |a: &CooperativeAgent| shared.copied().unwrap_or_else(|| a.plan.reference.at(t));
+    fn grouped<I: Isa>(
+        isa: I,
+        agents: &mut [CooperativeAgent],
+        first: usize,
+        t: f64,
+        reference: impl Fn(&CooperativeAgent) -> PoseReference + Copy,
+        sensors: &[AgentSensors],
+        emit: &mut impl FnMut(usize, CooperativeOutput),
+    ) -> std::result::Result<(), (usize, Error)> {
+        for (g, group) in agents.chunks_mut(GROUP).enumerate() {
+            let i0 = first + g * GROUP;
+            let readings = &sensors[i0..i0 + group.len()];
+            control_group(isa, group, t, reference, readings, |k, o| emit(i0 + k, o))
+                .map_err(|(k, e)| (i0 + k, e))?;
+        }
+        Ok(())
+    }
+    match kernel {
+        Kernel::Scalar => {
+            for (k, a) in agents.iter_mut().enumerate() {
+                let i = first + k;
+                let output = a
+                    .control_at(t, &reference(a), &sensors[i])
+                    .map_err(|e| (i, e))?;
+                emit(i, output);
+            }
+            Ok(())
+        }
+        Kernel::Lanes => grouped(Baseline, agents, first, t, reference, sensors, &mut emit),
+        Kernel::LanesAvx2 => match Avx2::detect() {
+            Some(avx2) => grouped(avx2, agents, first, t, reference, sensors, &mut emit),
+            None => grouped(Baseline, agents, first, t, reference, sensors, &mut emit),
+        },
     }
 }
 

@@ -3,10 +3,13 @@
 
 use super::*;
 use crate::control::cooperative::central_grasp_forces;
+use crate::control::side_by_side::control_group;
 use crate::control::{
-    AgentCommand, AgentController, AgentGains, ForceFeedforward, NullSpaceMode, PointReference,
-    Sensors,
+    AgentCommand, AgentController, AgentGains, CooperativeAgent, ForceFeedforward, NullSpaceMode,
+    PointReference, Sensors,
 };
+use crate::lanes::isa::{Avx2, Baseline};
+use crate::lanes::{Kernel, KernelChoice};
 use crate::math::{Nu, Vec2, Q};
 use crate::model::{forward_dynamics, null_space_basis, pfaffian, reduced_terms, WmmParams};
 use crate::plant::collective::{payload_pose, payload_twist};
@@ -666,50 +669,73 @@ fn internal_force_follows_non_zero_set_points_in_closed_loop() {
 #[test]
 fn torques_are_recomputed_from_the_agents_own_recorded_signals() {
     // agent i's torques follow from its own recorded sensor signals alone (q, nu, raw wrist
-    // force, grasp joint angle and rate) and the time, bitwise
-    let mut s = Scenario::paper_case1();
-    s.run.duration = 1.0;
-    let setup = s.build().unwrap();
-    let agents = setup.agents.clone();
-    let o = simulate(&s).unwrap();
-    assert!(o.error.is_none());
-    let r = &o.record;
-    let n = agents.len();
-    let sig = |name: &str| &r.get(name).unwrap().data;
-    let (t, q, nu, wf, ga, gr, tau) = (
-        sig("t"),
-        sig("q"),
-        sig("nu"),
-        sig("wrist_force_raw"),
-        sig("grasp_angle"),
-        sig("grasp_rate"),
-        sig("tau"),
-    );
-    let mut compared = 0;
-    for (i, agent) in agents.into_iter().enumerate() {
-        let mut agent = agent;
-        for (k, &tk) in t.iter().enumerate() {
-            let j = k * n + i;
-            let sensors = crate::plant::AgentSensors {
-                own: Sensors {
-                    q: Q::from_column_slice(&q[7 * j..7 * j + 7]),
-                    nu: Nu::from_column_slice(&nu[4 * j..4 * j + 4]),
-                    wrist_force: Vec2::new(wf[2 * j], wf[2 * j + 1]),
-                },
-                grasp_angle: ga[j],
-                grasp_rate: gr[j],
-            };
-            let out = agent.control(tk, &sensors).unwrap();
-            assert_eq!(
-                out.control.tau.as_slice(),
-                &tau[4 * j..4 * j + 4],
-                "agent {i} at t = {tk}"
-            );
-            compared += 1;
+    // force, grasp joint angle and rate) and the time, bitwise, on each kernel build: on the
+    // SIMD builds the run computes the two agents side by side, the recomputation each agent
+    // alone in a group of one
+    for kernel in [KernelChoice::Scalar, KernelChoice::Auto] {
+        let mut s = Scenario::paper_case1();
+        s.run.duration = 1.0;
+        s.run.kernel = kernel;
+        let setup = s.build().unwrap();
+        let agents = setup.agents.clone();
+        let o = simulate(&s).unwrap();
+        assert!(o.error.is_none());
+        let r = &o.record;
+        let n = agents.len();
+        let sig = |name: &str| &r.get(name).unwrap().data;
+        let (t, q, nu, wf, ga, gr, tau) = (
+            sig("t"),
+            sig("q"),
+            sig("nu"),
+            sig("wrist_force_raw"),
+            sig("grasp_angle"),
+            sig("grasp_rate"),
+            sig("tau"),
+        );
+        let resolved = kernel.resolve().unwrap();
+        let mut compared = 0;
+        for (i, agent) in agents.into_iter().enumerate() {
+            let mut agent = [agent];
+            for (k, &tk) in t.iter().enumerate() {
+                let j = k * n + i;
+                let sensors = crate::plant::AgentSensors {
+                    own: Sensors {
+                        q: Q::from_column_slice(&q[7 * j..7 * j + 7]),
+                        nu: Nu::from_column_slice(&nu[4 * j..4 * j + 4]),
+                        wrist_force: Vec2::new(wf[2 * j], wf[2 * j + 1]),
+                    },
+                    grasp_angle: ga[j],
+                    grasp_rate: gr[j],
+                };
+                let out = match resolved {
+                    Kernel::Scalar => agent[0].control(tk, &sensors).unwrap(),
+                    _ => {
+                        let mut out = None;
+                        let reference = |a: &CooperativeAgent| a.plan.reference.at(tk);
+                        let emit = |_, o| out = Some(o);
+                        match Avx2::detect().filter(|_| resolved == Kernel::LanesAvx2) {
+                            Some(avx2) => {
+                                control_group(avx2, &mut agent, tk, reference, &[sensors], emit)
+                            }
+                            None => {
+                                control_group(Baseline, &mut agent, tk, reference, &[sensors], emit)
+                            }
+                        }
+                        .unwrap();
+                        out.unwrap()
+                    }
+                };
+                assert_eq!(
+                    out.control.tau.as_slice(),
+                    &tau[4 * j..4 * j + 4],
+                    "{kernel:?}: agent {i} at t = {tk}"
+                );
+                compared += 1;
+            }
         }
+        assert_eq!(compared, n * r.len());
+        assert!(compared > 2000);
     }
-    assert_eq!(compared, n * r.len());
-    assert!(compared > 2000);
 }
 
 #[test]
@@ -738,8 +764,17 @@ fn changing_another_agent_leaves_an_agents_torques_bitwise_unchanged() {
         sensors[j].own.wrist_force += Vec2::new(3.0, -2.0);
         sensors[j].own.nu[0] += 0.1;
         sensors[j].grasp_angle += 0.05;
-        for (i, agent) in changed.iter_mut().enumerate() {
-            let out = agent.control(t, &sensors[i]).unwrap();
+        // all agents' controllers again, on the run's kernel (side by side on the SIMD builds:
+        // agent j shares its group with the others)
+        let mut controllers = Cooperative {
+            agents: changed,
+            plan: sim.controllers.plan.clone(),
+            workers: None,
+            kernel: sim.controllers.kernel,
+        };
+        let mut again = Vec::new();
+        controllers.control_all(t, &sensors, &mut again).unwrap();
+        for (i, out) in again.iter().enumerate() {
             if i == j {
                 assert_ne!(
                     out.control.tau, outs[i].control.tau,
@@ -805,4 +840,103 @@ fn agents_with_mismatched_models_converge_to_a_bounded_error() {
         "the estimates must differ: {spread:e} m"
     );
     assert!(int_err < 5.0, "internal force error {int_err} N");
+}
+
+#[test]
+fn agents_side_by_side_equal_agent_by_agent_but_for_the_lanes_sine_and_cosine() {
+    // formation(7) after 0.1 s: groups of 4 and 3 agents; every agent's output on the SIMD
+    // builds against the scalar path from the same controller state and readings
+    let mut sim = Simulation::new(Scenario::formation(7).unwrap().build().unwrap()).unwrap();
+    for _ in 0..100 {
+        sim.step().unwrap();
+    }
+    let t = sim.t;
+    let mut sensors: Vec<_> = sim.outputs().iter().map(|o| o.sensors).collect();
+    let mut kernels = vec![Kernel::Lanes];
+    if Avx2::detect().is_some() {
+        kernels.push(Kernel::LanesAvx2);
+    }
+    let run = |kernel: Kernel, sensors: &[crate::plant::AgentSensors], paper: Option<usize>| {
+        let mut agents = sim.controllers.agents.clone();
+        if let Some(j) = paper {
+            let mut gains = *agents[j].low_level.gains();
+            gains.null_space = NullSpaceMode::Paper;
+            let model = *agents[j].low_level.model();
+            agents[j].low_level = AgentController::new(model, gains, sim.settings.dt).unwrap();
+        }
+        let mut c = Cooperative {
+            agents,
+            plan: sim.controllers.plan.clone(),
+            workers: None,
+            kernel,
+        };
+        let mut out = Vec::new();
+        c.control_all(t, sensors, &mut out).map(|()| out)
+    };
+    let mut worst: f64 = 0.0;
+    let mut rng = crate::testutil::Rng::new(7);
+    for trial in 0..60 {
+        // other arm and heading angles and rates, so that the sines and cosines differ somewhere
+        let mut readings = sensors.clone();
+        if trial > 0 {
+            for r in &mut readings {
+                for j in [2, 5, 6] {
+                    r.own.q[j] += rng.uniform(-0.3, 0.3);
+                }
+                for j in 0..4 {
+                    r.own.nu[j] += rng.uniform(-0.5, 0.5);
+                }
+            }
+        }
+        let paper = (trial % 2 == 1).then_some(5);
+        let scalar = run(Kernel::Scalar, &readings, paper).unwrap();
+        for &kernel in &kernels {
+            let lanes = run(kernel, &readings, paper).unwrap();
+            assert_eq!(lanes.len(), 7);
+            for (i, (a, b)) in lanes.iter().zip(&scalar).enumerate() {
+                let rel = |x: &[f64], y: &[f64]| {
+                    let scale = y.iter().fold(1e-300f64, |m, v| m.max(v.abs()));
+                    x.iter()
+                        .zip(y)
+                        .map(|(p, q)| (p - q).abs())
+                        .fold(0.0, f64::max)
+                        / scale
+                };
+                let d = [
+                    rel(a.control.tau.as_slice(), b.control.tau.as_slice()),
+                    rel(a.payload_pose.as_slice(), b.payload_pose.as_slice()),
+                    rel(a.wrench.as_slice(), b.wrench.as_slice()),
+                    rel(
+                        a.control.ee_acceleration.as_slice(),
+                        b.control.ee_acceleration.as_slice(),
+                    ),
+                    rel(&[a.control.base_condition], &[b.control.base_condition]),
+                ];
+                for v in d {
+                    worst = worst.max(v);
+                }
+                // measured: 9.1e-15 at most over the 60 trials
+                assert!(
+                    d.iter().all(|v| *v <= 1e-13),
+                    "{kernel:?} paper {paper:?}: agent {i} differs by {d:?}"
+                );
+                assert_eq!(a.sensors, b.sensors);
+            }
+        }
+    }
+    eprintln!("largest relative difference side by side vs agent by agent: {worst:e}");
+    assert!(
+        worst > 0.0,
+        "the lanes' sine and cosine (within 1 ulp of libm's) differ somewhere in 60 trials"
+    );
+
+    // a non-finite reading in the second group: the same error, named for the same agent
+    sensors[5].own.q[0] = f64::NAN;
+    let scalar = run(Kernel::Scalar, &sensors, None).unwrap_err();
+    for &kernel in &kernels {
+        let lanes = run(kernel, &sensors, None).unwrap_err();
+        assert_eq!(lanes.0, 5);
+        assert_eq!(lanes.0, scalar.0);
+        assert_eq!(lanes.1.to_string(), scalar.1.to_string());
+    }
 }
