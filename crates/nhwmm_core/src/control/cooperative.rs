@@ -10,8 +10,9 @@ use super::payload_estimation::{Adaptation, PayloadEstimator};
 use crate::base_path::BasePath;
 use crate::error::Result;
 use crate::formation_shape::FormationScale;
-use crate::math::{perp, Nu, Rot2, Vec2, Vec3};
-use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, PointKinematics};
+use crate::lanes::Real;
+use crate::math::{perp, Nu, Rot2, Vec2, Vec3, V2, V3, V4, V7};
+use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, PointKinematics, WmmParams};
 use crate::payload::{PayloadInertia, VirtualLinkage};
 use crate::signals::{AgentCommand, AgentSensors, Proximity};
 use std::sync::Arc;
@@ -84,22 +85,19 @@ impl CooperativeAgent {
     /// passive grasp joint, with the known grasp point.
     pub fn estimate_payload(&self, s: &AgentSensors) -> (Vec3, Vec3) {
         let t = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
-        let (pose, twist, _) = self.estimate_from_terms(s, &t.ee);
-        (pose, twist)
+        let sighting = self.estimate_from_terms(s, &t.ee);
+        (sighting.pose, sighting.twist)
     }
 
-    fn estimate_from_terms(&self, s: &AgentSensors, ee: &PointKinematics) -> (Vec3, Vec3, Rot2) {
-        // the payload heading is link 2's plus the passive grasp joint's angle
-        let psi = link2_heading(&s.own.q) + s.grasp_angle;
-        let psid = link2_yaw_rate(self.low_level.model(), &s.own.nu) + s.grasp_rate;
-        let rot = Rot2::new(psi);
-        let r = rot.apply(self.plan.linkage.grasps()[self.index]);
-        let pos = ee.position - r;
-        let vel = ee.jacobian * s.own.nu - perp(r) * psid;
-        (
-            Vec3::new(pos.x, pos.y, psi),
-            Vec3::new(vel.x, vel.y, psid),
-            rot,
+    fn estimate_from_terms(&self, s: &AgentSensors, ee: &PointKinematics) -> PayloadSighting {
+        payload_sighting(
+            self.low_level.model(),
+            &s.own.q,
+            &s.own.nu,
+            s.grasp_angle,
+            s.grasp_rate,
+            ee,
+            self.plan.linkage.grasps()[self.index],
         )
     }
 
@@ -164,14 +162,15 @@ impl CooperativeAgent {
         s: &AgentSensors,
     ) -> Result<CooperativeOutput> {
         let terms = reduced_terms(self.low_level.model(), &s.own.q, &s.own.nu);
-        let stage = self.begin(t, reference, s, &terms.ee, &terms.lookahead);
+        let sighting = self.estimate_from_terms(s, &terms.ee);
+        let stage = self.begin(t, reference, s, &sighting, &terms.ee, &terms.lookahead);
         let torques = self.low_level.torques(&terms, &stage.inputs);
         self.finish(&stage, torques, s)
     }
 
-    /// A period up to the low-level torques, from the two task points by the controller's model
-    /// at the sensed state (the `ee` and `lookahead` of `reduced_terms(self.low_level.model(), q,
-    /// nu)`): the payload estimate, eq. (8) (the
+    /// A period up to the low-level torques, from the agent's payload estimate (`sighting`,
+    /// [`payload_sighting`]) and the two task points by the controller's model at the sensed
+    /// state (the `ee` and `lookahead` of `reduced_terms(self.low_level.model(), q, nu)`): eq. (8) (the
     /// estimator advances), this agent's share of eq. (6), its command, the avoidance term, and
     /// the inputs of the low-level law (its wrist filter advances).
     pub fn begin(
@@ -179,10 +178,11 @@ impl CooperativeAgent {
         t: f64,
         reference: &PoseReference,
         s: &AgentSensors,
+        sighting: &PayloadSighting,
         ee: &PointKinematics,
         lookahead: &PointKinematics,
     ) -> Stage {
-        let (pose, twist, rot) = self.estimate_from_terms(s, ee);
+        let PayloadSighting { pose, twist, rot } = *sighting;
         let payload_estimate = self.estimator.estimate();
         let (command, wrench) = self.command_rotated(reference, &pose, &twist, &rot, t);
         let mut avoidance = AvoidanceReport {
@@ -239,6 +239,43 @@ impl CooperativeAgent {
             sensors: *s,
             avoidance,
         })
+    }
+}
+
+/// An agent's estimate of the payload pose and twist from its own sensors, with `R(psi)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadSighting<T: Real = f64> {
+    /// `[x, y, psi]` of the payload.
+    pub pose: V3<T>,
+    pub twist: V3<T>,
+    pub rot: Rot2<T>,
+}
+
+/// The payload pose and twist from one agent's own sensors: its end-effector `ee` by its model
+/// (position and `J`), the passive grasp joint's angle and rate, and the known grasp point `rho`
+/// (payload frame): `psi = phi + theta_1 + theta_2 + grasp angle`, `p_o = p_ee - R(psi) rho`,
+/// `v_o = J nu - psidot z x R(psi) rho`. Written over [`Real`]: one agent or four side by side.
+#[inline(always)]
+pub fn payload_sighting<T: Real>(
+    model: &WmmParams<T>,
+    q: &V7<T>,
+    nu: &V4<T>,
+    grasp_angle: T,
+    grasp_rate: T,
+    ee: &PointKinematics<T>,
+    rho: V2<T>,
+) -> PayloadSighting<T> {
+    // the payload heading is link 2's plus the passive grasp joint's angle
+    let psi = link2_heading(q) + grasp_angle;
+    let psid = link2_yaw_rate(model, nu) + grasp_rate;
+    let rot = Rot2::new(psi);
+    let r = rot.apply(rho);
+    let pos = ee.position - r;
+    let vel = ee.jacobian * nu - perp(r) * psid;
+    PayloadSighting {
+        pose: V3::new(pos.x, pos.y, psi),
+        twist: V3::new(vel.x, vel.y, psid),
+        rot,
     }
 }
 

@@ -6,44 +6,61 @@
 //!
 //! | part | how | |
 //! |---|---|---|
-//! | the model terms `M~`, `h~`, `J`, `Jdot nu`, P_a (`reduced_terms`) | four lanes | [`TermsKernel`] |
-//! | payload estimate, eq. (8), share of eq. (6), command, avoidance, wrist filter | agent by agent | [`CooperativeAgent::begin`] |
+//! | the model terms `M~`, `h~`, `J`, `Jdot nu`, P_a (`reduced_terms`) and the payload estimate from the agent's own end-effector and grasp joint | four lanes | [`TermsKernel`] |
+//! | eq. (8), share of eq. (6), command, avoidance, wrist filter | agent by agent | [`CooperativeAgent::begin`] |
 //! | the torques of eqs. (14), (19), prioritized form | four lanes | [`PrioritizedKernel`] |
 //! | the torques of the paper's projected forms (eqs. 16-17) | agent by agent | [`AgentController::torques`](super::AgentController::torques) |
 //! | output | agent by agent | [`CooperativeAgent::finish`] |
 //!
 //! The middle part branches on each agent's own settings (its estimator, avoidance, shape) and
 //! stays scalar. Every lane computes bitwise what [`CooperativeAgent::control_at`] computes but
-//! for the sine and cosine in the model terms, which are the lanes' own
+//! for the sines and cosines of the first part, which are the lanes' own
 //! ([`crate::lanes::sincos`], within 2 ulp of the platform's).
 
 use super::agent::{non_finite_state, LawInputs};
 use super::base_tracking::NullSpaceMode;
-use super::cooperative::{CooperativeAgent, CooperativeOutput, Stage};
+use super::cooperative::{
+    payload_sighting, CooperativeAgent, CooperativeOutput, PayloadSighting, Stage,
+};
 use super::payload::PoseReference;
 use super::prioritized::prioritized_torques;
 use crate::error::Error;
 use crate::lanes::isa::{Isa, LaneKernel};
 use crate::lanes::{F64x4, Real};
-use crate::math::{Ldl, M2x4, Nu, Vec2, V2, V4, V7};
+use crate::math::{Ldl, M2x4, Nu, Rot2, Vec2, Vec3, V2, V4, V7};
 use crate::model::{reduced_terms, PointKinematics, ReducedTerms, WmmParams};
 use crate::signals::AgentSensors;
 
 /// Agents per group: the lanes of [`F64x4`].
 pub const GROUP: usize = F64x4::LANES;
 
-/// The model terms of four agents (their controllers' models) at their sensed states.
+/// The model terms of four agents (their controllers' models) at their sensed states, and
+/// each agent's payload estimate from its own end-effector and grasp joint.
 pub struct TermsKernel {
     pub params: WmmParams<F64x4>,
     pub q: V7<F64x4>,
     pub nu: V4<F64x4>,
+    pub grasp_angle: F64x4,
+    pub grasp_rate: F64x4,
+    /// Each agent's grasp point, payload frame.
+    pub rho: V2<F64x4>,
 }
 
 impl LaneKernel for TermsKernel {
-    type Output = ReducedTerms<F64x4>;
+    type Output = (ReducedTerms<F64x4>, PayloadSighting<F64x4>);
     #[inline(always)]
-    fn run(self) -> ReducedTerms<F64x4> {
-        reduced_terms(&self.params, &self.q, &self.nu)
+    fn run(self) -> Self::Output {
+        let terms = reduced_terms(&self.params, &self.q, &self.nu);
+        let sighting = payload_sighting(
+            &self.params,
+            &self.q,
+            &self.nu,
+            self.grasp_angle,
+            self.grasp_rate,
+            &terms.ee,
+            self.rho,
+        );
+        (terms, sighting)
     }
 }
 
@@ -95,10 +112,17 @@ pub fn control_group<I: Isa>(
     // lanes beyond the group repeat its last agent (their results are not read)
     let lane = |k: usize| k.min(m - 1);
     let own = |k: usize| &sensors[lane(k)].own;
-    let terms4 = isa.run(TermsKernel {
+    let rho = |k: usize| {
+        let a = &agents[lane(k)];
+        a.plan.linkage.grasps()[a.index]
+    };
+    let (terms4, sighting4) = isa.run(TermsKernel {
         params: WmmParams::<F64x4>::gather(|k| agents[lane(k)].low_level.model()),
         q: V7::from_fn(|j, _| F64x4::from_fn(|k| own(k).q[j])),
         nu: V4::from_fn(|j, _| F64x4::from_fn(|k| own(k).nu[j])),
+        grasp_angle: F64x4::from_fn(|k| sensors[lane(k)].grasp_angle),
+        grasp_rate: F64x4::from_fn(|k| sensors[lane(k)].grasp_rate),
+        rho: V2::new(F64x4::from_fn(|k| rho(k).x), F64x4::from_fn(|k| rho(k).y)),
     });
 
     // agent by agent up to the torques; array::from_fn walks the lanes in order
@@ -109,7 +133,23 @@ pub fn control_group<I: Isa>(
             let agent = &mut agents[k];
             let r = reference(agent);
             let (ee, lookahead) = (point_lane(&terms4.ee, k), point_lane(&terms4.lookahead, k));
-            let stage = agent.begin(t, &r, &sensors[k], &ee, &lookahead);
+            let sighting = PayloadSighting {
+                pose: Vec3::new(
+                    sighting4.pose.x.0[k],
+                    sighting4.pose.y.0[k],
+                    sighting4.pose.z.0[k],
+                ),
+                twist: Vec3::new(
+                    sighting4.twist.x.0[k],
+                    sighting4.twist.y.0[k],
+                    sighting4.twist.z.0[k],
+                ),
+                rot: Rot2 {
+                    c: sighting4.rot.c.0[k],
+                    s: sighting4.rot.s.0[k],
+                },
+            };
+            let stage = agent.begin(t, &r, &sensors[k], &sighting, &ee, &lookahead);
             last = Some(stage);
             stage
         }

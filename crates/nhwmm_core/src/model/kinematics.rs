@@ -178,15 +178,15 @@ pub fn lookahead_point(p: &WmmParams, q: &Q, nu: &Nu) -> PointKinematics {
 
 /// The absolute heading of link 2, the end-effector's link: `phi + theta_1 + theta_2`, rad. The
 /// passive grasp joint's angle is the payload heading `psi` relative to it.
-#[inline]
-pub fn link2_heading(q: &Q) -> f64 {
+#[inline(always)]
+pub fn link2_heading<T: Real>(q: &V7<T>) -> T {
     q[2] + q[5] + q[6]
 }
 
 /// The yaw rate of link 2, `omega + thetadot_1 + thetadot_2`, rad/s (`omega` by [`UnicycleMap`]).
-#[inline]
-pub fn link2_yaw_rate(p: &WmmParams, nu: &Nu) -> f64 {
-    UnicycleMap::new(p).yaw_rate(nu) + nu[2] + nu[3]
+#[inline(always)]
+pub fn link2_yaw_rate<T: Real>(p: &WmmParams<T>, nu: &V4<T>) -> T {
+    UnicycleMap::<T>::new(p).yaw_rate(nu) + nu[2] + nu[3]
 }
 
 /// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.
