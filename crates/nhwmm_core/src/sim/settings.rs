@@ -34,11 +34,11 @@ pub struct RunSettings {
     /// `record_limit`: the largest record the run may reserve, bytes, at least 1 (default
     /// `None`: the limit of [`crate::memory`], env `NHWMM_RECORD_LIMIT`).
     pub record_limit: Option<u64>,
-    /// `kernel`: the build of the plant's per-agent kernels, `"auto" | "scalar" | "sse2" |
-    /// "avx2"` ([`KernelChoice`]): `"scalar"` is the reference path (one agent at a time),
-    /// the others run four agents per SIMD lane vector; `"auto"` takes AVX2 where the CPU has
-    /// it. The plants without the closed chain's kernels (the single agent, rapier) ignore it.
-    /// Default `"auto"`.
+    /// `kernel`: the build of the per-agent kernels of the closed-chain plant and of the
+    /// agents' controllers, `"auto" | "scalar" | "sse2" | "avx2"` ([`KernelChoice`]):
+    /// `"scalar"` is the reference path (one agent at a time), the others run four agents per
+    /// SIMD lane vector; `"auto"` takes AVX2 where the CPU has it. The runs without the closed
+    /// chain's kernels (the single agent, rapier) ignore it. Default `"auto"`.
     pub kernel: KernelChoice,
     /// `threads`: threads the closed-chain plant splits its agents over within each step (1: the
     /// calling thread only), from 1 to 1024. Results do not depend on it. Default 1.
