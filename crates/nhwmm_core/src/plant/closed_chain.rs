@@ -7,7 +7,8 @@
 //! torque-free half ([`Collective::prepare`]: reduced terms, factorizations, the payload system)
 //! is computed once for both, and only the torque half ([`Collective::finish`]) twice. Four
 //! preparations per step instead of five; the results are bitwise those of five full
-//! evaluations.
+//! evaluations. Each preparation runs fused with its torque half's first part
+//! ([`Collective::evaluate`]), so a stage passes over the agents twice, not three times.
 
 use super::collective::{Collective, Workspace};
 use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
@@ -48,8 +49,7 @@ impl ClosedChain {
             });
         }
         let mut ws = Workspace::for_kernel(&collective, kernel);
-        collective.prepare(&x0, &mut ws)?;
-        collective.finish(&x0, &vec![Nu::zeros(); n], &mut ws, None)?;
+        collective.evaluate(&x0, &vec![Nu::zeros(); n], &mut ws, None)?;
         Ok(ClosedChain {
             sensed: ws.grasp_forces.clone(),
             rk: Rk4::new(len),
@@ -163,9 +163,8 @@ impl Plant for ClosedChain {
     fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()> {
         // a preparation that fails part-way leaves the workspace holding no state's
         self.prepared = false;
-        self.collective.prepare(&self.x, &mut self.ws)?;
+        self.collective.evaluate(&self.x, tau, &mut self.ws, None)?;
         self.prepared = true;
-        self.collective.finish(&self.x, tau, &mut self.ws, None)?;
         self.sensed.copy_from_slice(&self.ws.grasp_forces);
         Ok(())
     }

@@ -22,7 +22,7 @@ use crate::math::{
     Q, V2, V3, V4, V7,
 };
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
-use crate::parallel::{for_each_mut, for_each_part, Groups, Workers};
+use crate::parallel::{for_each_part, Groups, Workers};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
 use std::sync::Arc;
@@ -59,7 +59,10 @@ pub struct Collective {
 
 /// The torque-free half of one chunk's evaluation ([`Collective::prepare`]): a chunk is one
 /// agent (`T = f64`) or `T::LANES` agents side by side. Kept for the torque half
-/// ([`Collective::finish`]), which a plant may run more than once per preparation.
+/// ([`Collective::finish`]), which a plant may run more than once per preparation. Only what the
+/// torque half reads: what recording reads goes straight to the agents' records, and what the
+/// serial sums read to the chunk's [`SystemPart`], so that each pass streams through compact
+/// storage (at N = 10,000 the per-chunk storage does not fit the caches).
 #[derive(Debug, Clone, Copy, Default)]
 struct Prepared<T: Real> {
     /// `M~ = L D L^T`.
@@ -80,24 +83,28 @@ struct Prepared<T: Real> {
     b_terms: [V2<T>; 4],
     /// `qdot = S nu`.
     qdot: V7<T>,
-    /// `W Lambda W^T`: this chunk's part of the payload system.
+}
+
+/// What the serial passes over the chunks read of one chunk: its parts of the payload system
+/// and of its right-hand side, and its failures.
+#[derive(Debug, Clone, Copy, Default)]
+struct SystemPart<T: Real> {
+    /// `W Lambda W^T`.
     k_part: M3<T>,
+    /// `W Lambda b` (of the last torque half).
+    rhs_part: V3<T>,
     /// Lanes whose M~ is not positive definite, and whose `J M~^-1 J^T` is singular.
     bad_chol: u32,
     bad_lambda: u32,
-    /// What recording reads, lane by lane.
-    ev: EvaluationLanes<T>,
 }
 
-/// The torque half of one chunk's evaluation.
+/// The torque half of one chunk's evaluation, as the grasp forces need it.
 #[derive(Debug, Clone, Copy, Default)]
 struct Finished<T: Real> {
     /// `L^-1 (tau - h~)`.
     y_free: V4<T>,
     /// `b = J M~^-1 (tau - h~) + Jdot nu + ...`.
     b: V2<T>,
-    /// `W Lambda b`: this chunk's part of the payload system's right-hand side.
-    rhs_part: V3<T>,
     /// The grasp forces `F = Lambda (b - W^T xdd_o)` and `nudot` (the latter only when the
     /// state derivative is asked for).
     force: V2<T>,
@@ -113,6 +120,7 @@ struct Chunks<T: Real> {
     grasps: Vec<V2<T>>,
     prepared: Vec<Prepared<T>>,
     finished: Vec<Finished<T>>,
+    parts: Vec<SystemPart<T>>,
 }
 
 impl<T: Real> Chunks<T> {
@@ -143,6 +151,7 @@ impl<T: Real> Chunks<T> {
             grasps,
             prepared: vec![Prepared::default(); chunks],
             finished: vec![Finished::default(); chunks],
+            parts: vec![SystemPart::default(); chunks],
         }
     }
 }
@@ -373,7 +382,7 @@ impl Collective {
 
     /// Forward dynamics: `xdot` for motor torques `tau` (one per agent). Fills `ws.grasp_forces`
     /// and `ws.payload_acceleration`. O(N), allocation-free. [`prepare`](Self::prepare) then
-    /// [`finish`](Self::finish).
+    /// [`finish`](Self::finish), fused ([`evaluate`](Self::evaluate)).
     pub fn forward_dynamics(
         &self,
         x: &[f64],
@@ -381,8 +390,21 @@ impl Collective {
         ws: &mut Workspace,
         xdot: &mut [f64],
     ) -> Result<()> {
-        self.prepare(x, ws)?;
-        self.finish(x, tau, ws, Some(xdot))
+        self.evaluate(x, tau, ws, Some(xdot))
+    }
+
+    /// [`prepare`](Self::prepare) then [`finish`](Self::finish) at state `x` for `tau`, bitwise
+    /// the same, with the torque half's first part run in the preparation's pass over the chunks
+    /// while each chunk's terms are still in the cache: two passes over the chunks instead of
+    /// three.
+    pub fn evaluate(
+        &self,
+        x: &[f64],
+        tau: &[Nu],
+        ws: &mut Workspace,
+        xdot: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.dispatch(x, ws, Half::Both { tau, xdot })
     }
 
     /// The torque-free half of the forward dynamics at state `x`: every agent's reduced terms,
@@ -390,14 +412,7 @@ impl Collective {
     /// `M_o + sum W Lambda W^T` factorized. Fills `ws.agents`. [`finish`](Self::finish) then
     /// gives the accelerations and grasp forces for any torques at this state.
     pub fn prepare(&self, x: &[f64], ws: &mut Workspace) -> Result<()> {
-        match ws.kernel {
-            Kernel::Scalar => prepare_all::<f64, _>(Baseline, self, x, ws),
-            Kernel::Lanes => prepare_all::<F64x4, _>(Baseline, self, x, ws),
-            Kernel::LanesAvx2 => match Avx2::detect() {
-                Some(avx2) => prepare_all::<F64x4, _>(avx2, self, x, ws),
-                None => prepare_all::<F64x4, _>(Baseline, self, x, ws),
-            },
-        }
+        self.dispatch(x, ws, Half::Prepare)
     }
 
     /// The torque half at the state of the last [`prepare`](Self::prepare) (`x` must be that
@@ -410,12 +425,17 @@ impl Collective {
         ws: &mut Workspace,
         xdot: Option<&mut [f64]>,
     ) -> Result<()> {
+        self.dispatch(x, ws, Half::Finish { tau, xdot })
+    }
+
+    /// `half` on the workspace's kernel build.
+    fn dispatch(&self, x: &[f64], ws: &mut Workspace, half: Half<'_>) -> Result<()> {
         match ws.kernel {
-            Kernel::Scalar => finish_all::<f64, _>(Baseline, self, x, tau, ws, xdot),
-            Kernel::Lanes => finish_all::<F64x4, _>(Baseline, self, x, tau, ws, xdot),
+            Kernel::Scalar => evaluate_all::<f64, _>(Baseline, self, x, ws, half),
+            Kernel::Lanes => evaluate_all::<F64x4, _>(Baseline, self, x, ws, half),
             Kernel::LanesAvx2 => match Avx2::detect() {
-                Some(avx2) => finish_all::<F64x4, _>(avx2, self, x, tau, ws, xdot),
-                None => finish_all::<F64x4, _>(Baseline, self, x, tau, ws, xdot),
+                Some(avx2) => evaluate_all::<F64x4, _>(avx2, self, x, ws, half),
+                None => evaluate_all::<F64x4, _>(Baseline, self, x, ws, half),
             },
         }
     }
@@ -448,11 +468,27 @@ struct PayloadLanes<T: Real> {
     beta2: T,
 }
 
+/// What one call asks of the forward dynamics ([`Collective::dispatch`]).
+enum Half<'a> {
+    /// [`Collective::prepare`].
+    Prepare,
+    /// [`Collective::finish`].
+    Finish {
+        tau: &'a [Nu],
+        xdot: Option<&'a mut [f64]>,
+    },
+    /// Both, fused ([`Collective::evaluate`]).
+    Both {
+        tau: &'a [Nu],
+        xdot: Option<&'a mut [f64]>,
+    },
+}
+
 /// A chunk's grasp forces into its agents' slots.
 #[inline(always)]
-fn scatter_forces<T: Real>(fin: &Finished<T>, forces: &mut [Vec2]) {
+fn scatter_forces<T: Real>(force: &V2<T>, forces: &mut [Vec2]) {
     for (lane, f) in forces.iter_mut().enumerate() {
-        *f = lane_v2(&fin.force, lane);
+        *f = lane_v2(force, lane);
     }
 }
 
@@ -473,18 +509,33 @@ fn lane_v2<T: Real>(v: &V2<T>, k: usize) -> Vec2 {
     Vec2::new(v.x.lane(k), v.y.lane(k))
 }
 
-/// The state-dependent inputs of every chunk's preparation.
+#[inline(always)]
+fn lane_v3<T: Real>(v: &V3<T>, k: usize) -> Vec3 {
+    Vec3::new(v[0].lane(k), v[1].lane(k), v[2].lane(k))
+}
+
+/// The state-dependent inputs of every chunk's preparation, and the torques if the torque
+/// half's first part runs in the same pass.
 struct PrepareInputs<'a, T: Real> {
     c: &'a Collective,
     x: &'a [f64],
     params: &'a [WmmParams<T>],
     grasps: &'a [V2<T>],
     pay: PayloadLanes<T>,
+    tau: Option<&'a [Nu]>,
 }
 
-/// Gathers chunk `ci`'s agents from the flat state and runs the torque-free kernel on them.
+/// Gathers chunk `ci`'s agents from the flat state and runs the torque-free kernel on them,
+/// then, if `inp.tau` is given, the torque kernel on the fresh terms. Returns what recording
+/// reads.
 #[inline(always)]
-fn prepare_chunk_at<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+fn prepare_chunk_at<T: KernelReal>(
+    inp: &PrepareInputs<'_, T>,
+    ci: usize,
+    pr: &mut Prepared<T>,
+    fin: &mut Finished<T>,
+    part: &mut SystemPart<T>,
+) -> EvaluationLanes<T> {
     let n = inp.c.len();
     let x = inp.x;
     let at = |j: usize| T::from_fn(|k| x[LAYOUT.agent(lane_agent::<T>(n, ci, k)) + j]);
@@ -498,7 +549,11 @@ fn prepare_chunk_at<T: KernelReal>(inp: &PrepareInputs<'_, T>, ci: usize, pr: &m
     }
     let p = T::params(inp.c, inp.params, ci);
     let rho = T::grasp(inp.c, inp.grasps, ci);
-    *pr = prepare_chunk(p, &q, &nu, rho, &inp.pay);
+    let ev = prepare_chunk(p, &q, &nu, rho, &inp.pay, pr, part);
+    if let Some(tau) = inp.tau {
+        torque_chunk_at(pr, tau, n, ci, fin, &mut part.rhs_part);
+    }
+    ev
 }
 
 /// The torque half of chunk `ci` up to its part of the payload system's right-hand side.
@@ -509,6 +564,7 @@ fn torque_chunk_at<T: KernelReal>(
     n: usize,
     ci: usize,
     fin: &mut Finished<T>,
+    rhs_part: &mut V3<T>,
 ) {
     let mut tau_c = V4::<T>::zeros();
     for (j, v) in tau_c.iter_mut().enumerate() {
@@ -523,10 +579,10 @@ fn torque_chunk_at<T: KernelReal>(
     let b = j_nudot_free + jdot_nu + centripetal + damping + stiffness;
     fin.y_free = y_free;
     fin.b = b;
-    fin.rhs_part = pr.wl * b;
+    *rhs_part = pr.wl * b;
 }
 
-/// The grasp forces of chunk `ci` for the payload acceleration `acc`, and `nudot` if asked.
+/// The grasp forces of a chunk for the payload acceleration `acc`, and `nudot` if asked.
 #[inline(always)]
 fn force_chunk_at<T: KernelReal>(
     pr: &Prepared<T>,
@@ -545,7 +601,14 @@ fn force_chunk_at<T: KernelReal>(
 /// a function of its own (the pool calls it from any thread), so that its whole body, inlined
 /// kernels included, is compiled for that instruction set.
 trait Isa: Copy + Sync {
-    fn prepare<T: KernelReal>(self, inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>);
+    fn prepare<T: KernelReal>(
+        self,
+        inp: &PrepareInputs<'_, T>,
+        ci: usize,
+        pr: &mut Prepared<T>,
+        fin: &mut Finished<T>,
+        part: &mut SystemPart<T>,
+    ) -> EvaluationLanes<T>;
     fn torque<T: KernelReal>(
         self,
         pr: &Prepared<T>,
@@ -553,6 +616,7 @@ trait Isa: Copy + Sync {
         n: usize,
         ci: usize,
         fin: &mut Finished<T>,
+        rhs_part: &mut V3<T>,
     );
     fn force<T: KernelReal>(
         self,
@@ -569,8 +633,15 @@ struct Baseline;
 
 impl Isa for Baseline {
     #[inline(always)]
-    fn prepare<T: KernelReal>(self, inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
-        prepare_chunk_at(inp, ci, pr)
+    fn prepare<T: KernelReal>(
+        self,
+        inp: &PrepareInputs<'_, T>,
+        ci: usize,
+        pr: &mut Prepared<T>,
+        fin: &mut Finished<T>,
+        part: &mut SystemPart<T>,
+    ) -> EvaluationLanes<T> {
+        prepare_chunk_at(inp, ci, pr, fin, part)
     }
     #[inline(always)]
     fn torque<T: KernelReal>(
@@ -580,8 +651,9 @@ impl Isa for Baseline {
         n: usize,
         ci: usize,
         fin: &mut Finished<T>,
+        rhs_part: &mut V3<T>,
     ) {
-        torque_chunk_at(pr, tau, n, ci, fin)
+        torque_chunk_at(pr, tau, n, ci, fin, rhs_part)
     }
     #[inline(always)]
     fn force<T: KernelReal>(
@@ -610,8 +682,8 @@ impl Avx2 {
 mod avx2 {
     //! The chunk kernels compiled under AVX2.
     use super::{
-        force_chunk_at, prepare_chunk_at, torque_chunk_at, Finished, KernelReal, Nu, PrepareInputs,
-        Prepared, V3,
+        force_chunk_at, prepare_chunk_at, torque_chunk_at, EvaluationLanes, Finished, KernelReal,
+        Nu, PrepareInputs, Prepared, SystemPart, V3,
     };
 
     /// # Safety
@@ -621,8 +693,10 @@ mod avx2 {
         inp: &PrepareInputs<'_, T>,
         ci: usize,
         pr: &mut Prepared<T>,
-    ) {
-        prepare_chunk_at(inp, ci, pr)
+        fin: &mut Finished<T>,
+        part: &mut SystemPart<T>,
+    ) -> EvaluationLanes<T> {
+        prepare_chunk_at(inp, ci, pr, fin, part)
     }
 
     /// # Safety
@@ -634,8 +708,9 @@ mod avx2 {
         n: usize,
         ci: usize,
         fin: &mut Finished<T>,
+        rhs_part: &mut V3<T>,
     ) {
-        torque_chunk_at(pr, tau, n, ci, fin)
+        torque_chunk_at(pr, tau, n, ci, fin, rhs_part)
     }
 
     /// # Safety
@@ -653,14 +728,21 @@ mod avx2 {
 
 impl Isa for Avx2 {
     #[inline(always)]
-    fn prepare<T: KernelReal>(self, inp: &PrepareInputs<'_, T>, ci: usize, pr: &mut Prepared<T>) {
+    fn prepare<T: KernelReal>(
+        self,
+        inp: &PrepareInputs<'_, T>,
+        ci: usize,
+        pr: &mut Prepared<T>,
+        fin: &mut Finished<T>,
+        part: &mut SystemPart<T>,
+    ) -> EvaluationLanes<T> {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `self` exists, so `Avx2::detect` found AVX2 on this CPU.
         unsafe {
-            avx2::prepare(inp, ci, pr)
+            avx2::prepare(inp, ci, pr, fin, part)
         }
         #[cfg(not(target_arch = "x86_64"))]
-        prepare_chunk_at(inp, ci, pr)
+        prepare_chunk_at(inp, ci, pr, fin, part)
     }
     #[inline(always)]
     fn torque<T: KernelReal>(
@@ -670,14 +752,15 @@ impl Isa for Avx2 {
         n: usize,
         ci: usize,
         fin: &mut Finished<T>,
+        rhs_part: &mut V3<T>,
     ) {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
         unsafe {
-            avx2::torque(pr, tau, n, ci, fin)
+            avx2::torque(pr, tau, n, ci, fin, rhs_part)
         }
         #[cfg(not(target_arch = "x86_64"))]
-        torque_chunk_at(pr, tau, n, ci, fin)
+        torque_chunk_at(pr, tau, n, ci, fin, rhs_part)
     }
     #[inline(always)]
     fn force<T: KernelReal>(
@@ -697,14 +780,36 @@ impl Isa for Avx2 {
     }
 }
 
-/// [`Collective::prepare`] for one kernel build.
+/// [`Collective::dispatch`] for one kernel build: the preparation (with the torque half's
+/// first part if the torques are known), then the torque half.
+#[inline(always)]
+fn evaluate_all<T: KernelReal, I: Isa>(
+    isa: I,
+    c: &Collective,
+    x: &[f64],
+    ws: &mut Workspace,
+    half: Half<'_>,
+) -> Result<()> {
+    match half {
+        Half::Prepare => prepare_all::<T, I>(isa, c, x, None, ws).map(|_| ()),
+        Half::Finish { tau, xdot } => finish_all::<T, I>(isa, c, x, tau, None, ws, xdot),
+        Half::Both { tau, xdot } => {
+            let rhs = prepare_all::<T, I>(isa, c, x, Some(tau), ws)?;
+            finish_all::<T, I>(isa, c, x, tau, rhs, ws, xdot)
+        }
+    }
+}
+
+/// [`Collective::prepare`] for one kernel build; with `tau`, also the torque half's first part
+/// for it, returning the payload system's right-hand side `sum W Lambda b`.
 #[inline(always)]
 fn prepare_all<T: KernelReal, I: Isa>(
     isa: I,
     c: &Collective,
     x: &[f64],
+    tau: Option<&[Nu]>,
     ws: &mut Workspace,
-) -> Result<()> {
+) -> Result<Option<Vec3>> {
     let n = c.len();
     let (pose, twist) = (payload_pose(x), payload_twist(x));
     let rot = Rot2::new(pose.z);
@@ -734,7 +839,8 @@ fn prepare_all<T: KernelReal, I: Isa>(
         params,
         grasps,
         prepared,
-        ..
+        finished,
+        parts,
     } = T::pick(scalar, lanes);
     let inp = PrepareInputs {
         c,
@@ -742,19 +848,21 @@ fn prepare_all<T: KernelReal, I: Isa>(
         params,
         grasps,
         pay,
+        tau,
     };
-    // each chunk writes only its own slot and its agents' records: the chunks are independent
+    // each chunk writes only its own slots and its agents' records: the chunks are independent
     let records = Groups {
         slice: &mut agents[..],
         stride: T::LANES,
     };
     for_each_part(
         workers,
-        (&mut prepared[..], records),
-        |ci, (pr, records)| {
-            let pr = &mut pr[0];
-            isa.prepare(&inp, ci, pr);
-            let ev = &pr.ev;
+        (
+            (&mut prepared[..], &mut finished[..]),
+            (&mut parts[..], records),
+        ),
+        |ci, ((pr, fin), (part, records))| {
+            let ev = isa.prepare(&inp, ci, &mut pr[0], &mut fin[0], &mut part[0]);
             for (lane, out) in records.iter_mut().enumerate() {
                 *out = AgentEvaluation {
                     ee: lane_v2(&ev.ee, lane),
@@ -771,15 +879,17 @@ fn prepare_all<T: KernelReal, I: Isa>(
             }
         },
     );
-    // in agent order, as one agent at a time would: the first failure, the payload system
+    // in agent order, as one agent at a time would: the first failure, the payload system and
+    // (with the torques) its right-hand side, in one pass
     let mut k = c.payload.mass_matrix();
-    for (ci, pr) in prepared.iter().enumerate() {
+    let mut rhs = Vec3::zeros();
+    for (ci, part) in parts.iter().enumerate() {
         let valid = valid_lanes::<T>(n, ci);
-        let bad = (pr.bad_chol | pr.bad_lambda) & ((1u32 << valid) - 1);
+        let bad = (part.bad_chol | part.bad_lambda) & ((1u32 << valid) - 1);
         if bad != 0 {
             let lane = bad.trailing_zeros();
             let i = ci * T::LANES + lane as usize;
-            return Err(if pr.bad_chol & (1 << lane) != 0 {
+            return Err(if part.bad_chol & (1 << lane) != 0 {
                 Error::NonFinite {
                     quantity: format!("state of agent {i}"),
                 }
@@ -790,17 +900,20 @@ fn prepare_all<T: KernelReal, I: Isa>(
             });
         }
         for lane in 0..valid {
-            let mut part = Mat3::zeros();
-            for (to, from) in part.iter_mut().zip(pr.k_part.iter()) {
+            let mut m = Mat3::zeros();
+            for (to, from) in m.iter_mut().zip(part.k_part.iter()) {
                 *to = from.lane(lane);
             }
-            k += part;
+            k += m;
+            if tau.is_some() {
+                rhs += lane_v3(&part.rhs_part, lane);
+            }
         }
     }
     *payload_system = Ldl::<3>::new(&k).ok_or_else(|| Error::Singular {
         what: "payload system M_o + sum W Lambda W^T".into(),
     })?;
-    Ok(())
+    Ok(tau.map(|_| rhs))
 }
 
 /// What recording reads of one chunk, lane by lane.
@@ -813,7 +926,8 @@ struct EvaluationLanes<T: Real> {
     inertia_along_grasp: T,
 }
 
-/// The torque-free half for one chunk.
+/// The torque-free half for one chunk into `pr`; its part of the payload system and its
+/// failures go to `part`. Returns what recording reads.
 #[inline(always)]
 fn prepare_chunk<T: Real>(
     p: &WmmParams<T>,
@@ -821,7 +935,9 @@ fn prepare_chunk<T: Real>(
     nu: &V4<T>,
     rho: V2<T>,
     pay: &PayloadLanes<T>,
-) -> Prepared<T> {
+    pr: &mut Prepared<T>,
+    part: &mut SystemPart<T>,
+) -> EvaluationLanes<T> {
     let t = reduced_terms(p, q, nu);
     let (chol, bad_chol) = Ldl::<4, T>::factor(&t.mass);
     let j = &t.ee.jacobian;
@@ -842,7 +958,10 @@ fn prepare_chunk<T: Real>(
     let norm = (r.x * r.x + r.y * r.y).sqrt();
     let d = r / norm;
     let inertia = T::zero_where_not_above_zero(norm, d.dot(&(lambda * d)));
-    Prepared {
+    part.k_part = wl * w.transpose();
+    part.bad_chol = bad_chol;
+    part.bad_lambda = bad_lambda;
+    *pr = Prepared {
         chol,
         bias: t.bias,
         y0,
@@ -852,26 +971,25 @@ fn prepare_chunk<T: Real>(
         wl,
         b_terms: [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2],
         qdot: t.qdot,
-        k_part: wl * w.transpose(),
-        bad_chol,
-        bad_lambda,
-        ev: EvaluationLanes {
-            ee: t.ee.position,
-            lookahead: t.lookahead.position,
-            closure: phi,
-            momentum: t.mass * nu,
-            inertia_along_grasp: inertia,
-        },
+    };
+    EvaluationLanes {
+        ee: t.ee.position,
+        lookahead: t.lookahead.position,
+        closure: phi,
+        momentum: t.mass * nu,
+        inertia_along_grasp: inertia,
     }
 }
 
-/// [`Collective::finish`] for one kernel build.
+/// [`Collective::finish`] for one kernel build; `rhs` is the payload system's right-hand side
+/// if the preparation computed it for `tau` ([`prepare_all`]), else the torque pass runs here.
 #[inline(always)]
 fn finish_all<T: KernelReal, I: Isa>(
     isa: I,
     c: &Collective,
     x: &[f64],
     tau: &[Nu],
+    rhs: Option<Vec3>,
     ws: &mut Workspace,
     mut xdot: Option<&mut [f64]>,
 ) -> Result<()> {
@@ -887,22 +1005,38 @@ fn finish_all<T: KernelReal, I: Isa>(
     } = ws;
     let workers = workers.as_deref();
     let Chunks {
-        prepared, finished, ..
+        prepared,
+        finished,
+        parts,
+        ..
     } = T::pick(scalar, lanes);
     let prepared = &*prepared;
-    for_each_mut(workers, finished, |ci, fin| {
-        isa.torque(&prepared[ci], tau, n, ci, fin)
-    });
-    let mut rhs = Vec3::zeros();
-    for (ci, fin) in finished.iter().enumerate() {
-        for lane in 0..valid_lanes::<T>(n, ci) {
-            rhs += Vec3::new(
-                fin.rhs_part[0].lane(lane),
-                fin.rhs_part[1].lane(lane),
-                fin.rhs_part[2].lane(lane),
+    let rhs = match rhs {
+        Some(rhs) => rhs,
+        None => {
+            for_each_part(
+                workers,
+                (&mut finished[..], &mut parts[..]),
+                |ci, (fin, part)| {
+                    isa.torque(
+                        &prepared[ci],
+                        tau,
+                        n,
+                        ci,
+                        &mut fin[0],
+                        &mut part[0].rhs_part,
+                    )
+                },
             );
+            let mut rhs = Vec3::zeros();
+            for (ci, part) in parts.iter().enumerate() {
+                for lane in 0..valid_lanes::<T>(n, ci) {
+                    rhs += lane_v3(&part.rhs_part, lane);
+                }
+            }
+            rhs
         }
-    }
+    };
     let acc = payload_system.solve(&rhs);
     *payload_acceleration = acc;
     if let Some(xd) = xdot.as_deref_mut() {
@@ -927,7 +1061,7 @@ fn finish_all<T: KernelReal, I: Isa>(
                 |ci, (fin, forces, rates)| {
                     let (pr, fin) = (&prepared[ci], &mut fin[0]);
                     isa.force(pr, &acc_l, true, fin);
-                    scatter_forces(fin, forces);
+                    scatter_forces(&fin.force, forces);
                     for (lane, xd) in rates.chunks_exact_mut(AGENT_STATE).enumerate() {
                         let (q_rate, nu_rate) = xd.split_at_mut(7);
                         for (to, from) in q_rate.iter_mut().zip(pr.qdot.iter()) {
@@ -943,7 +1077,7 @@ fn finish_all<T: KernelReal, I: Isa>(
         None => for_each_part(workers, (&mut finished[..], forces), |ci, (fin, forces)| {
             let fin = &mut fin[0];
             isa.force(&prepared[ci], &acc_l, false, fin);
-            scatter_forces(fin, forces);
+            scatter_forces(&fin.force, forces);
         }),
     }
     Ok(())
