@@ -3,7 +3,7 @@
 //!
 //! For each N (default 256 1024 4096 10000) and kernel (scalar, avx2), interleaved, `reps`
 //! times (default 5): a formation(N) simulation built untimed, 5 untimed steps, then about
-//! 200,000 agent-steps timed, once for the whole loop (`Simulation::step`) and once for the
+//! 1,000,000 agent-steps timed (`NHWMM_AGENT_STEPS` sets another count), once for the whole loop (`Simulation::step`) and once for the
 //! closed-chain plant alone at the initial state with fixed torques (`begin`, `advance`,
 //! `sample_sensors`: what a step asks of the plant). Prints medians and the least-squares
 //! exponent k of log(us per step) = a + k log N. With one thread the time is the thread's time
@@ -67,6 +67,10 @@ fn main() -> Result<(), nhwmm_core::Error> {
         ns = vec![256, 1024, 4096, 10000];
     }
     // NHWMM_KERNELS=scalar or avx2: that one only
+    let agent_steps: usize = std::env::var("NHWMM_AGENT_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1_000_000);
     let clock = Clock {
         cpu: threads == 1,
         wall: Instant::now(),
@@ -79,7 +83,7 @@ fn main() -> Result<(), nhwmm_core::Error> {
     let mut times = vec![vec![Vec::new(); ns.len()]; kernels.len()];
     for _ in 0..reps {
         for (ni, &n) in ns.iter().enumerate() {
-            let steps = (200_000 / n).max(20);
+            let steps = (agent_steps / n).max(20);
             for (k, kernel) in kernels.iter().enumerate() {
                 let mut s = Scenario::formation(n)?;
                 s.run.record_every = 1_000_000_000;
