@@ -10,10 +10,15 @@ pub const RK4_B: [f64; 4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
 /// The (sub-diagonal) coupling a_{i,i-1} of the classical RK4 tableau; all other a_ij are 0.
 pub const RK4_A: [f64; 3] = [0.5, 0.5, 1.0];
 
-/// Scratch of an RK4 integrator for states of a fixed length.
+/// Scratch of an RK4 integrator for states of a fixed length: the current stage's derivative,
+/// the weighted sum of the derivatives so far and the stage state. Three state-sized buffers,
+/// not five (each `k_i` is folded into the sum once the next stage state is formed), so that a
+/// large collective's step touches less memory; the sum is formed in the order of the update
+/// `h (b1 k1 + b2 k2 + b3 k3 + b4 k4)` (left to right), so the results are the same bits.
 #[derive(Debug, Clone)]
 pub struct Rk4 {
-    k: [Vec<f64>; 4],
+    k: Vec<f64>,
+    sum: Vec<f64>,
     stage: Vec<f64>,
 }
 
@@ -21,7 +26,8 @@ impl Rk4 {
     /// Buffers for states of length `n`.
     pub fn new(n: usize) -> Self {
         Rk4 {
-            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            k: vec![0.0; n],
+            sum: vec![0.0; n],
             stage: vec![0.0; n],
         }
     }
@@ -53,7 +59,7 @@ impl Rk4 {
         F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
     {
         debug_assert_eq!(x.len(), self.stage.len());
-        f(t + RK4_C[0] * h, x, &mut self.k[0])
+        f(t + RK4_C[0] * h, x, &mut self.k)
     }
 
     /// Stages 2-4 and the update, after [`begin`](Self::begin) on the same `x`, `t`, `h`.
@@ -61,21 +67,32 @@ impl Rk4 {
     where
         F: FnMut(f64, &[f64], &mut [f64]) -> Result<()>,
     {
-        let [k1, k2, k3, k4] = &mut self.k;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
+        let Rk4 { k, sum, stage } = self;
+        // k holds k1: stage 2's state, and the sum b1 k1
+        for (((s, acc), xi), ki) in stage
+            .iter_mut()
+            .zip(sum.iter_mut())
+            .zip(x.iter())
+            .zip(k.iter())
+        {
             *s = xi + RK4_A[0] * h * ki;
+            *acc = RK4_B[0] * ki;
         }
-        f(t + RK4_C[1] * h, &self.stage, k2)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
-            *s = xi + RK4_A[1] * h * ki;
+        for stage_i in 1..3 {
+            f(t + RK4_C[stage_i] * h, stage, k)?;
+            for (((s, acc), xi), ki) in stage
+                .iter_mut()
+                .zip(sum.iter_mut())
+                .zip(x.iter())
+                .zip(k.iter())
+            {
+                *s = xi + RK4_A[stage_i] * h * ki;
+                *acc += RK4_B[stage_i] * ki;
+            }
         }
-        f(t + RK4_C[2] * h, &self.stage, k3)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
-            *s = xi + RK4_A[2] * h * ki;
-        }
-        f(t + RK4_C[3] * h, &self.stage, k4)?;
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi += h * (RK4_B[0] * k1[i] + RK4_B[1] * k2[i] + RK4_B[2] * k3[i] + RK4_B[3] * k4[i]);
+        f(t + RK4_C[3] * h, stage, k)?;
+        for ((xi, acc), ki) in x.iter_mut().zip(sum.iter()).zip(k.iter()) {
+            *xi += h * (acc + RK4_B[3] * ki);
         }
         Ok(())
     }
