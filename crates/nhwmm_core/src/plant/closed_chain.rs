@@ -155,9 +155,9 @@ impl Plant for ClosedChain {
         // the stages overwrite the workspace, and the state moves
         self.prepared = false;
         let (c, ws) = (&self.collective, &mut self.ws);
-        self.rk.finish(&mut self.x, t, dt, |_, x, xd| {
-            c.forward_dynamics(x, tau, ws, xd)
-        })
+        // the inner stages' records are overwritten by `sample_sensors` before anyone reads them
+        self.rk
+            .finish(&mut self.x, t, dt, |_, x, xd| c.derivative(x, tau, ws, xd))
     }
 
     fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()> {

@@ -404,7 +404,37 @@ impl Collective {
         ws: &mut Workspace,
         xdot: Option<&mut [f64]>,
     ) -> Result<()> {
-        self.dispatch(x, ws, Half::Both { tau, xdot })
+        self.dispatch(
+            x,
+            ws,
+            Half::Both {
+                tau,
+                xdot,
+                records: true,
+            },
+        )
+    }
+
+    /// The state derivative `xdot` alone, as [`forward_dynamics`](Self::forward_dynamics) gives
+    /// it (the same bits, `ws.grasp_forces` and `ws.payload_acceleration` filled), but without
+    /// filling `ws.agents` (left as they were): for the integrator's inner stages, whose
+    /// records nothing reads.
+    pub fn derivative(
+        &self,
+        x: &[f64],
+        tau: &[Nu],
+        ws: &mut Workspace,
+        xdot: &mut [f64],
+    ) -> Result<()> {
+        self.dispatch(
+            x,
+            ws,
+            Half::Both {
+                tau,
+                xdot: Some(xdot),
+                records: false,
+            },
+        )
     }
 
     /// The torque-free half of the forward dynamics at state `x`: every agent's reduced terms,
@@ -477,10 +507,11 @@ enum Half<'a> {
         tau: &'a [Nu],
         xdot: Option<&'a mut [f64]>,
     },
-    /// Both, fused ([`Collective::evaluate`]).
+    /// Both, fused ([`Collective::evaluate`]); `records`: fill `ws.agents`.
     Both {
         tau: &'a [Nu],
         xdot: Option<&'a mut [f64]>,
+        records: bool,
     },
 }
 
@@ -791,23 +822,25 @@ fn evaluate_all<T: KernelReal, I: Isa>(
     half: Half<'_>,
 ) -> Result<()> {
     match half {
-        Half::Prepare => prepare_all::<T, I>(isa, c, x, None, ws).map(|_| ()),
+        Half::Prepare => prepare_all::<T, I>(isa, c, x, None, true, ws).map(|_| ()),
         Half::Finish { tau, xdot } => finish_all::<T, I>(isa, c, x, tau, None, ws, xdot),
-        Half::Both { tau, xdot } => {
-            let rhs = prepare_all::<T, I>(isa, c, x, Some(tau), ws)?;
+        Half::Both { tau, xdot, records } => {
+            let rhs = prepare_all::<T, I>(isa, c, x, Some(tau), records, ws)?;
             finish_all::<T, I>(isa, c, x, tau, rhs, ws, xdot)
         }
     }
 }
 
 /// [`Collective::prepare`] for one kernel build; with `tau`, also the torque half's first part
-/// for it, returning the payload system's right-hand side `sum W Lambda b`.
+/// for it, returning the payload system's right-hand side `sum W Lambda b`. Fills the agents'
+/// records if `records`.
 #[inline(always)]
 fn prepare_all<T: KernelReal, I: Isa>(
     isa: I,
     c: &Collective,
     x: &[f64],
     tau: Option<&[Nu]>,
+    records: bool,
     ws: &mut Workspace,
 ) -> Result<Option<Vec3>> {
     let n = c.len();
@@ -851,6 +884,7 @@ fn prepare_all<T: KernelReal, I: Isa>(
         tau,
     };
     // each chunk writes only its own slots and its agents' records: the chunks are independent
+    let fill = records;
     let records = Groups {
         slice: &mut agents[..],
         stride: T::LANES,
@@ -863,6 +897,9 @@ fn prepare_all<T: KernelReal, I: Isa>(
         ),
         |ci, ((pr, fin), (part, records))| {
             let ev = isa.prepare(&inp, ci, &mut pr[0], &mut fin[0], &mut part[0]);
+            if !fill {
+                return;
+            }
             for (lane, out) in records.iter_mut().enumerate() {
                 *out = AgentEvaluation {
                     ee: lane_v2(&ev.ee, lane),
