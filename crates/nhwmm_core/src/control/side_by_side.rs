@@ -116,7 +116,7 @@ pub fn control_group<I: Isa>(
         let a = &agents[lane(k)];
         a.plan.linkage.grasps()[a.index]
     };
-    let (terms4, sighting4) = isa.run(TermsKernel {
+    let lanes = isa.run(TermsKernel {
         params: WmmParams::<F64x4>::gather(|k| agents[lane(k)].low_level.model()),
         q: V7::from_fn(|j, _| F64x4::from_fn(|k| own(k).q[j])),
         nu: V4::from_fn(|j, _| F64x4::from_fn(|k| own(k).nu[j])),
@@ -132,21 +132,24 @@ pub fn control_group<I: Isa>(
         _ => {
             let agent = &mut agents[k];
             let r = reference(agent);
-            let (ee, lookahead) = (point_lane(&terms4.ee, k), point_lane(&terms4.lookahead, k));
+            let (ee, lookahead) = (
+                point_lane(&lanes.0.ee, k),
+                point_lane(&lanes.0.lookahead, k),
+            );
             let sighting = PayloadSighting {
                 pose: Vec3::new(
-                    sighting4.pose.x.0[k],
-                    sighting4.pose.y.0[k],
-                    sighting4.pose.z.0[k],
+                    lanes.1.pose.x.0[k],
+                    lanes.1.pose.y.0[k],
+                    lanes.1.pose.z.0[k],
                 ),
                 twist: Vec3::new(
-                    sighting4.twist.x.0[k],
-                    sighting4.twist.y.0[k],
-                    sighting4.twist.z.0[k],
+                    lanes.1.twist.x.0[k],
+                    lanes.1.twist.y.0[k],
+                    lanes.1.twist.z.0[k],
                 ),
                 rot: Rot2 {
-                    c: sighting4.rot.c.0[k],
-                    s: sighting4.rot.s.0[k],
+                    c: lanes.1.rot.c.0[k],
+                    s: lanes.1.rot.s.0[k],
                 },
             };
             let stage = agent.begin(t, &r, &sensors[k], &sighting, &ee, &lookahead);
@@ -166,7 +169,7 @@ pub fn control_group<I: Isa>(
             )
         };
         let (tau, ee_condition, base_condition, bad) = isa.run(PrioritizedKernel {
-            terms: &terms4,
+            terms: &lanes.0,
             inputs: LawInputs {
                 ee_acceleration: inputs(|i| i.ee_acceleration),
                 lookahead_acceleration: inputs(|i| i.lookahead_acceleration),
@@ -193,7 +196,7 @@ pub fn control_group<I: Isa>(
         for (k, agent) in agents.iter().enumerate() {
             let torques = agent
                 .low_level
-                .torques(&terms_lane(&terms4, k), &stages[k].inputs);
+                .torques(&terms_lane(&lanes.0, k), &stages[k].inputs);
             let output = agent.finish(&stages[k], torques, &sensors[k]);
             emit(k, output.map_err(|e| (k, e))?);
         }

@@ -16,6 +16,7 @@
 //! yields the grasp forces (what the wrist force sensors read).
 
 use crate::error::{Error, Result};
+use crate::lanes::isa::{Avx2, Baseline, Isa, LaneKernel};
 use crate::lanes::{F64x4, Kernel, Real};
 use crate::math::{
     inverse2_lanes, perp, rotate, wrap_angle, Ldl, M3x2, M4x2, Mat3, Nu, Rot2, Vec2, Vec3, M2, M3,
@@ -628,186 +629,56 @@ fn force_chunk_at<T: KernelReal>(
     }
 }
 
-/// The instruction set a chunk's kernels are compiled for: each method is one chunk's kernel,
-/// a function of its own (the pool calls it from any thread), so that its whole body, inlined
+/// The chunk kernels, each a [`LaneKernel`]: [`Isa::run`] runs it as a function compiled for
+/// one instruction set (the pool calls it from any thread), so that its whole body, inlined
 /// kernels included, is compiled for that instruction set.
-trait Isa: Copy + Sync {
-    fn prepare<T: KernelReal>(
-        self,
-        inp: &PrepareInputs<'_, T>,
-        ci: usize,
-        pr: &mut Prepared<T>,
-        fin: &mut Finished<T>,
-        part: &mut SystemPart<T>,
-    ) -> EvaluationLanes<T>;
-    fn torque<T: KernelReal>(
-        self,
-        pr: &Prepared<T>,
-        tau: &[Nu],
-        n: usize,
-        ci: usize,
-        fin: &mut Finished<T>,
-        rhs_part: &mut V3<T>,
-    );
-    fn force<T: KernelReal>(
-        self,
-        pr: &Prepared<T>,
-        acc: &V3<T>,
-        nudot: bool,
-        fin: &mut Finished<T>,
-    );
+struct PrepareKernel<'a, 'b, T: KernelReal> {
+    inp: &'a PrepareInputs<'b, T>,
+    ci: usize,
+    pr: &'a mut Prepared<T>,
+    fin: &'a mut Finished<T>,
+    part: &'a mut SystemPart<T>,
 }
 
-/// The baseline instruction set of the target (SSE2 on x86_64).
-#[derive(Clone, Copy)]
-struct Baseline;
-
-impl Isa for Baseline {
+impl<T: KernelReal> LaneKernel for PrepareKernel<'_, '_, T> {
+    type Output = EvaluationLanes<T>;
     #[inline(always)]
-    fn prepare<T: KernelReal>(
-        self,
-        inp: &PrepareInputs<'_, T>,
-        ci: usize,
-        pr: &mut Prepared<T>,
-        fin: &mut Finished<T>,
-        part: &mut SystemPart<T>,
-    ) -> EvaluationLanes<T> {
-        prepare_chunk_at(inp, ci, pr, fin, part)
-    }
-    #[inline(always)]
-    fn torque<T: KernelReal>(
-        self,
-        pr: &Prepared<T>,
-        tau: &[Nu],
-        n: usize,
-        ci: usize,
-        fin: &mut Finished<T>,
-        rhs_part: &mut V3<T>,
-    ) {
-        torque_chunk_at(pr, tau, n, ci, fin, rhs_part)
-    }
-    #[inline(always)]
-    fn force<T: KernelReal>(
-        self,
-        pr: &Prepared<T>,
-        acc: &V3<T>,
-        nudot: bool,
-        fin: &mut Finished<T>,
-    ) {
-        force_chunk_at(pr, acc, nudot, fin)
+    fn run(self) -> EvaluationLanes<T> {
+        prepare_chunk_at(self.inp, self.ci, self.pr, self.fin, self.part)
     }
 }
 
-/// AVX2: a value of this type exists only once the CPU is known to have it ([`Avx2::detect`]
-/// is its one constructor), and its kernels take it by value: holding one is the proof.
-#[derive(Clone, Copy)]
-struct Avx2(());
+/// [`torque_chunk_at`] as a kernel.
+struct TorqueKernel<'a, T: KernelReal> {
+    pr: &'a Prepared<T>,
+    tau: &'a [Nu],
+    n: usize,
+    ci: usize,
+    fin: &'a mut Finished<T>,
+    rhs_part: &'a mut V3<T>,
+}
 
-impl Avx2 {
-    fn detect() -> Option<Avx2> {
-        crate::lanes::avx2_available().then_some(Avx2(()))
+impl<T: KernelReal> LaneKernel for TorqueKernel<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        torque_chunk_at(self.pr, self.tau, self.n, self.ci, self.fin, self.rhs_part)
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    //! The chunk kernels compiled under AVX2.
-    use super::{
-        force_chunk_at, prepare_chunk_at, torque_chunk_at, EvaluationLanes, Finished, KernelReal,
-        Nu, PrepareInputs, Prepared, SystemPart, V3,
-    };
-
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn prepare<T: KernelReal>(
-        inp: &PrepareInputs<'_, T>,
-        ci: usize,
-        pr: &mut Prepared<T>,
-        fin: &mut Finished<T>,
-        part: &mut SystemPart<T>,
-    ) -> EvaluationLanes<T> {
-        prepare_chunk_at(inp, ci, pr, fin, part)
-    }
-
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn torque<T: KernelReal>(
-        pr: &Prepared<T>,
-        tau: &[Nu],
-        n: usize,
-        ci: usize,
-        fin: &mut Finished<T>,
-        rhs_part: &mut V3<T>,
-    ) {
-        torque_chunk_at(pr, tau, n, ci, fin, rhs_part)
-    }
-
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn force<T: KernelReal>(
-        pr: &Prepared<T>,
-        acc: &V3<T>,
-        nudot: bool,
-        fin: &mut Finished<T>,
-    ) {
-        force_chunk_at(pr, acc, nudot, fin)
-    }
+/// [`force_chunk_at`] as a kernel.
+struct ForceKernel<'a, T: KernelReal> {
+    pr: &'a Prepared<T>,
+    acc: &'a V3<T>,
+    nudot: bool,
+    fin: &'a mut Finished<T>,
 }
 
-impl Isa for Avx2 {
+impl<T: KernelReal> LaneKernel for ForceKernel<'_, T> {
+    type Output = ();
     #[inline(always)]
-    fn prepare<T: KernelReal>(
-        self,
-        inp: &PrepareInputs<'_, T>,
-        ci: usize,
-        pr: &mut Prepared<T>,
-        fin: &mut Finished<T>,
-        part: &mut SystemPart<T>,
-    ) -> EvaluationLanes<T> {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `self` exists, so `Avx2::detect` found AVX2 on this CPU.
-        unsafe {
-            avx2::prepare(inp, ci, pr, fin, part)
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        prepare_chunk_at(inp, ci, pr, fin, part)
-    }
-    #[inline(always)]
-    fn torque<T: KernelReal>(
-        self,
-        pr: &Prepared<T>,
-        tau: &[Nu],
-        n: usize,
-        ci: usize,
-        fin: &mut Finished<T>,
-        rhs_part: &mut V3<T>,
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above.
-        unsafe {
-            avx2::torque(pr, tau, n, ci, fin, rhs_part)
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        torque_chunk_at(pr, tau, n, ci, fin, rhs_part)
-    }
-    #[inline(always)]
-    fn force<T: KernelReal>(
-        self,
-        pr: &Prepared<T>,
-        acc: &V3<T>,
-        nudot: bool,
-        fin: &mut Finished<T>,
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above.
-        unsafe {
-            avx2::force(pr, acc, nudot, fin)
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        force_chunk_at(pr, acc, nudot, fin)
+    fn run(self) {
+        force_chunk_at(self.pr, self.acc, self.nudot, self.fin)
     }
 }
 
@@ -896,7 +767,13 @@ fn prepare_all<T: KernelReal, I: Isa>(
             (&mut parts[..], records),
         ),
         |ci, ((pr, fin), (part, records))| {
-            let ev = isa.prepare(&inp, ci, &mut pr[0], &mut fin[0], &mut part[0]);
+            let ev = isa.run(PrepareKernel {
+                inp: &inp,
+                ci,
+                pr: &mut pr[0],
+                fin: &mut fin[0],
+                part: &mut part[0],
+            });
             if !fill {
                 return;
             }
@@ -1055,14 +932,14 @@ fn finish_all<T: KernelReal, I: Isa>(
                 workers,
                 (&mut finished[..], &mut parts[..]),
                 |ci, (fin, part)| {
-                    isa.torque(
-                        &prepared[ci],
+                    isa.run(TorqueKernel {
+                        pr: &prepared[ci],
                         tau,
                         n,
                         ci,
-                        &mut fin[0],
-                        &mut part[0].rhs_part,
-                    )
+                        fin: &mut fin[0],
+                        rhs_part: &mut part[0].rhs_part,
+                    })
                 },
             );
             let mut rhs = Vec3::zeros();
@@ -1097,7 +974,12 @@ fn finish_all<T: KernelReal, I: Isa>(
                 (&mut finished[..], forces, rates),
                 |ci, (fin, forces, rates)| {
                     let (pr, fin) = (&prepared[ci], &mut fin[0]);
-                    isa.force(pr, &acc_l, true, fin);
+                    isa.run(ForceKernel {
+                        pr,
+                        acc: &acc_l,
+                        nudot: true,
+                        fin,
+                    });
                     scatter_forces(&fin.force, forces);
                     for (lane, xd) in rates.chunks_exact_mut(AGENT_STATE).enumerate() {
                         let (q_rate, nu_rate) = xd.split_at_mut(7);
@@ -1113,7 +995,12 @@ fn finish_all<T: KernelReal, I: Isa>(
         }
         None => for_each_part(workers, (&mut finished[..], forces), |ci, (fin, forces)| {
             let fin = &mut fin[0];
-            isa.force(&prepared[ci], &acc_l, false, fin);
+            isa.run(ForceKernel {
+                pr: &prepared[ci],
+                acc: &acc_l,
+                nudot: false,
+                fin,
+            });
             scatter_forces(&fin.force, forces);
         }),
     }
