@@ -1,7 +1,9 @@
 //! Case study I of the paper from Rust: `cargo run --release -p nhwmm_core --example case1`.
 //! An optional argument sets `record_every` (default 1, every step recorded):
-//! `cargo run --release -p nhwmm_core --example case1 -- 100`.
+//! `cargo run --release -p nhwmm_core --example case1 -- 100`. A second argument picks the
+//! plant's kernels (`auto`, `scalar`, `sse2`, `avx2`): `... --example case1 -- 1 scalar`.
 
+use nhwmm_core::lanes::KernelChoice;
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::simulate;
 use std::time::Instant;
@@ -13,6 +15,16 @@ fn main() -> Result<(), nhwmm_core::Error> {
             key: "record_every".into(),
             message: format!("expected a positive integer, got {every}"),
         })?;
+    }
+    if let Some(name) = std::env::args().nth(2) {
+        scenario.run.kernel =
+            KernelChoice::parse(&name).ok_or_else(|| nhwmm_core::Error::Config {
+                key: "kernel".into(),
+                message: format!(
+                    "unknown kernel `{name}`; known: {}",
+                    KernelChoice::NAMES.join(", ")
+                ),
+            })?;
     }
     let start = Instant::now();
     let outcome = simulate(&scenario)?;
