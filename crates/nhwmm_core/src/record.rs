@@ -54,11 +54,6 @@ impl Record {
         SignalId(self.signals.len() - 1)
     }
 
-    /// Samples of each signal the record holds once reserved.
-    pub fn capacity(&self) -> usize {
-        self.capacity
-    }
-
     /// Bytes the declared signals take at full capacity.
     pub fn bytes(&self) -> u64 {
         let width: u64 = self.signals.iter().map(|s| s.width() as u64).sum();

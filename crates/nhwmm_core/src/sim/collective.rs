@@ -9,7 +9,7 @@
 use super::controllers::Cooperative;
 use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
-use super::recording::{declare_wheels, Signals};
+use super::recording::{Signals, WheelSignals};
 use super::simulation::{Simulation, RECORD_REMEDY};
 use super::surroundings::Surroundings;
 use super::Outcome;
@@ -203,7 +203,7 @@ pub fn record_bytes(s: &Scenario) -> u64 {
     let motors = s.motors.torque_limit.is_some();
     let mut sig = Signals::declare(&mut rec, n, Some((2 * n).saturating_sub(3)), motors);
     if matches!(s.plant, PlantChoice::Rapier(_)) {
-        declare_wheels(&mut rec, n);
+        WheelSignals::declare(&mut rec, n);
     }
     if s.has_surroundings() {
         sig.declare_avoidance(&mut rec, n);

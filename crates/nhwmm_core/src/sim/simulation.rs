@@ -22,7 +22,7 @@
 
 use super::controllers::{AgentOutput, Controllers};
 use super::monitor::{Monitor, Progress, Unmonitored};
-use super::recording::{Blocks, Signals, Sink, Stage, Torques};
+use super::recording::{Signals, Torques};
 use super::sensing::Sensing;
 use super::settings::{MotorSettings, RunSettings, SensorSettings};
 use super::surroundings::Surroundings;
@@ -54,6 +54,8 @@ pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperativ
     outputs: Vec<C::Output>,
     /// Each agent's sensor reading of the current period.
     readings: Vec<AgentSensors>,
+    /// Scratch of the recorded internal forces (one per virtual member).
+    internal: Vec<f64>,
     /// The last period (recorded, not integrated) is done: the run is over.
     finished: bool,
     /// The divergence that ended the run, if one did (the state is then not to be stepped on).
@@ -72,8 +74,6 @@ pub struct Recording {
     _prefault: crate::memory::Prefault,
     record: Record,
     signals: Signals,
-    /// The samples on their way into `record` (none between calls of [`Simulation::run_to`]).
-    stage: Stage,
 }
 
 impl Recording {
@@ -104,6 +104,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 got: format!("{}", controllers.len()),
             });
         }
+        let m = controllers.plan().map_or(0, |p| p.linkage.n_internal());
         Ok(Simulation {
             plant,
             controllers,
@@ -116,6 +117,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             sensing: Sensing::off(n),
             outputs: Vec::with_capacity(n),
             readings: vec![AgentSensors::default(); n],
+            internal: vec![0.0; m],
             finished: false,
             diverged: None,
             surroundings: None,
@@ -184,11 +186,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
 
     /// One control period (see the module's table); records if `record` is given; the last
     /// period (`integrate` false) stops after recording.
-    fn period(
-        &mut self,
-        record: Option<(&mut Blocks, &Signals, &mut Sink<'_>)>,
-        integrate: bool,
-    ) -> Result<()> {
+    fn period(&mut self, record: Option<(&mut Record, &Signals)>, integrate: bool) -> Result<()> {
         self.control()?;
         let (dt, t, step) = (self.settings.dt, self.t, self.step);
         let agent = self.plant_agent();
@@ -204,19 +202,24 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 agent: Some(i),
             });
         }
-        if let Some((blocks, sig, sink)) = record {
+        if let Some((rec, sig)) = record {
             let torques = Torques {
                 outputs: &self.outputs,
                 applied: &self.tau,
                 commanded: &self.commanded,
                 saturated: &self.saturated,
             };
-            let mut row = blocks.row();
-            sig.sample(&mut row, t, &self.plant, &torques, self.controllers.plan());
+            sig.sample(
+                rec,
+                t,
+                &self.plant,
+                &torques,
+                self.controllers.plan(),
+                &mut self.internal,
+            );
             if let Some(env) = &self.surroundings {
-                sig.sample_avoidance(&mut row, t, env, &self.outputs);
+                sig.sample_avoidance(rec, t, env, &self.outputs);
             }
-            blocks.end_row(sink);
         }
         if !integrate {
             return Ok(());
@@ -287,10 +290,8 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     pub fn recording(&self) -> Result<Recording> {
         let (mut record, signals) = self.declare_record();
         record.reserve(self.settings.record_limit_or_default()?, RECORD_REMEDY)?;
-        let linkage = self.controllers.plan().map(|p| &p.linkage);
         Ok(Recording {
             _prefault: record.prefault(),
-            stage: Stage::new(&record, self.plant.layout().agents, linkage),
             record,
             signals,
         })
@@ -323,31 +324,8 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
         if let Some(e) = &self.diverged {
             return Err(e.clone());
         }
-        let until = until.min(self.settings.steps());
-        // at most the samples this call records: every `record_every`-th step and the last
-        let samples = (until - self.step.min(until)) / self.settings.record_every + 2;
-        let Recording {
-            record,
-            signals,
-            stage,
-            ..
-        } = rec;
-        stage.with_sink(record, samples, |blocks, sink| {
-            self.run_periods(blocks, signals, sink, until, monitor)
-        })
-    }
-
-    /// The periods of [`run_to`](Self::run_to), their samples into `blocks` and `sink`.
-    #[inline(never)]
-    fn run_periods(
-        &mut self,
-        blocks: &mut Blocks,
-        signals: &Signals,
-        sink: &mut Sink<'_>,
-        until: usize,
-        monitor: &mut impl Monitor,
-    ) -> Result<()> {
         let steps = self.settings.steps();
+        let until = until.min(steps);
         let every = self.settings.record_every;
         while !self.finished && self.step <= until {
             let last = self.step == steps;
@@ -355,7 +333,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 break;
             }
             let record = last || self.step.is_multiple_of(every);
-            let sample = record.then_some((&mut *blocks, signals, &mut *sink));
+            let sample = record.then_some((&mut rec.record, &rec.signals));
             if let Err(e) = self.period(sample, !last) {
                 self.diverged = Some(e.clone());
                 return Err(e);

@@ -457,52 +457,6 @@ fn runs_split_into_run_to_calls_record_bitwise_what_one_run_records() {
 }
 
 #[test]
-fn the_recorder_thread_records_bitwise_what_the_stepping_thread_records() {
-    // 3 s of case I every step: 3001 samples of 920 B, above RECORDER_MIN_BYTES (1 MB): one
-    // call copies on the recorder thread (on a machine with two cores); calls of 100 steps
-    // (92 KB each) copy on the stepping thread
-    let mut s = Scenario::paper_case1();
-    s.run.duration = 3.0;
-    let steps = s.steps();
-    let whole = simulate(&s).unwrap();
-    assert!(whole.error.is_none());
-    assert_eq!(whole.record.len(), steps + 1);
-    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
-    let mut rec = sim.recording().unwrap();
-    for c in (100..=steps).step_by(100) {
-        sim.run_to(&mut rec, c, &mut Unmonitored).unwrap();
-    }
-    assert!(sim.finished());
-    assert_eq!(record_bits(rec.record()), record_bits(&whole.record));
-
-    // a run stopped part-way on the recorder thread keeps every sample up to the stop
-    struct StopAt(usize);
-    impl Monitor for StopAt {
-        fn poll(&mut self, p: Progress) -> std::ops::ControlFlow<()> {
-            if p.step >= self.0 {
-                std::ops::ControlFlow::Break(())
-            } else {
-                std::ops::ControlFlow::Continue(())
-            }
-        }
-    }
-    let mut sim = Simulation::new(s.build().unwrap()).unwrap();
-    let mut rec = sim.recording().unwrap();
-    let e = sim.run_to(&mut rec, steps, &mut StopAt(1234)).unwrap_err();
-    assert!(
-        matches!(e, crate::Error::Interrupted { step: 1234, .. }),
-        "{e}"
-    );
-    let part = rec.into_record();
-    assert_eq!(part.len(), 1234);
-    for (p, w) in part.signals.iter().zip(&whole.record.signals) {
-        let bits = |d: &[f64]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&p.data), bits(&w.data[..p.data.len()]), "{}", p.name);
-        assert_eq!(p.len(), 1234, "{}", p.name);
-    }
-}
-
-#[test]
 fn a_diverged_run_to_keeps_its_divergence() {
     let mut s = Scenario::paper_case1();
     s.run.dt = 0.05;
