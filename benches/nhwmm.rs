@@ -53,7 +53,8 @@ fn controller(c: &mut Criterion) {
 
 /// The kernel builds compared: the scalar reference path and the lanes this CPU runs fastest.
 fn kernels() -> [(&'static str, Kernel); 2] {
-    let fast = KernelChoice::Auto.resolve().unwrap();
+    // the lanes "auto" takes for a large collective
+    let fast = KernelChoice::Auto.resolve(usize::MAX).unwrap();
     [("scalar", Kernel::Scalar), (fast.name(), fast)]
 }
 

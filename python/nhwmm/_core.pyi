@@ -132,8 +132,8 @@ def simulate(
     with obstacles or avoidance clearance_obstacle, clearance_agents, avoidance_active,
     avoidance_infeasible (T, N); on the rapier plant wheel_slip (T, N, 2, 2) and
     wheel_normal_force (T, N, 2).
-    ``meta``: name, n_agents, kernel (the plant's kernel build that ran: "scalar", "sse2" or
-    "avx2"; None on rapier), n_internal, members (M, 2), grasps (N, 2), linkage_condition
+    ``meta``: name, n_agents, kernel (the kernel build of the plant and the controllers that
+    ran: "scalar", "sse2" or "avx2"; None on rapier), n_internal, members (M, 2), grasps (N, 2), linkage_condition
     (cond(E) of the virtual truss), linkage_min_bracing_sine (least |sin| between the two members
     bracing a node), reach_min_arm_sine, reach_min_arm_sine_agent, reach_min_arm_sine_time,
     reach_min_clearance (the reach check along the reference, docs/scenarios.md), dt, steps,

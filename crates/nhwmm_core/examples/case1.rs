@@ -1,7 +1,8 @@
 //! Case study I of the paper from Rust: `cargo run --release -p nhwmm_core --example case1`.
 //! An optional argument sets `record_every` (default 1, every step recorded):
 //! `cargo run --release -p nhwmm_core --example case1 -- 100`. A second argument picks the
-//! plant's kernels (`auto`, `scalar`, `sse2`, `avx2`): `... --example case1 -- 1 scalar`.
+//! kernel build of the plant and the controllers (`auto`, which is `scalar` for two agents,
+//! `scalar`, `sse2`, `avx2`): `... --example case1 -- 1 scalar`.
 
 use nhwmm_core::lanes::KernelChoice;
 use nhwmm_core::scenario::Scenario;

@@ -101,7 +101,7 @@ fn main() -> Result<(), nhwmm_core::Error> {
                 }
                 let whole = (clock.now() - t0) * 1e6 / (steps * n) as f64;
                 drop(sim);
-                let mut plant = ClosedChain::with_kernel(c, x0, kernel.resolve()?)?;
+                let mut plant = ClosedChain::with_kernel(c, x0, kernel.resolve(n)?)?;
                 if threads > 1 {
                     plant.set_workers(Some(std::sync::Arc::new(
                         nhwmm_core::parallel::Workers::new(threads)?,

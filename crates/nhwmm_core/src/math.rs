@@ -133,7 +133,7 @@ pub fn sym2_eigenvalues<T: Real>(m: &M2<T>) -> (T, T) {
 }
 
 /// Eigen-decomposition of a symmetric 2 x 2 matrix: `(l_max, l_min, unit eigenvector of l_max)`
-/// (`(1, 0)` where the eigenvector found is zero).
+/// (`(1, 0)` where the eigenvector found is zero or NaN).
 #[inline(always)]
 pub fn sym2_eigen<T: Real>(m: &M2<T>) -> (T, T, V2<T>) {
     let half = T::splat(0.5);

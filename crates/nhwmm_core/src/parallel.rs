@@ -536,31 +536,6 @@ where
     });
 }
 
-/// `f(i, &mut items[i])` for every item: on the pool's threads in contiguous blocks, one per
-/// thread, or one after another on the caller without a pool (`None`, or one thread). The
-/// results are the same either way when `f` writes only its own item.
-pub fn for_each_mut<T: Send>(
-    workers: Option<&Workers>,
-    items: &mut [T],
-    f: impl Fn(usize, &mut T) + Sync,
-) {
-    match workers {
-        Some(w) if w.threads() > 1 && items.len() > 1 => {
-            let chunk = items.len().div_ceil(w.threads());
-            for_each_chunk_mut(w, items, chunk, |c, piece: &mut [T]| {
-                for (k, item) in piece.iter_mut().enumerate() {
-                    f(c * chunk + k, item);
-                }
-            });
-        }
-        _ => {
-            for (i, item) in items.iter_mut().enumerate() {
-                f(i, item);
-            }
-        }
-    }
-}
-
 /// `f(i, piece_i)` for every item `i` of a split (a slice, [`Groups`], or a pair or triple of
 /// them with as many items each): on the pool's threads in contiguous blocks of items, or one
 /// after another on the caller without a pool (`None`, or one thread). The results are the same

@@ -8,10 +8,10 @@
 //! equal to each other (no fused multiply-add anywhere); repeat runs are bitwise equal; a run is
 //! bitwise the same with any number of threads (`threads`).
 
-use nhwmm_core::lanes::{avx2_available, KernelChoice};
+use nhwmm_core::lanes::{avx2_available, Kernel, KernelChoice};
 use nhwmm_core::record::Record;
 use nhwmm_core::scenario::Scenario;
-use nhwmm_core::sim::simulate;
+use nhwmm_core::sim::{simulate, Simulation};
 
 fn run(mut s: Scenario, kernel: KernelChoice) -> Record {
     s.run.kernel = kernel;
@@ -121,4 +121,17 @@ fn any_thread_count_gives_bitwise_the_same_run() {
             );
         }
     }
+}
+
+#[test]
+fn auto_takes_the_scalar_path_for_two_agents_and_the_lanes_from_three() {
+    // with two agents a chunk of four lanes has two idle ones: the lanes cost more there
+    assert_eq!(KernelChoice::Auto.resolve(2).unwrap(), Kernel::Scalar);
+    let lanes = KernelChoice::Auto.resolve(3).unwrap();
+    assert_ne!(lanes, Kernel::Scalar);
+    assert_eq!(KernelChoice::Sse2.resolve(2).unwrap(), Kernel::Lanes);
+    let case1 = Simulation::new(Scenario::paper_case1().build().unwrap()).unwrap();
+    assert_eq!(case1.controllers.kernel, Kernel::Scalar);
+    let three = Simulation::new(Scenario::formation(3).unwrap().build().unwrap()).unwrap();
+    assert_eq!(three.controllers.kernel, lanes);
 }

@@ -92,3 +92,55 @@ impl OperationalSpace {
         Mat4::identity() - self.jbar * j
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lanes::F64x4;
+
+    /// Every lane of the four-lane damped inverse is bitwise the `f64` one, whichever branch
+    /// (exact, damped, zero) each lane takes next to the others.
+    #[test]
+    fn lanes_take_each_lanes_own_branch_bitwise() {
+        let cases = [
+            Mat2::new(2.0, 0.3, 0.3, 1.0),          // exact inverse
+            Mat2::new(1.0, 1.0, 1.0, 1.0000001),    // c_min below the floor: damped
+            Mat2::new(1.0, 1.0, 1.0, 1.0),          // singular: damped
+            Mat2::new(-1.0, 0.0, 0.0, -2.0),        // c_max <= 0: zero
+            Mat2::zeros(),                          // zero
+            Mat2::new(f64::NAN, 0.0, 0.0, 1.0),     // not finite: zero
+            Mat2::new(1e-3, 0.0, 0.0, 1.0),         // at the floor: exact
+            Mat2::new(4.0, -2.0, -2.0, 1.0 + 1e-9), // nearly singular, eigenvector (1, -0.5)
+        ];
+        let threshold = 1e-3;
+        let bits = |m: &Mat2, c: f64| (m.map(f64::to_bits), c.to_bits());
+        let mut combos = 0;
+        for a in 0..cases.len() {
+            for b in 0..cases.len() {
+                for (c, d) in [(a, b), (b, a), (a, a), ((a + 3) % cases.len(), b)] {
+                    let pick = [a, b, c, d];
+                    let lanes =
+                        M2::<F64x4>::from_fn(|r, col| F64x4::from_fn(|k| cases[pick[k]][(r, col)]));
+                    let (inv, cond) = damped_inverse(&lanes, F64x4::splat(threshold));
+                    for (k, &i) in pick.iter().enumerate() {
+                        let (want, want_cond) = damped_inverse(&cases[i], threshold);
+                        let got = inv.map(|v| v.0[k]);
+                        assert_eq!(
+                            bits(&got, cond.0[k]),
+                            bits(&want, want_cond),
+                            "case {i} in lane {k} of {pick:?}: {got} vs {want}"
+                        );
+                    }
+                    combos += 1;
+                }
+            }
+        }
+        assert_eq!(combos, 4 * cases.len() * cases.len());
+        // the cases take all three branches
+        assert_eq!(damped_inverse(&cases[3], threshold).0, Mat2::zeros());
+        let exact = damped_inverse(&cases[0], threshold).0 * cases[0];
+        assert!((exact - Mat2::identity()).norm() < 1e-15);
+        let damped = damped_inverse(&cases[2], threshold).0;
+        assert!(damped.iter().all(|v| v.is_finite()) && damped.norm() > 0.0);
+    }
+}

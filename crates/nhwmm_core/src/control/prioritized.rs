@@ -99,4 +99,68 @@ mod tests {
         eprintln!("{compared} of 300 states compared, worst relative difference {worst:e}");
         assert!(compared >= 280, "only {compared} of 300 states compared");
     }
+
+    /// Four agents side by side give each agent bitwise its own torques and condition numbers,
+    /// with damped and undamped lanes mixed (a threshold of 0.5 damps most tasks, 1e-3 few).
+    #[test]
+    fn lanes_are_bitwise_each_agents_own_law() {
+        use crate::lanes::{F64x4, Real};
+        use crate::math::{M2x4, V2};
+        use crate::model::PointKinematics;
+        let p = WmmParams::default();
+        let mut rng = Rng::new(44);
+        let mut damped = 0;
+        for trial in 0..100 {
+            let mut cases = Vec::new();
+            for _ in 0..4 {
+                let t = reduced_terms(&p, &rng.q(), &rng.nu());
+                let mut v2 = || Vec2::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
+                cases.push((t, [v2(), v2(), v2(), v2()]));
+            }
+            let l4 = |f: &dyn Fn(usize) -> f64| F64x4::from_fn(f);
+            let point = |pick: &dyn Fn(&ReducedTerms) -> PointKinematics| PointKinematics {
+                position: V2::from_fn(|r, _| l4(&|k| pick(&cases[k].0).position[r])),
+                jacobian: M2x4::from_fn(|r, c| l4(&|k| pick(&cases[k].0).jacobian[(r, c)])),
+                bias: V2::from_fn(|r, _| l4(&|k| pick(&cases[k].0).bias[r])),
+            };
+            let terms = ReducedTerms::<F64x4> {
+                mass: crate::math::M4::from_fn(|r, c| l4(&|k| cases[k].0.mass[(r, c)])),
+                bias: crate::math::V4::from_fn(|r, _| l4(&|k| cases[k].0.bias[r])),
+                ee: point(&|t| t.ee),
+                lookahead: point(&|t| t.lookahead),
+                qdot: crate::math::V7::from_fn(|r, _| l4(&|k| cases[k].0.qdot[r])),
+            };
+            let input = |j: usize| V2::from_fn(|r, _| l4(&|k| cases[k].1[j][r]));
+            let (chol, bad) = crate::math::Ldl::<4, F64x4>::factor(&terms.mass);
+            assert_eq!(bad, 0);
+            let thresholds = [1e-3, 0.5, if trial % 2 == 0 { 0.5 } else { 1e-3 }, 1e-3];
+            let threshold = F64x4(thresholds);
+            let (tau, ec, bc) = prioritized_torques(
+                &chol,
+                &terms,
+                &input(0),
+                &input(1),
+                &input(2),
+                &input(3),
+                threshold,
+            );
+            for (k, (t, [u, ua, fd, fm])) in cases.iter().enumerate() {
+                let chol = Chol4::new(&t.mass).unwrap();
+                let (want, want_ec, want_bc) =
+                    prioritized_torques(&chol, t, u, ua, fd, fm, thresholds[k]);
+                let got = Nu::from_fn(|r, _| tau[r].lane(k));
+                assert_eq!(
+                    (
+                        got.map(f64::to_bits),
+                        ec.lane(k).to_bits(),
+                        bc.lane(k).to_bits()
+                    ),
+                    (want.map(f64::to_bits), want_ec.to_bits(), want_bc.to_bits()),
+                    "trial {trial}, lane {k}"
+                );
+                damped += usize::from(want_ec.max(want_bc) * thresholds[k] > 1.0);
+            }
+        }
+        assert!((50..350).contains(&damped), "{damped} of 400 lanes damped");
+    }
 }

@@ -9,7 +9,7 @@
 //! | the model terms `M~`, `h~`, `J`, `Jdot nu`, P_a (`reduced_terms`) and the payload estimate from the agent's own end-effector and grasp joint | four lanes | [`TermsKernel`] |
 //! | eq. (8), share of eq. (6), command, avoidance, wrist filter | agent by agent | [`CooperativeAgent::begin`] |
 //! | the torques of eqs. (14), (19), prioritized form | four lanes | [`PrioritizedKernel`] |
-//! | the torques of the paper's projected forms (eqs. 16-17) | agent by agent | [`AgentController::torques`](super::AgentController::torques) |
+//! | the torques of every agent of a group with an agent on the paper's projected forms (eqs. 16-17) | agent by agent | [`AgentController::torques`](super::AgentController::torques) |
 //! | output | agent by agent | [`CooperativeAgent::finish`] |
 //!
 //! The middle part branches on each agent's own settings (its estimator, avoidance, shape) and

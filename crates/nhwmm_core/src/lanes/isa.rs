@@ -4,8 +4,8 @@
 //! `#[inline(always)]`); [`Isa::run`] runs it as a function compiled for one instruction set.
 //! [`Baseline`] is the target's own (SSE2 on x86_64); [`Avx2`] runs it inside one
 //! `#[target_feature(enable = "avx2")]` function, into which `run` and everything it inlines is
-//! compiled, so one wrapper serves every kernel. No fused multiply-add is enabled, so both give
-//! bitwise the same results.
+//! compiled, so one wrapper serves every kernel. No kernel calls `mul_add`, and rustc does not
+//! contract `a * b + c` into a fused multiply-add, so both give bitwise the same results.
 //!
 //! [`choose`] is a branch over lanes: with `f64` (one lane) it runs only the branch taken, as
 //! the scalar code would; with four lanes it runs one branch when every lane takes it, and both
@@ -178,17 +178,17 @@ mod tests {
         assert_eq!(F64x4::select(0b0110, a, b).0[0], 1.0);
         assert!(F64x4::select(0b0110, a, b).0[1].is_nan());
         assert!(F64x4::select(0b0110, a, b).0[2] == 2.0);
-        if let Some(avx2) = Avx2::detect() {
-            struct Sum(F64x4);
-            impl LaneKernel for Sum {
-                type Output = f64;
-                #[inline(always)]
-                fn run(self) -> f64 {
-                    (0..4).map(|k| self.0 .0[k]).sum()
-                }
+        struct Sum(F64x4);
+        impl LaneKernel for Sum {
+            type Output = f64;
+            #[inline(always)]
+            fn run(self) -> f64 {
+                (0..4).map(|k| self.0 .0[k]).sum()
             }
+        }
+        assert_eq!(Baseline.run(Sum(F64x4([1.0, 2.0, 3.0, 4.0]))), 10.0);
+        if let Some(avx2) = Avx2::detect() {
             assert_eq!(avx2.run(Sum(F64x4([1.0, 2.0, 3.0, 4.0]))), 10.0);
-            assert_eq!(Baseline.run(Sum(F64x4([1.0, 2.0, 3.0, 4.0]))), 10.0);
         }
     }
 }

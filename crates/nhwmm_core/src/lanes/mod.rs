@@ -1,11 +1,11 @@
-//! Lanes: the number type the per-agent kernels of the plant are written over.
+//! Lanes: the number type the per-agent kernels of the plant and the controllers are written over.
 //!
 //! A kernel written once over `T: Real` runs one agent at a time with `T = f64` (the scalar
 //! path, the reference) or four agents side by side with `T = F64x4` (the SIMD path). `F64x4`
 //! is plain `[f64; 4]` arithmetic in `#[inline(always)]` lane loops, which LLVM turns into packed
-//! instructions of whatever instruction set the enclosing function is compiled for: the plant
-//! instantiates each kernel twice, once for the baseline (SSE2 on x86_64) and once under
-//! `#[target_feature(enable = "avx2")]`, and picks one at run time ([`Kernel`]).
+//! instructions of whatever instruction set the enclosing function is compiled for: each kernel
+//! runs through [`isa::Isa::run`], compiled once for the baseline (SSE2 on x86_64) and once
+//! under `#[target_feature(enable = "avx2")]`, one of them picked at run time ([`Kernel`]).
 //!
 //! Only IEEE `+ - * /`, `sqrt`, comparisons and selects are used, never a fused multiply-add,
 //! so every lane computes bitwise what the scalar path computes with the same operations, on any
@@ -267,10 +267,11 @@ impl Real for F64x4 {
     }
 }
 
-/// Which build of the plant's kernels a run uses (the `kernel` key).
+/// Which build of the plant's and the controllers' kernels a run uses (the `kernel` key).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum KernelChoice {
-    /// The fastest this CPU runs: AVX2 lanes where the CPU has AVX2, else the baseline lanes.
+    /// The fastest this CPU runs: from [`AUTO_MIN_AGENTS`] agents on, AVX2 lanes where the CPU
+    /// has AVX2, else the baseline lanes; below, the scalar path.
     #[default]
     Auto,
     /// One agent at a time in `f64` with the platform's `sin_cos`: the reference path.
@@ -306,11 +307,14 @@ impl KernelChoice {
         }
     }
 
-    /// The kernel this choice runs on this CPU; `Avx2` on a CPU without AVX2 is an error.
-    pub fn resolve(self) -> Result<Kernel> {
+    /// The kernel this choice runs on this CPU for a run of `agents` agents; `Avx2` on a CPU
+    /// without AVX2 is an error. `Auto` takes the lanes (AVX2 where the CPU has it, else SSE2)
+    /// from [`AUTO_MIN_AGENTS`] agents on, and the scalar path below.
+    pub fn resolve(self, agents: usize) -> Result<Kernel> {
         match self {
             KernelChoice::Scalar => Ok(Kernel::Scalar),
             KernelChoice::Sse2 => Ok(Kernel::Lanes),
+            KernelChoice::Auto if agents < AUTO_MIN_AGENTS => Ok(Kernel::Scalar),
             KernelChoice::Auto => Ok(if avx2_available() {
                 Kernel::LanesAvx2
             } else {
@@ -330,6 +334,12 @@ impl KernelChoice {
         }
     }
 }
+
+/// The fewest agents for which `kernel = "auto"` runs the SIMD lanes. With two agents a chunk of
+/// four lanes has two idle ones and the lanes cost more than the scalar path: per agent-step
+/// 1.56 us on AVX2 against 1.38 us scalar at N = 2, 1.12 against 1.30 at N = 3 (`cargo run
+/// --release -p nhwmm_core --example step_scaling 3 1 2 3 4 5 6 8`, CPU time).
+pub const AUTO_MIN_AGENTS: usize = 3;
 
 /// A resolved kernel build.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -53,7 +53,12 @@ impl Scenario {
                 },
                 scenario: self.to_value(),
                 kernel: match self.plant {
-                    PlantChoice::Analytic => self.run.kernel.resolve().ok().map(|k| k.name()),
+                    PlantChoice::Analytic => self
+                        .run
+                        .kernel
+                        .resolve(self.agents.len())
+                        .ok()
+                        .map(|k| k.name()),
                     PlantChoice::Rapier(_) => None,
                 },
             }),
@@ -89,7 +94,7 @@ impl<P: Plant> Simulation<P, Cooperative> {
 impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
-        let kernel = setup.run.kernel.resolve()?;
+        let kernel = setup.run.kernel.resolve(setup.collective.len())?;
         let mut plant =
             ClosedChain::with_kernel(setup.collective.clone(), setup.x0.clone(), kernel)?;
         // Workers::new refuses a thread count outside 1..=1024, naming `threads`

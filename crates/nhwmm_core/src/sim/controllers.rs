@@ -142,8 +142,22 @@ impl Controllers for Cooperative {
         self.agents.len()
     }
 
+    /// Agent i alone, on the run's kernel build (on the SIMD builds in a group of one: bitwise
+    /// what [`control_all`](Controllers::control_all) gives it, its lanes being independent).
     fn control(&mut self, i: usize, t: f64, sensors: &AgentSensors) -> Result<CooperativeOutput> {
-        self.agents[i].control(t, sensors)
+        let mut output = None;
+        let agents = &mut self.agents[i..i + 1];
+        control_range(
+            self.kernel,
+            agents,
+            i,
+            t,
+            None,
+            std::slice::from_ref(sensors),
+            |_, o| output = Some(o),
+        )
+        .map_err(|(_, e)| e)?;
+        Ok(output.expect("one agent, one output"))
     }
 
     fn control_all(
@@ -167,20 +181,26 @@ impl Controllers for Cooperative {
             Some(w) if w.threads() > 1 && out.len() == n && sensors.len() == n => w,
             _ => {
                 out.clear();
-                return control_range(kernel, &mut self.agents, 0, t, shared, sensors, |_, o| {
-                    out.push(o)
-                });
+                let sensors = &sensors[..n.min(sensors.len())];
+                let agents = &mut self.agents[..sensors.len()];
+                return control_range(kernel, agents, 0, t, shared, sensors, |_, o| out.push(o));
             }
         };
         let first_error: Mutex<Option<(usize, Error)>> = Mutex::new(None);
-        let chunk = n.div_ceil(w.threads()).next_multiple_of(GROUP);
+        // blocks of whole groups on the SIMD builds (an agent's output does not depend on its
+        // group, so this is for speed only: one partial group, the last)
+        let chunk = match kernel {
+            Kernel::Scalar => n.div_ceil(w.threads()),
+            _ => n.div_ceil(w.threads()).next_multiple_of(GROUP),
+        };
         for_each_chunk_mut(
             w,
             (&mut self.agents[..], &mut out[..]),
             chunk,
             |c, (agents, outs)| {
                 let first = c * chunk;
-                let done = control_range(kernel, agents, first, t, shared, sensors, |i, o| {
+                let readings = &sensors[first..first + agents.len()];
+                let done = control_range(kernel, agents, first, t, shared, readings, |i, o| {
                     outs[i - first] = o
                 });
                 if let Err((i, e)) = done {
@@ -206,9 +226,10 @@ impl Controllers for Cooperative {
     }
 }
 
-/// One period of agents `first..first + agents.len()` (all of them, or one thread's share),
-/// agent i reading `sensors[i]`; each output goes to `emit(i, output)` in agent order. `shared`:
-/// the plan's reference at `t` when every agent has the collective's plan.
+/// One period of agents `first..first + agents.len()` (all of them, one thread's share, or
+/// one), `agents[k]` reading `sensors[k]`; each output goes to `emit(first + k, output)` in
+/// agent order. `shared`: the plan's reference at `t` when every agent has the collective's
+/// plan (else each evaluates its own).
 fn control_range(
     kernel: Kernel,
     agents: &mut [CooperativeAgent],
@@ -218,6 +239,7 @@ fn control_range(
     sensors: &[AgentSensors],
     mut emit: impl FnMut(usize, CooperativeOutput),
 ) -> std::result::Result<(), (usize, Error)> {
+    debug_assert_eq!(agents.len(), sensors.len());
     let reference =
         |a: &CooperativeAgent| shared.copied().unwrap_or_else(|| a.plan.reference.at(t));
     fn grouped<I: Isa>(
@@ -229,9 +251,12 @@ fn control_range(
         sensors: &[AgentSensors],
         emit: &mut impl FnMut(usize, CooperativeOutput),
     ) -> std::result::Result<(), (usize, Error)> {
-        for (g, group) in agents.chunks_mut(GROUP).enumerate() {
+        for (g, (group, readings)) in agents
+            .chunks_mut(GROUP)
+            .zip(sensors.chunks(GROUP))
+            .enumerate()
+        {
             let i0 = first + g * GROUP;
-            let readings = &sensors[i0..i0 + group.len()];
             control_group(isa, group, t, reference, readings, |k, o| emit(i0 + k, o))
                 .map_err(|(k, e)| (i0 + k, e))?;
         }
@@ -239,11 +264,9 @@ fn control_range(
     }
     match kernel {
         Kernel::Scalar => {
-            for (k, a) in agents.iter_mut().enumerate() {
+            for (k, (a, s)) in agents.iter_mut().zip(sensors).enumerate() {
                 let i = first + k;
-                let output = a
-                    .control_at(t, &reference(a), &sensors[i])
-                    .map_err(|e| (i, e))?;
+                let output = a.control_at(t, &reference(a), s).map_err(|e| (i, e))?;
                 emit(i, output);
             }
             Ok(())

@@ -37,8 +37,10 @@ pub struct RunSettings {
     /// `kernel`: the build of the per-agent kernels of the closed-chain plant and of the
     /// agents' controllers, `"auto" | "scalar" | "sse2" | "avx2"` ([`KernelChoice`]):
     /// `"scalar"` is the reference path (one agent at a time), the others run four agents per
-    /// SIMD lane vector; `"auto"` takes AVX2 where the CPU has it. The runs without the closed
-    /// chain's kernels (the single agent, rapier) ignore it. Default `"auto"`.
+    /// SIMD lane vector; `"auto"` takes AVX2 where the CPU has it (else SSE2) from 3 agents on
+    /// and the scalar path for 2 (a chunk of four has two idle lanes there:
+    /// [`crate::lanes::AUTO_MIN_AGENTS`]). The runs without the closed chain's kernels (the
+    /// single agent, rapier) ignore it. Default `"auto"`.
     pub kernel: KernelChoice,
     /// `threads`: threads the closed-chain plant splits its agents over within each step (1: the
     /// calling thread only), from 1 to 1024. Results do not depend on it. Default 1.

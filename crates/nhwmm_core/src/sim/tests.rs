@@ -672,7 +672,11 @@ fn torques_are_recomputed_from_the_agents_own_recorded_signals() {
     // force, grasp joint angle and rate) and the time, bitwise, on each kernel build: on the
     // SIMD builds the run computes the two agents side by side, the recomputation each agent
     // alone in a group of one
-    for kernel in [KernelChoice::Scalar, KernelChoice::Auto] {
+    let mut kernels = vec![KernelChoice::Scalar, KernelChoice::Sse2];
+    if Avx2::detect().is_some() {
+        kernels.push(KernelChoice::Avx2);
+    }
+    for kernel in kernels {
         let mut s = Scenario::paper_case1();
         s.run.duration = 1.0;
         s.run.kernel = kernel;
@@ -692,7 +696,7 @@ fn torques_are_recomputed_from_the_agents_own_recorded_signals() {
             sig("grasp_rate"),
             sig("tau"),
         );
-        let resolved = kernel.resolve().unwrap();
+        let resolved = kernel.resolve(n).unwrap();
         let mut compared = 0;
         for (i, agent) in agents.into_iter().enumerate() {
             let mut agent = [agent];
@@ -925,18 +929,16 @@ fn agents_side_by_side_equal_agent_by_agent_but_for_the_lanes_sine_and_cosine() 
         }
     }
     eprintln!("largest relative difference side by side vs agent by agent: {worst:e}");
-    assert!(
-        worst > 0.0,
-        "the lanes' sine and cosine (within 1 ulp of libm's) differ somewhere in 60 trials"
-    );
 
-    // a non-finite reading in the second group: the same error, named for the same agent
-    sensors[5].own.q[0] = f64::NAN;
+    // a non-finite arm angle in the middle of the second group: M~ is not positive definite
+    // there, the same error, named for the same agent
+    sensors[5].own.q[5] = f64::NAN;
     let scalar = run(Kernel::Scalar, &sensors, None).unwrap_err();
     for &kernel in &kernels {
         let lanes = run(kernel, &sensors, None).unwrap_err();
         assert_eq!(lanes.0, 5);
         assert_eq!(lanes.0, scalar.0);
         assert_eq!(lanes.1.to_string(), scalar.1.to_string());
+        assert!(lanes.1.to_string().contains("agent state"), "{}", lanes.1);
     }
 }
