@@ -3,7 +3,8 @@
 //!
 //! A run holds no GIL. Every [`SIGNAL_INTERVAL`] of wall time (measured by the core's
 //! [`Throttle`], which reads the clock only every few steps) the monitor takes the GIL for
-//! `PyErr_CheckSignals` and, if given, a call `progress(step, steps)`; if a handler or the
+//! `PyErr_CheckSignals` and, if given, a call `progress(step, steps)` (and once more when the
+//! run has ended, [`SignalMonitor::report_end`]); if a handler or the
 //! callback raised (KeyboardInterrupt for SIGINT), the run stops with
 //! `Error::Interrupted` and its record so far, and the raised exception is kept to decide what
 //! to raise. Python runs signal handlers only on its main thread, so `simulate_many` runs its
@@ -28,6 +29,8 @@ pub struct SignalMonitor {
     throttle: Throttle,
     signal: Option<PyErr>,
     progress: Option<Py<PyAny>>,
+    /// Where the run was at the last poll, for [`report_end`](Self::report_end).
+    last: Option<Progress>,
 }
 
 impl SignalMonitor {
@@ -37,7 +40,19 @@ impl SignalMonitor {
             throttle: Throttle::new(SIGNAL_INTERVAL),
             signal: None,
             progress,
+            last: None,
         }
+    }
+
+    /// After a run that ended without an error: one more `progress(step, steps)` call with
+    /// where it ended, so that a run shorter than one [`SIGNAL_INTERVAL`] reports too (a
+    /// progress bar asked for then shows its end). An exception the callback raises is
+    /// returned.
+    pub fn report_end(&self, py: Python<'_>, step: usize) -> PyResult<()> {
+        if let (Some(f), Some(p)) = (&self.progress, self.last) {
+            f.call1(py, (step, p.steps))?;
+        }
+        Ok(())
     }
 
     /// The exception a signal handler raised, if one stopped the run.
@@ -49,6 +64,7 @@ impl SignalMonitor {
 impl Monitor for SignalMonitor {
     #[inline]
     fn poll(&mut self, p: Progress) -> ControlFlow<()> {
+        self.last = Some(p);
         if !self.throttle.due() {
             return ControlFlow::Continue(());
         }

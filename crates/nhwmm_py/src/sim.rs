@@ -204,6 +204,9 @@ pub fn simulate<'py>(
     let o = py
         .detach(|| sim::simulate_monitored(&s, &mut monitor))
         .py_err()?;
+    if o.error.is_none() {
+        monitor.report_end(py, o.steps)?;
+    }
     let error = o.error.clone();
     let r = collective_result(py, &s, o)?;
     finish(py, r, &error, monitor.take_signal())
@@ -361,6 +364,9 @@ pub fn simulate_single<'py>(
     let o = py
         .detach(|| sim::simulate_single_monitored(&s, &mut monitor))
         .py_err()?;
+    if o.error.is_none() {
+        monitor.report_end(py, o.steps)?;
+    }
     let error = o.error.clone();
     let out = result(py, &s.result_meta(o.steps), o)?;
     finish(py, out, &error, monitor.take_signal())
