@@ -67,6 +67,19 @@ def test_core_calls_the_progress_callback_with_steps_done_and_total():
     assert done == sorted(done) and 0 < done[0] and done[-1] <= steps
 
 
+def test_a_run_shorter_than_one_check_reports_its_end():
+    # the core checks every 50 ms of wall time; a run or batch that ends before the first
+    # check still gets one call with where it ended
+    calls = []
+    config = nhwmm.formation(4).replace(duration=0.02, record_every=10).to_dict()
+    out = _core.simulate(config, lambda step, steps: calls.append((step, steps)))
+    steps = out["meta"]["steps"]
+    assert calls and calls[-1] == (steps, steps), calls
+    calls.clear()
+    _core.simulate_many([config, config], None, lambda done, total: calls.append((done, total)))
+    assert calls and calls[-1] == (2, 2), calls
+
+
 def test_an_exception_in_the_progress_callback_stops_the_run_and_is_raised():
     def stop(step, steps):
         raise ConfigError(f"stopped at {step}")

@@ -121,7 +121,16 @@ pub fn simulate_many_interruptible(
                     SIGNAL_INTERVAL
                 };
                 match rx.recv_timeout(wait) {
-                    Ok(out) => return Ok((out, signal)),
+                    // a batch shorter than one check reports its end too (an exception the
+                    // callback raises then is raised)
+                    Ok(out) => {
+                        if let (None, Some(f)) = (&signal, &progress) {
+                            Python::attach(|py| {
+                                f.call1(py, (finished.load(Ordering::Relaxed), total))
+                            })?;
+                        }
+                        return Ok((out, signal));
+                    }
                     Err(mpsc::RecvTimeoutError::Timeout) => {
                         if signal.is_none() {
                             let checked = Python::attach(|py| {
