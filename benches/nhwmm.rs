@@ -10,7 +10,7 @@ use nhwmm_core::lanes::sincos::sin_cos4;
 use nhwmm_core::lanes::{Kernel, KernelChoice};
 use nhwmm_core::math::{Nu, Vec2, Q};
 use nhwmm_core::model::{bias_forces, mass_matrix, reduced_terms, WmmParams};
-use nhwmm_core::plant::{Plant, Workspace};
+use nhwmm_core::plant::{PlantView, Workspace};
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{simulate, Simulation};
 use std::hint::black_box;

@@ -74,11 +74,18 @@ def test_batches_are_bitwise_identical_whatever_the_thread_count() -> None:
     scenarios = [nhwmm.paper_case1().replace(duration=1.0), nhwmm.formation(3).replace(duration=1.0)] * 3
     one = nhwmm.simulate_many(scenarios, threads=1)
     many = nhwmm.simulate_many(scenarios, threads=2)
-    alone = [nhwmm.simulate(s) for s in scenarios[:2]]
+    # three case I runs: the first two side by side in the SIMD lanes, the third alone (on the
+    # scalar path, as auto runs two agents); the three formation(3) runs in one batch of 9
+    # agents in the lanes
+    kernels = [r.meta["kernel"] for r in one]
+    lanes = kernels[0]
+    assert lanes != "scalar" and kernels == [lanes, lanes, lanes, lanes, "scalar", lanes]
+    alone = [nhwmm.simulate(s.replace(kernel=k)) for s, k in zip(scenarios, kernels)]
     for a, b in zip(one, many):
+        assert a.meta["kernel"] == b.meta["kernel"]
         for name in a.signal_names:
             assert np.array_equal(a[name], b[name]), name
-    for a, b in zip(one[:2], alone):
+    for a, b in zip(one, alone):
         for name in a.signal_names:
             assert np.array_equal(a[name], b[name]), name
 

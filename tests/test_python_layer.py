@@ -28,6 +28,7 @@ from nhwmm.animation import animate  # noqa: E402
 from nhwmm.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OK, main  # noqa: E402
 from nhwmm.errors import ConfigError, DivergenceError, ScenarioError  # noqa: E402
 from nhwmm.results import Result  # noqa: E402
+from nhwmm.simulate import scenario_config  # noqa: E402
 from nhwmm.scenarios import Scenario  # noqa: E402
 
 SHORT = 2.0
@@ -267,11 +268,21 @@ def test_simulate_many(tmp_path):
     results = nhwmm.simulate_many(configs, threads=2)
     assert [r.diverged for r in results] == [False, True, False]
     assert results[1].error["message"].startswith("simulation diverged")
-    np.testing.assert_array_equal(results[0].q, nhwmm.simulate(configs[0]).q)
+    # case I and II go side by side into the SIMD lanes, where each alone takes the scalar path;
+    # each is bitwise the run alone on the batch's kernel
+    kernel = results[0].meta["kernel"]
+    assert kernel in ("sse2", "avx2") and results[2].meta["kernel"] == kernel
+    assert nhwmm.simulate(configs[0]).meta["kernel"] == "scalar"
+    on_lanes = [dict(scenario_config(c), kernel=kernel) for c in configs]
+    np.testing.assert_array_equal(results[0].q, nhwmm.simulate(on_lanes[0]).q)
     with ThreadPoolExecutor(2) as pool:
-        mapped = nhwmm.simulate_many(configs, executor=pool)
+        mapped = nhwmm.simulate_many(on_lanes, executor=pool)
     assert [r.diverged for r in mapped] == [False, True, False]
     np.testing.assert_array_equal(mapped[2].q, results[2].q)
+    # kernel = "scalar" keeps every run alone on the scalar path
+    scalar = nhwmm.simulate_many([dict(scenario_config(c), kernel="scalar") for c in configs])
+    assert scalar[0].meta["kernel"] == "scalar"
+    np.testing.assert_array_equal(scalar[0].q, nhwmm.simulate(configs[0]).q)
     with pytest.raises(ValueError):
         nhwmm.simulate_many(configs, threads=2, executor=ThreadPoolExecutor(1))
     with pytest.raises(ConfigError):

@@ -149,8 +149,9 @@ def simulate_many(
     threads: int | None = None,
     progress: Callable[[int, int], object] | None = None,
 ) -> list[_RunOutput]:
-    """Runs scenario dicts in parallel (``threads``: 1 to 1024); a diverged run's dict has
-    ``error``: {message, time, step, quantity, agent} instead of raising. Ctrl-C stops every run
+    """Runs scenario dicts in parallel (``threads``: 1 to 1024), same-shape runs side by side in
+    the SIMD lanes (each bitwise what it gives alone on its ``meta["kernel"]``); a diverged
+    run's dict has ``error``: {message, time, step, quantity, agent} instead of raising. Ctrl-C stops every run
     and raises RunInterrupted with ``result`` the list of (partial) dicts; MemoryLimitError if
     the records together would not fit."""
 

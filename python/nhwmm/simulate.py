@@ -106,6 +106,13 @@ def simulate_many(
 ) -> list[Result]:
     """Runs many scenarios, in parallel.
 
+    Runs of the same shape (the analytic plant, one thread each, the same number of agents,
+    ``dt``, ``duration`` and ``kernel``) go side by side into the SIMD lanes, two by two at two
+    agents (docs/performance.md, "Batches in the lanes"): ``kernel = "auto"`` then resolves on
+    the batch's agents, so case I runs on the lanes where :func:`simulate` alone takes the
+    scalar path. Each result is bitwise what :func:`simulate` gives with ``kernel`` set to its
+    ``meta["kernel"]``; ``kernel = "scalar"`` runs every scenario alone on the scalar path.
+
     A run that diverges does not raise: its :class:`Result` holds what was recorded up to the
     divergence and has ``error`` set (``{"message", "time", "step", "quantity", "agent"}``;
     check ``result.diverged``). Invalid scenarios raise before anything runs.

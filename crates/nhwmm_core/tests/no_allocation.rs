@@ -167,3 +167,33 @@ fn stepping_with_obstacles_and_avoidance_allocates_nothing() {
         .iter()
         .any(|o| o.avoidance.min_barrier.is_finite()));
 }
+
+#[test]
+fn batches_allocate_the_same_for_any_length() {
+    use nhwmm_core::sim::simulate_batch;
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
+    // the paper's two cases side by side in the lanes: what a batch allocates is its setup
+    // (runs, records, the batch plant), whatever its length
+    let run = |duration: f64| {
+        let mut a = Scenario::paper_case1();
+        a.run.duration = duration;
+        let mut b = Scenario::paper_case2();
+        b.run.duration = duration;
+        let kernel = KernelChoice::Auto.resolve(4).unwrap();
+        allocations_of(|| {
+            let out = simulate_batch(
+                &[&a, &b],
+                kernel,
+                &AtomicBool::new(false),
+                &AtomicUsize::new(0),
+            )
+            .unwrap();
+            assert!(out.iter().all(|(_, o)| o.as_ref().unwrap().error.is_none()));
+        })
+    };
+    let (short, long) = (run(0.02), run(0.5));
+    assert_eq!(
+        short, long,
+        "{short} allocations for 0.02 s, {long} for 0.5 s"
+    );
+}

@@ -125,7 +125,7 @@ fn collective_result<'py>(
     s: &Scenario,
     o: Outcome,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let meta = s.result_meta(o.steps);
+    let meta = s.result_meta(o.steps, o.kernel);
     result(py, &meta, o)
 }
 

@@ -9,6 +9,7 @@ use crate::monitor::SignalMonitor;
 use crate::sim::{finish, result, scenario_from};
 use crate::value::from_py;
 use nhwmm_core::config::Value;
+use nhwmm_core::lanes::Kernel;
 use nhwmm_core::plant::Plant;
 use nhwmm_core::scenario::Scenario;
 use nhwmm_core::sim::{Controllers, Outcome, Recording, ResultMeta, Simulation, SingleScenario};
@@ -25,9 +26,9 @@ enum Source {
 }
 
 impl Source {
-    fn meta(&self, steps: usize) -> ResultMeta {
+    fn meta(&self, steps: usize, kernel: Option<Kernel>) -> ResultMeta {
         match self {
-            Source::Collective(s) => s.result_meta(steps),
+            Source::Collective(s) => s.result_meta(steps, kernel),
             Source::Single(s) => s.result_meta(steps),
         }
     }
@@ -110,8 +111,9 @@ where
             record: self.rec.record().clone(),
             error: self.sim.divergence().cloned(),
             steps: self.sim.step,
+            kernel: self.sim.plant.kernel(),
         };
-        (self.source.meta(self.sim.step), o)
+        (self.source.meta(self.sim.step, o.kernel), o)
     }
     fn agent_state(&self, nu: bool) -> View {
         let (l, x) = (self.sim.plant.layout(), self.sim.plant.state());

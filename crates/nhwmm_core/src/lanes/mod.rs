@@ -364,6 +364,17 @@ impl Kernel {
     }
 }
 
+impl From<Kernel> for KernelChoice {
+    /// The choice that resolves to `kernel` at any number of agents.
+    fn from(kernel: Kernel) -> Self {
+        match kernel {
+            Kernel::Scalar => KernelChoice::Scalar,
+            Kernel::Lanes => KernelChoice::Sse2,
+            Kernel::LanesAvx2 => KernelChoice::Avx2,
+        }
+    }
+}
+
 /// Does this CPU have AVX2 (detected at run time)?
 pub fn avx2_available() -> bool {
     #[cfg(target_arch = "x86_64")]

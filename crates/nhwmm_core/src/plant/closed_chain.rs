@@ -11,7 +11,7 @@
 //! ([`Collective::evaluate`]), so a stage passes over the agents twice, not three times.
 
 use super::collective::{Collective, Workspace};
-use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
+use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant, PlantView};
 use super::{AgentSensors, Rk4, StateLayout};
 use crate::error::{Error, Result};
 use crate::lanes::Kernel;
@@ -70,9 +70,19 @@ impl ClosedChain {
     pub fn workspace(&self) -> &Workspace {
         &self.ws
     }
+
+    /// What a batch ([`super::Batch`]) writes into this plant for the run it steps: the state,
+    /// the last evaluation's records and grasp forces (in the workspace), and the wrist samples.
+    pub(super) fn seat_mut(&mut self) -> (&mut [f64], &mut Workspace, &mut [Vec2]) {
+        (&mut self.x, &mut self.ws, &mut self.sensed)
+    }
 }
 
-impl Plant for ClosedChain {
+impl PlantView for ClosedChain {
+    fn kernel(&self) -> Option<Kernel> {
+        Some(self.ws.kernel())
+    }
+
     fn layout(&self) -> StateLayout {
         StateLayout::collective(self.collective.len())
     }
@@ -83,19 +93,6 @@ impl Plant for ClosedChain {
 
     fn sensors(&self, i: usize) -> AgentSensors {
         self.collective.sensors(&self.x, i, self.sensed[i])
-    }
-
-    fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
-        let (c, ws, prepared) = (&self.collective, &mut self.ws, self.prepared);
-        self.rk.begin(&self.x, t, dt, |_, x, xd| {
-            if prepared {
-                c.finish(x, tau, ws, Some(xd))
-            } else {
-                c.forward_dynamics(x, tau, ws, xd)
-            }
-        })?;
-        self.prepared = true;
-        Ok(())
     }
 
     fn closure_violation(&self, limit: f64) -> Option<usize> {
@@ -149,6 +146,21 @@ impl Plant for ClosedChain {
             energy += 0.5 * l.nu(&self.x, i).dot(&ev.momentum);
         }
         energy
+    }
+}
+
+impl Plant for ClosedChain {
+    fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
+        let (c, ws, prepared) = (&self.collective, &mut self.ws, self.prepared);
+        self.rk.begin(&self.x, t, dt, |_, x, xd| {
+            if prepared {
+                c.finish(x, tau, ws, Some(xd))
+            } else {
+                c.forward_dynamics(x, tau, ws, xd)
+            }
+        })?;
+        self.prepared = true;
+        Ok(())
     }
 
     fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {

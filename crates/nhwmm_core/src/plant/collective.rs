@@ -28,7 +28,7 @@ use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
 use std::sync::Arc;
 
-use super::layout::{StateLayout, AGENT_STATE};
+use super::layout::{StateLayout, AGENT_STATE, PAYLOAD_STATE};
 
 /// Baumgarte stabilization of the loop closure: `phidd + 2 alpha phid + beta^2 phi = 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,27 +125,38 @@ struct Chunks<T: Real> {
 }
 
 impl<T: Real> Chunks<T> {
-    fn new(c: Option<&Collective>, chunks: usize) -> Self {
-        let gather = |c: &Collective| {
-            let n = c.len();
-            let agent = |ch: usize, k: usize| (ch * T::LANES + k).min(n - 1);
+    /// Storage for `chunks` chunks; the lane builds gather the agents of `cs` (one collective,
+    /// or a batch's) side by side, the scalar build reads them in place (`cs` empty).
+    fn new(cs: &[Collective], chunks: usize) -> Self {
+        let n = cs.first().map_or(0, Collective::len);
+        let total = n * cs.len();
+        let whole = n > 0 && cs.iter().all(|c| c.len() == n && c.grasps.len() == n);
+        let (params, grasps) = if whole {
+            let agent = |ch: usize, k: usize| {
+                let g = lane_agent::<T>(total, ch, k);
+                (&cs[g / n], g % n)
+            };
             (
                 (0..chunks)
-                    .map(|ch| WmmParams::<T>::gather(|k| &c.agents[agent(ch, k)]))
+                    .map(|ch| {
+                        WmmParams::<T>::gather(|k| {
+                            let (c, i) = agent(ch, k);
+                            &c.agents[i]
+                        })
+                    })
                     .collect(),
                 (0..chunks)
                     .map(|ch| {
-                        V2::new(
-                            T::from_fn(|k| c.grasps[agent(ch, k)].x),
-                            T::from_fn(|k| c.grasps[agent(ch, k)].y),
-                        )
+                        let rho = |k: usize| {
+                            let (c, i) = agent(ch, k);
+                            c.grasps[i]
+                        };
+                        V2::new(T::from_fn(|k| rho(k).x), T::from_fn(|k| rho(k).y))
                     })
                     .collect(),
             )
-        };
-        let (params, grasps) = match c {
-            Some(c) if !c.is_empty() && c.grasps.len() == c.len() => gather(c),
-            _ => (Vec::new(), Vec::new()),
+        } else {
+            (Vec::new(), Vec::new())
         };
         Chunks {
             params,
@@ -161,14 +172,16 @@ impl<T: Real> Chunks<T> {
 trait KernelReal: Real {
     /// This build's storage.
     fn pick<'a>(scalar: &'a mut Chunks<f64>, lanes: &'a mut Chunks<F64x4>) -> &'a mut Chunks<Self>;
-    /// The parameters of a chunk's agents (the collective's own for one lane).
+    /// The parameters of a chunk's agents (for one lane, the collective's own: agent `chunk` of
+    /// the collectives `cs` of `n` agents each, one after another).
     fn params<'a>(
-        c: &'a Collective,
+        cs: &'a [Collective],
+        n: usize,
         gathered: &'a [WmmParams<Self>],
         chunk: usize,
     ) -> &'a WmmParams<Self>;
     /// The grasp points `rho` of a chunk's agents, payload frame.
-    fn grasp(c: &Collective, gathered: &[V2<Self>], chunk: usize) -> V2<Self>;
+    fn grasp(cs: &[Collective], n: usize, gathered: &[V2<Self>], chunk: usize) -> V2<Self>;
 }
 
 impl KernelReal for f64 {
@@ -177,12 +190,23 @@ impl KernelReal for f64 {
         scalar
     }
     #[inline(always)]
-    fn params<'a>(c: &'a Collective, _: &'a [WmmParams<f64>], chunk: usize) -> &'a WmmParams<f64> {
-        &c.agents[chunk]
+    fn params<'a>(
+        cs: &'a [Collective],
+        n: usize,
+        _: &'a [WmmParams<f64>],
+        chunk: usize,
+    ) -> &'a WmmParams<f64> {
+        match cs {
+            [c] => &c.agents[chunk],
+            _ => &cs[chunk / n].agents[chunk % n],
+        }
     }
     #[inline(always)]
-    fn grasp(c: &Collective, _: &[V2<f64>], chunk: usize) -> V2<f64> {
-        c.grasps[chunk]
+    fn grasp(cs: &[Collective], n: usize, _: &[V2<f64>], chunk: usize) -> V2<f64> {
+        match cs {
+            [c] => c.grasps[chunk],
+            _ => cs[chunk / n].grasps[chunk % n],
+        }
     }
 }
 
@@ -193,14 +217,15 @@ impl KernelReal for F64x4 {
     }
     #[inline(always)]
     fn params<'a>(
-        _: &'a Collective,
+        _: &'a [Collective],
+        _: usize,
         p: &'a [WmmParams<F64x4>],
         chunk: usize,
     ) -> &'a WmmParams<F64x4> {
         &p[chunk]
     }
     #[inline(always)]
-    fn grasp(_: &Collective, g: &[V2<F64x4>], chunk: usize) -> V2<F64x4> {
+    fn grasp(_: &[Collective], _: usize, g: &[V2<F64x4>], chunk: usize) -> V2<F64x4> {
         g[chunk]
     }
 }
@@ -211,17 +236,44 @@ pub struct Workspace {
     kernel: Kernel,
     scalar: Chunks<f64>,
     lanes: Chunks<F64x4>,
-    /// `M_o + sum W Lambda W^T` of the last preparation, factorized.
-    payload_system: Ldl<3>,
+    /// Per collective (one, or a batch's): its payload system and its failures.
+    systems: Vec<PayloadSystem>,
     /// The threads the chunks are split over within each evaluation (`None`: the caller's).
     workers: Option<Arc<Workers>>,
     /// F_i of the last evaluation, world frame (what each end-effector applies to the payload).
     pub grasp_forces: Vec<Vec2>,
-    /// Payload acceleration of the last evaluation.
-    pub payload_acceleration: Vec3,
     /// Per agent, at the state of the last evaluation: what recording needs, so it is not
     /// computed twice.
     pub agents: Vec<AgentEvaluation>,
+}
+
+/// One collective's payload in an evaluation: what every lane of its agents reads of the
+/// payload, its system `M_o + sum W Lambda W^T` and right-hand side, the acceleration solved
+/// for, and the first failure (an agent's or the system's), which ends this collective's
+/// evaluation but not the others' of a batch.
+#[derive(Debug, Clone, Default)]
+struct PayloadSystem {
+    pay: PayloadScalars,
+    k: Mat3,
+    rhs: Vec3,
+    /// `k` factorized (valid without a failure).
+    ldl: Ldl<3>,
+    acc: Vec3,
+    failure: Option<Error>,
+}
+
+/// A payload's pose and twist as its agents' kernels read them, computed once per evaluation
+/// in `f64` (see [`PayloadLanes`]).
+#[derive(Debug, Clone, Copy, Default)]
+struct PayloadScalars {
+    p_o: Vec2,
+    v_o: Vec2,
+    psid: f64,
+    cos: f64,
+    sin: f64,
+    psid2: f64,
+    alpha2: f64,
+    beta2: f64,
 }
 
 /// Quantities of one agent at the state of the last forward-dynamics evaluation.
@@ -245,29 +297,53 @@ pub struct AgentEvaluation {
 impl Workspace {
     /// A workspace of the scalar kernel (the reference path) for N agents.
     pub fn new(n: usize) -> Self {
+        Self::sized(n, 1)
+    }
+
+    /// The scalar workspace of `systems` collectives of N agents each.
+    fn sized(n: usize, systems: usize) -> Self {
+        let total = n * systems;
         Workspace {
             kernel: Kernel::Scalar,
-            scalar: Chunks::new(None, n),
+            scalar: Chunks::new(&[], total),
             lanes: Chunks::default(),
-            payload_system: Ldl::default(),
+            systems: vec![PayloadSystem::default(); systems],
             workers: None,
-            grasp_forces: vec![Vec2::zeros(); n],
-            payload_acceleration: Vec3::zeros(),
-            agents: vec![AgentEvaluation::default(); n],
+            grasp_forces: vec![Vec2::zeros(); total],
+            agents: vec![AgentEvaluation::default(); total],
         }
     }
 
     /// A workspace for `collective` on the kernel build `kernel` (the lane builds hold the
     /// agents' parameters side by side, so the workspace belongs to this collective).
     pub fn for_kernel(collective: &Collective, kernel: Kernel) -> Self {
-        let n = collective.len();
-        let mut ws = Workspace::new(n);
+        Self::for_collectives(std::slice::from_ref(collective), kernel)
+    }
+
+    /// A workspace for the collectives `cs`, all of the same size, evaluated together
+    /// ([`evaluate_collectives`]): the agents of all of them one after another, four to a
+    /// chunk on the lane builds, so that a chunk may hold agents of two collectives.
+    pub(crate) fn for_collectives(cs: &[Collective], kernel: Kernel) -> Self {
+        let n = cs.first().map_or(0, Collective::len);
+        let mut ws = Workspace::sized(n, cs.len());
         if kernel != Kernel::Scalar {
+            let total = n * cs.len();
             ws.kernel = kernel;
             ws.scalar = Chunks::default();
-            ws.lanes = Chunks::new(Some(collective), n.div_ceil(F64x4::LANES));
+            ws.lanes = Chunks::new(cs, total.div_ceil(F64x4::LANES));
         }
         ws
+    }
+
+    /// The payload acceleration of the last evaluation (of the first collective).
+    pub fn payload_acceleration(&self) -> Vec3 {
+        self.systems[0].acc
+    }
+
+    /// Takes collective `s`'s failure of the evaluations since the last take, if it had one
+    /// (the first in the evaluations' order).
+    pub(crate) fn take_failure(&mut self, s: usize) -> Option<Error> {
+        self.systems[s].failure.take()
     }
 
     /// The kernel build this workspace runs.
@@ -459,16 +535,10 @@ impl Collective {
         self.dispatch(x, ws, Half::Finish { tau, xdot })
     }
 
-    /// `half` on the workspace's kernel build.
+    /// `half` on the workspace's kernel build; the first failure is the error.
     fn dispatch(&self, x: &[f64], ws: &mut Workspace, half: Half<'_>) -> Result<()> {
-        match ws.kernel {
-            Kernel::Scalar => evaluate_all::<f64, _>(Baseline, self, x, ws, half),
-            Kernel::Lanes => evaluate_all::<F64x4, _>(Baseline, self, x, ws, half),
-            Kernel::LanesAvx2 => match Avx2::detect() {
-                Some(avx2) => evaluate_all::<F64x4, _>(avx2, self, x, ws, half),
-                None => evaluate_all::<F64x4, _>(Baseline, self, x, ws, half),
-            },
-        }
+        evaluate_collectives(std::slice::from_ref(self), x, ws, half);
+        ws.take_failure(0).map_or(Ok(()), Err)
     }
 
     /// What agent i's sensors read at state `x`, with its wrist force reading `wrist_force`.
@@ -500,7 +570,7 @@ struct PayloadLanes<T: Real> {
 }
 
 /// What one call asks of the forward dynamics ([`Collective::dispatch`]).
-enum Half<'a> {
+pub(crate) enum Half<'a> {
     /// [`Collective::prepare`].
     Prepare,
     /// [`Collective::finish`].
@@ -549,12 +619,50 @@ fn lane_v3<T: Real>(v: &V3<T>, k: usize) -> Vec3 {
 /// The state-dependent inputs of every chunk's preparation, and the torques if the torque
 /// half's first part runs in the same pass.
 struct PrepareInputs<'a, T: Real> {
-    c: &'a Collective,
+    cs: &'a [Collective],
+    /// Agents per collective.
+    n: usize,
     x: &'a [f64],
     params: &'a [WmmParams<T>],
     grasps: &'a [V2<T>],
-    pay: PayloadLanes<T>,
+    systems: &'a [PayloadSystem],
     tau: Option<&'a [Nu]>,
+}
+
+/// The collective (index into the payload systems) of agent `g` of collectives of `n` agents.
+#[inline(always)]
+fn system_of(n: usize, g: usize) -> usize {
+    if g < n {
+        0
+    } else {
+        g / n
+    }
+}
+
+/// Offset of agent `g`'s `q` in the state of `systems` collectives (their payloads first).
+#[inline(always)]
+fn agent_offset(systems: usize, g: usize) -> usize {
+    PAYLOAD_STATE * systems + AGENT_STATE * g
+}
+
+impl<T: Real> PayloadLanes<T> {
+    /// Each lane's payload: lane k's of `pay(k)`.
+    #[inline(always)]
+    fn gather<'a>(pay: impl Fn(usize) -> &'a PayloadScalars) -> Self {
+        let f = |get: fn(&PayloadScalars) -> f64| T::from_fn(|k| get(pay(k)));
+        PayloadLanes {
+            p_o: V2::new(f(|p| p.p_o.x), f(|p| p.p_o.y)),
+            v_o: V2::new(f(|p| p.v_o.x), f(|p| p.v_o.y)),
+            psid: f(|p| p.psid),
+            rot: Rot2 {
+                c: f(|p| p.cos),
+                s: f(|p| p.sin),
+            },
+            psid2: f(|p| p.psid2),
+            alpha2: f(|p| p.alpha2),
+            beta2: f(|p| p.beta2),
+        }
+    }
 }
 
 /// Gathers chunk `ci`'s agents from the flat state and runs the torque-free kernel on them,
@@ -568,9 +676,10 @@ fn prepare_chunk_at<T: KernelReal>(
     fin: &mut Finished<T>,
     part: &mut SystemPart<T>,
 ) -> EvaluationLanes<T> {
-    let n = inp.c.len();
+    let (n, systems) = (inp.n, inp.systems.len());
+    let total = n * systems;
     let x = inp.x;
-    let at = |j: usize| T::from_fn(|k| x[LAYOUT.agent(lane_agent::<T>(n, ci, k)) + j]);
+    let at = |j: usize| T::from_fn(|k| x[agent_offset(systems, lane_agent::<T>(total, ci, k)) + j]);
     let mut q = V7::<T>::zeros();
     for (j, v) in q.iter_mut().enumerate() {
         *v = at(j);
@@ -579,11 +688,14 @@ fn prepare_chunk_at<T: KernelReal>(
     for (j, v) in nu.iter_mut().enumerate() {
         *v = at(7 + j);
     }
-    let p = T::params(inp.c, inp.params, ci);
-    let rho = T::grasp(inp.c, inp.grasps, ci);
-    let ev = prepare_chunk(p, &q, &nu, rho, &inp.pay, pr, part);
+    let p = T::params(inp.cs, n, inp.params, ci);
+    let rho = T::grasp(inp.cs, n, inp.grasps, ci);
+    let pay = PayloadLanes::<T>::gather(|k| {
+        &inp.systems[system_of(n, lane_agent::<T>(total, ci, k))].pay
+    });
+    let ev = prepare_chunk(p, &q, &nu, rho, &pay, pr, part);
     if let Some(tau) = inp.tau {
-        torque_chunk_at(pr, tau, n, ci, fin, &mut part.rhs_part);
+        torque_chunk_at(pr, tau, total, ci, fin, &mut part.rhs_part);
     }
     ev
 }
@@ -682,62 +794,103 @@ impl<T: KernelReal> LaneKernel for ForceKernel<'_, T> {
     }
 }
 
-/// [`Collective::dispatch`] for one kernel build: the preparation (with the torque half's
-/// first part if the torques are known), then the torque half.
-#[inline(always)]
-fn evaluate_all<T: KernelReal, I: Isa>(
-    isa: I,
-    c: &Collective,
+/// `half` for the collectives `cs` (all of the same size) at the state `x` of all of them
+/// (their payloads' entries first, 6 each, then all their agents, 11 each), on the workspace's
+/// kernel build. Each collective's first failure goes to its payload system
+/// ([`Workspace::take_failure`]) and ends only its own evaluation: the others' results are what
+/// each would give alone, bit for bit (the lanes do not mix, and each payload system sums its
+/// own agents in their order).
+pub(crate) fn evaluate_collectives(
+    cs: &[Collective],
     x: &[f64],
     ws: &mut Workspace,
     half: Half<'_>,
-) -> Result<()> {
+) {
+    match ws.kernel {
+        Kernel::Scalar => evaluate_all::<f64, _>(Baseline, cs, x, ws, half),
+        Kernel::Lanes => evaluate_all::<F64x4, _>(Baseline, cs, x, ws, half),
+        Kernel::LanesAvx2 => match Avx2::detect() {
+            Some(avx2) => evaluate_all::<F64x4, _>(avx2, cs, x, ws, half),
+            None => evaluate_all::<F64x4, _>(Baseline, cs, x, ws, half),
+        },
+    }
+}
+
+/// [`evaluate_collectives`] for one kernel build: the preparation (with the torque half's
+/// first part if the torques are known), then the torque half unless every collective failed.
+#[inline(always)]
+fn evaluate_all<T: KernelReal, I: Isa>(
+    isa: I,
+    cs: &[Collective],
+    x: &[f64],
+    ws: &mut Workspace,
+    half: Half<'_>,
+) {
     match half {
-        Half::Prepare => prepare_all::<T, I>(isa, c, x, None, true, ws).map(|_| ()),
-        Half::Finish { tau, xdot } => finish_all::<T, I>(isa, c, x, tau, None, ws, xdot),
+        Half::Prepare => prepare_all::<T, I>(isa, cs, x, None, true, ws),
+        Half::Finish { tau, xdot } => finish_all::<T, I>(isa, cs, x, tau, false, ws, xdot),
         Half::Both { tau, xdot, records } => {
-            let rhs = prepare_all::<T, I>(isa, c, x, Some(tau), records, ws)?;
-            finish_all::<T, I>(isa, c, x, tau, rhs, ws, xdot)
+            prepare_all::<T, I>(isa, cs, x, Some(tau), records, ws);
+            if ws.systems.iter().any(|s| s.failure.is_none()) {
+                finish_all::<T, I>(isa, cs, x, tau, true, ws, xdot);
+            }
+        }
+    }
+}
+
+/// Walks the agents of collectives of `n` agents each, chunk by chunk and lane by lane, in
+/// agent order: `f(chunk, lane, collective, agent in it)`.
+#[inline(always)]
+fn for_each_lane<T: Real>(n: usize, systems: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
+    let (mut s, mut i) = (0, 0);
+    for ci in 0..(n * systems).div_ceil(T::LANES) {
+        for lane in 0..valid_lanes::<T>(n * systems, ci) {
+            f(ci, lane, s, i);
+            i += 1;
+            if i == n {
+                (s, i) = (s + 1, 0);
+            }
         }
     }
 }
 
 /// [`Collective::prepare`] for one kernel build; with `tau`, also the torque half's first part
-/// for it, returning the payload system's right-hand side `sum W Lambda b`. Fills the agents'
-/// records if `records`.
+/// for it (each payload system's right-hand side `sum W Lambda b`). Fills the agents' records if
+/// `records`.
 #[inline(always)]
 fn prepare_all<T: KernelReal, I: Isa>(
     isa: I,
-    c: &Collective,
+    cs: &[Collective],
     x: &[f64],
     tau: Option<&[Nu]>,
     records: bool,
     ws: &mut Workspace,
-) -> Result<Option<Vec3>> {
-    let n = c.len();
-    let (pose, twist) = (payload_pose(x), payload_twist(x));
-    let rot = Rot2::new(pose.z);
-    let (alpha, beta) = (c.baumgarte.alpha, c.baumgarte.beta);
-    let pay = PayloadLanes::<T> {
-        p_o: V2::new(T::splat(pose.x), T::splat(pose.y)),
-        v_o: V2::new(T::splat(twist.x), T::splat(twist.y)),
-        psid: T::splat(twist.z),
-        rot: Rot2 {
-            c: T::splat(rot.c),
-            s: T::splat(rot.s),
-        },
-        psid2: T::splat(twist.z * twist.z),
-        alpha2: T::splat(2.0 * alpha),
-        beta2: T::splat(beta * beta),
-    };
+) {
+    let n = cs[0].len();
     let Workspace {
         scalar,
         lanes,
         agents,
-        payload_system,
+        systems,
         workers,
         ..
     } = ws;
+    for (s, (c, sys)) in cs.iter().zip(systems.iter_mut()).enumerate() {
+        let p = PAYLOAD_STATE * s;
+        let (pose, twist) = (payload_pose(&x[p..]), payload_twist(&x[p..]));
+        let rot = Rot2::new(pose.z);
+        let (alpha, beta) = (c.baumgarte.alpha, c.baumgarte.beta);
+        sys.pay = PayloadScalars {
+            p_o: pose.xy(),
+            v_o: twist.xy(),
+            psid: twist.z,
+            cos: rot.c,
+            sin: rot.s,
+            psid2: twist.z * twist.z,
+            alpha2: 2.0 * alpha,
+            beta2: beta * beta,
+        };
+    }
     let workers = workers.as_deref();
     let Chunks {
         params,
@@ -747,11 +900,12 @@ fn prepare_all<T: KernelReal, I: Isa>(
         parts,
     } = T::pick(scalar, lanes);
     let inp = PrepareInputs {
-        c,
+        cs,
+        n,
         x,
         params,
         grasps,
-        pay,
+        systems,
         tau,
     };
     // each chunk writes only its own slots and its agents' records: the chunks are independent
@@ -793,17 +947,21 @@ fn prepare_all<T: KernelReal, I: Isa>(
             }
         },
     );
-    // in agent order, as one agent at a time would: the first failure, the payload system and
-    // (with the torques) its right-hand side, in one pass
-    let mut k = c.payload.mass_matrix();
-    let mut rhs = Vec3::zeros();
-    for (ci, part) in parts.iter().enumerate() {
-        let valid = valid_lanes::<T>(n, ci);
-        let bad = (part.bad_chol | part.bad_lambda) & ((1u32 << valid) - 1);
-        if bad != 0 {
-            let lane = bad.trailing_zeros();
-            let i = ci * T::LANES + lane as usize;
-            return Err(if part.bad_chol & (1 << lane) != 0 {
+    // in agent order, as one agent at a time would: each collective's first failure, its
+    // payload system and (with the torques) its right-hand side, in one pass
+    for (c, sys) in cs.iter().zip(systems.iter_mut()) {
+        sys.k = c.payload.mass_matrix();
+        sys.rhs = Vec3::zeros();
+    }
+    let parts = &*parts;
+    for_each_lane::<T>(n, cs.len(), |ci, lane, s, i| {
+        let (part, sys) = (&parts[ci], &mut systems[s]);
+        if sys.failure.is_some() {
+            return;
+        }
+        let bit = 1u32 << lane;
+        if (part.bad_chol | part.bad_lambda) & bit != 0 {
+            sys.failure = Some(if part.bad_chol & bit != 0 {
                 Error::NonFinite {
                     quantity: format!("state of agent {i}"),
                 }
@@ -812,22 +970,27 @@ fn prepare_all<T: KernelReal, I: Isa>(
                     what: format!("J M~^-1 J^T of agent {i}"),
                 }
             });
+            return;
         }
-        for lane in 0..valid {
-            let mut m = Mat3::zeros();
-            for (to, from) in m.iter_mut().zip(part.k_part.iter()) {
-                *to = from.lane(lane);
-            }
-            k += m;
-            if tau.is_some() {
-                rhs += lane_v3(&part.rhs_part, lane);
+        let mut m = Mat3::zeros();
+        for (to, from) in m.iter_mut().zip(part.k_part.iter()) {
+            *to = from.lane(lane);
+        }
+        sys.k += m;
+        if tau.is_some() {
+            sys.rhs += lane_v3(&part.rhs_part, lane);
+        }
+    });
+    for sys in systems.iter_mut().filter(|s| s.failure.is_none()) {
+        match Ldl::<3>::new(&sys.k) {
+            Some(ldl) => sys.ldl = ldl,
+            None => {
+                sys.failure = Some(Error::Singular {
+                    what: "payload system M_o + sum W Lambda W^T".into(),
+                })
             }
         }
     }
-    *payload_system = Ldl::<3>::new(&k).ok_or_else(|| Error::Singular {
-        what: "payload system M_o + sum W Lambda W^T".into(),
-    })?;
-    Ok(tau.map(|_| rhs))
 }
 
 /// What recording reads of one chunk, lane by lane.
@@ -895,25 +1058,26 @@ fn prepare_chunk<T: Real>(
     }
 }
 
-/// [`Collective::finish`] for one kernel build; `rhs` is the payload system's right-hand side
-/// if the preparation computed it for `tau` ([`prepare_all`]), else the torque pass runs here.
+/// [`Collective::finish`] for one kernel build; `fused`: the preparation computed the payload
+/// systems' right-hand sides for `tau` ([`prepare_all`]), else the torque pass runs here. A
+/// collective that failed gets no acceleration (zero) and its agents' results mean nothing.
 #[inline(always)]
 fn finish_all<T: KernelReal, I: Isa>(
     isa: I,
-    c: &Collective,
+    cs: &[Collective],
     x: &[f64],
     tau: &[Nu],
-    rhs: Option<Vec3>,
+    fused: bool,
     ws: &mut Workspace,
     mut xdot: Option<&mut [f64]>,
-) -> Result<()> {
-    let n = c.len();
+) {
+    let (n, k) = (cs[0].len(), cs.len());
+    let total = n * k;
     let Workspace {
         scalar,
         lanes,
-        payload_system,
+        systems,
         grasp_forces,
-        payload_acceleration,
         workers,
         ..
     } = ws;
@@ -925,40 +1089,53 @@ fn finish_all<T: KernelReal, I: Isa>(
         ..
     } = T::pick(scalar, lanes);
     let prepared = &*prepared;
-    let rhs = match rhs {
-        Some(rhs) => rhs,
-        None => {
-            for_each_part(
-                workers,
-                (&mut finished[..], &mut parts[..]),
-                |ci, (fin, part)| {
-                    isa.run(TorqueKernel {
-                        pr: &prepared[ci],
-                        tau,
-                        n,
-                        ci,
-                        fin: &mut fin[0],
-                        rhs_part: &mut part[0].rhs_part,
-                    })
-                },
-            );
-            let mut rhs = Vec3::zeros();
-            for (ci, part) in parts.iter().enumerate() {
-                for lane in 0..valid_lanes::<T>(n, ci) {
-                    rhs += lane_v3(&part.rhs_part, lane);
-                }
-            }
-            rhs
+    if !fused {
+        for_each_part(
+            workers,
+            (&mut finished[..], &mut parts[..]),
+            |ci, (fin, part)| {
+                isa.run(TorqueKernel {
+                    pr: &prepared[ci],
+                    tau,
+                    n: total,
+                    ci,
+                    fin: &mut fin[0],
+                    rhs_part: &mut part[0].rhs_part,
+                })
+            },
+        );
+        for sys in systems.iter_mut() {
+            sys.rhs = Vec3::zeros();
         }
-    };
-    let acc = payload_system.solve(&rhs);
-    *payload_acceleration = acc;
-    if let Some(xd) = xdot.as_deref_mut() {
-        let twist = payload_twist(x);
-        xd[0..3].copy_from_slice(twist.as_slice());
-        xd[3..6].copy_from_slice(acc.as_slice());
+        let parts = &*parts;
+        for_each_lane::<T>(n, k, |ci, lane, s, _| {
+            systems[s].rhs += lane_v3(&parts[ci].rhs_part, lane);
+        });
     }
-    let acc_l = V3::new(T::splat(acc.x), T::splat(acc.y), T::splat(acc.z));
+    for sys in systems.iter_mut() {
+        sys.acc = match sys.failure {
+            None => sys.ldl.solve(&sys.rhs),
+            Some(_) => Vec3::zeros(),
+        };
+    }
+    if let Some(xd) = xdot.as_deref_mut() {
+        for (s, sys) in systems.iter().enumerate() {
+            let p = PAYLOAD_STATE * s;
+            let twist = payload_twist(&x[p..]);
+            xd[p..p + 3].copy_from_slice(twist.as_slice());
+            xd[p + 3..p + 6].copy_from_slice(sys.acc.as_slice());
+        }
+    }
+    let systems = &*systems;
+    // each lane's payload acceleration
+    let acc_at = |ci: usize| {
+        let acc = |k: usize| &systems[system_of(n, lane_agent::<T>(total, ci, k))].acc;
+        V3::new(
+            T::from_fn(|k| acc(k).x),
+            T::from_fn(|k| acc(k).y),
+            T::from_fn(|k| acc(k).z),
+        )
+    };
     let forces = Groups {
         slice: &mut grasp_forces[..],
         stride: T::LANES,
@@ -966,7 +1143,7 @@ fn finish_all<T: KernelReal, I: Isa>(
     match xdot {
         Some(xd) => {
             let rates = Groups {
-                slice: &mut xd[LAYOUT.agent(0)..],
+                slice: &mut xd[agent_offset(k, 0)..],
                 stride: T::LANES * AGENT_STATE,
             };
             for_each_part(
@@ -976,7 +1153,7 @@ fn finish_all<T: KernelReal, I: Isa>(
                     let (pr, fin) = (&prepared[ci], &mut fin[0]);
                     isa.run(ForceKernel {
                         pr,
-                        acc: &acc_l,
+                        acc: &acc_at(ci),
                         nudot: true,
                         fin,
                     });
@@ -997,12 +1174,11 @@ fn finish_all<T: KernelReal, I: Isa>(
             let fin = &mut fin[0];
             isa.run(ForceKernel {
                 pr: &prepared[ci],
-                acc: &acc_l,
+                acc: &acc_at(ci),
                 nudot: false,
                 fin,
             });
             scatter_forces(&fin.force, forces);
         }),
     }
-    Ok(())
 }

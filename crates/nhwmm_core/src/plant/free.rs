@@ -1,7 +1,7 @@
 //! One agent on its own, no payload: the plant of the single-agent scenario. Its wrist senses no
 //! force; RK4 advances `qdot = S(q) nu` and the reduced dynamics of eq. (13) over each period.
 
-use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant};
+use super::interface::{agent_state, AgentTruth, PayloadTruth, Plant, PlantView};
 use super::{AgentSensors, Rk4, StateLayout, AGENT_STATE};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2, Q};
@@ -40,7 +40,7 @@ impl FreeAgent {
     }
 }
 
-impl Plant for FreeAgent {
+impl PlantView for FreeAgent {
     fn layout(&self) -> StateLayout {
         StateLayout::single()
     }
@@ -61,12 +61,6 @@ impl Plant for FreeAgent {
             grasp_angle: 0.0,
             grasp_rate: 0.0,
         }
-    }
-
-    /// Nothing to evaluate: the truth is computed from the state when asked, and RK4 runs whole
-    /// in [`advance`](Plant::advance).
-    fn begin(&mut self, _t: f64, _dt: f64, _tau: &[Nu]) -> Result<()> {
-        Ok(())
     }
 
     fn closure_violation(&self, _limit: f64) -> Option<usize> {
@@ -102,6 +96,14 @@ impl Plant for FreeAgent {
     fn kinetic_energy(&self) -> f64 {
         let (q, nu) = self.q_nu();
         kinetic_energy(&self.params, &q, &nu)
+    }
+}
+
+impl Plant for FreeAgent {
+    /// Nothing to evaluate: the truth is computed from the state when asked, and RK4 runs whole
+    /// in [`advance`](Plant::advance).
+    fn begin(&mut self, _t: f64, _dt: f64, _tau: &[Nu]) -> Result<()> {
+        Ok(())
     }
 
     fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()> {

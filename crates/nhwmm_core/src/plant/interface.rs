@@ -18,6 +18,7 @@
 
 use super::{AgentSensors, StateLayout};
 use crate::error::Result;
+use crate::lanes::Kernel;
 use crate::math::{Nu, Vec2, Vec3, Q};
 
 /// The ground truth of one agent at the period's start `t_k` (world frame), for the record.
@@ -61,10 +62,11 @@ pub struct WheelContacts {
     pub normal_force: [f64; 2],
 }
 
-/// A simulated plant of N agents (and maybe a payload), advanced one control period at a time
-/// with zero-order-hold torques. Static dispatch: the loop is generic over it, and none of these
-/// methods may allocate (the loop's no-allocation test runs through them).
-pub trait Plant {
+/// What a plant shows of its state `x_k`: the read side of [`Plant`], all that sensing, the
+/// checks and the record read. The loop's parts between its plant calls read the plant through
+/// this alone, so that a batch of runs (`sim::batch`) can make the plant calls once for all of
+/// them ([`super::Batch`]).
+pub trait PlantView {
     /// Where the state's entries are (N, payload or not); names entries in divergence messages.
     fn layout(&self) -> StateLayout;
 
@@ -72,15 +74,8 @@ pub trait Plant {
     fn state(&self) -> &[f64];
 
     /// What agent i's sensors read now: its own `q`, `nu`, its wrist force (the sample of
-    /// [`sample_sensors`](Self::sample_sensors), or the initial one) and its passive grasp joint.
+    /// [`Plant::sample_sensors`], or the initial one) and its passive grasp joint.
     fn sensors(&self, i: usize) -> AgentSensors;
-
-    /// Evaluates the plant at `x_k` with the torques `tau` (one per agent) about to be held over
-    /// `[t, t + dt]`: afterwards [`truth`](Self::truth), [`grasp_forces`](Self::grasp_forces),
-    /// [`kinetic_energy`](Self::kinetic_energy) and
-    /// [`closure_violation`](Self::closure_violation) describe `x_k`. A plant whose truth needs no
-    /// evaluation may do nothing here.
-    fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
 
     /// The first agent whose loop-closure residual exceeds `limit` (or is not finite), if any.
     fn closure_violation(&self, limit: f64) -> Option<usize>;
@@ -101,15 +96,6 @@ pub trait Plant {
     /// Kinetic energy of everything simulated at `x_k`, J.
     fn kinetic_energy(&self) -> f64;
 
-    /// Advances the state from `t` to `t + dt` with `tau` held (after [`begin`](Self::begin) with
-    /// the same arguments). On an error the state is left unchanged.
-    fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
-
-    /// The wrist force sensors sample at the new state `x_{k+1}`, with the torques of the period
-    /// that just ended still acting: `F(x_{k+1}, tau_k)`. The next [`sensors`](Self::sensors)
-    /// read this sample.
-    fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()>;
-
     /// Does the plant model wheel-ground contacts ([`wheel_contacts`](Self::wheel_contacts))?
     /// The record then holds `wheel_slip` and `wheel_normal_force`. Default: no.
     fn reports_wheel_contacts(&self) -> bool {
@@ -120,6 +106,33 @@ pub trait Plant {
     fn wheel_contacts(&self, _i: usize) -> Option<WheelContacts> {
         None
     }
+
+    /// The kernel build of the closed chain's equations this plant runs (`None` for a plant
+    /// without them).
+    fn kernel(&self) -> Option<Kernel> {
+        None
+    }
+}
+
+/// A simulated plant of N agents (and maybe a payload), advanced one control period at a time
+/// with zero-order-hold torques. Static dispatch: the loop is generic over it, and none of these
+/// methods may allocate (the loop's no-allocation test runs through them).
+pub trait Plant: PlantView {
+    /// Evaluates the plant at `x_k` with the torques `tau` (one per agent) about to be held over
+    /// `[t, t + dt]`: afterwards [`truth`](PlantView::truth),
+    /// [`grasp_forces`](PlantView::grasp_forces), [`kinetic_energy`](PlantView::kinetic_energy)
+    /// and [`closure_violation`](PlantView::closure_violation) describe `x_k`. A plant whose truth
+    /// needs no evaluation may do nothing here.
+    fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
+
+    /// Advances the state from `t` to `t + dt` with `tau` held (after [`begin`](Self::begin) with
+    /// the same arguments). On an error the state is left unchanged.
+    fn advance(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
+
+    /// The wrist force sensors sample at the new state `x_{k+1}`, with the torques of the period
+    /// that just ended still acting: `F(x_{k+1}, tau_k)`. The next
+    /// [`sensors`](PlantView::sensors) read this sample.
+    fn sample_sensors(&mut self, tau: &[Nu]) -> Result<()>;
 }
 
 /// Agent i's `q` and `nu` of a flat state (a helper for plants).

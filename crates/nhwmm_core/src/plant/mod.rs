@@ -4,6 +4,7 @@
 //! the rapier engine, behind the `rapier` cargo feature). They fill
 //! the sensor readings of [`crate::signals`] and never import the controllers (`crate::control`).
 
+pub mod batch;
 pub mod closed_chain;
 pub mod collective;
 pub mod free;
@@ -14,11 +15,12 @@ pub mod rapier;
 
 /// Defined in [`crate::signals`]; re-exported here for compatibility.
 pub use crate::signals::AgentSensors;
+pub use batch::Batch;
 pub use closed_chain::ClosedChain;
 pub use collective::{Baumgarte, Collective, Workspace};
 pub use free::FreeAgent;
 pub use integrator::Rk4;
-pub use interface::{AgentTruth, PayloadTruth, Plant, WheelContacts};
+pub use interface::{AgentTruth, PayloadTruth, Plant, PlantView, WheelContacts};
 pub use layout::{StateLayout, AGENT_STATE, PAYLOAD_STATE};
 #[cfg(feature = "rapier")]
 pub use rapier::RapierPlant;

@@ -2,6 +2,7 @@
 
 use super::collective::*;
 use super::*;
+use crate::error::Error;
 use crate::math::{perp, rotate, Nu, Vec2, Vec3};
 use crate::model::{end_effector, reduced_terms, WmmParams};
 use crate::payload::{grasp_map, PayloadInertia};
@@ -215,4 +216,72 @@ fn closure_offset_decays_monotonically() {
         prev = r;
     }
     assert!(prev < 1e-9, "after 2 s the residual is {prev:e}");
+}
+
+#[test]
+fn a_batch_keeps_each_failure_with_its_collective_and_the_others_bitwise_their_own() {
+    use super::{Batch, ClosedChain, Plant, PlantView};
+    use crate::lanes::KernelChoice;
+    // three case I collectives of different payload masses, the middle one's second arm
+    // angle made non-finite: its evaluation fails, naming its agent as alone, and the other
+    // two evaluate and step bitwise as their closed chains alone (agents of collectives 0 and
+    // 1 share the first chunk of four lanes, 1 and 2 the second)
+    let kernel = KernelChoice::Auto.resolve(6).unwrap();
+    let mut chains = Vec::new();
+    for mass in [2.0, 2.2, 2.4] {
+        let mut s = Scenario::paper_case1();
+        s.payload.mass = mass;
+        let setup = s.build().unwrap();
+        chains.push(ClosedChain::with_kernel(setup.collective, setup.x0, kernel).unwrap());
+    }
+    let mut poisoned = chains[1].clone();
+    poisoned.seat_mut().0[6 + 11 + 5] = f64::NAN;
+    let mut batch = Batch::new([&chains[0], &poisoned, &chains[2]], kernel).unwrap();
+    let tau: Vec<_> = (0..6)
+        .map(|i| crate::math::Nu::new(0.1, -0.2, 0.05 * i as f64, 0.0))
+        .collect();
+    let (t, dt) = (0.0, 1e-3);
+    batch.begin(t, dt, &tau);
+    let failure = Some(Error::NonFinite {
+        quantity: "state of agent 1".into(),
+    });
+    assert_eq!(batch.take_failure(1), failure);
+    let mut ws = Workspace::for_kernel(&poisoned.collective, kernel);
+    let alone = poisoned
+        .collective
+        .evaluate(poisoned.state(), &tau[2..4], &mut ws, None);
+    assert_eq!(alone.err(), failure, "the collective alone");
+    let mut own: Vec<ClosedChain> = chains.clone();
+    for r in [0, 2] {
+        assert_eq!(batch.take_failure(r), None);
+        own[r].begin(t, dt, &tau[2 * r..2 * r + 2]).unwrap();
+        let mut seat = chains[r].clone();
+        batch.write_evaluation(r, &mut seat);
+        for i in 0..2 {
+            assert_eq!(seat.truth(i), own[r].truth(i), "collective {r} agent {i}");
+        }
+        assert_eq!(
+            seat.kinetic_energy().to_bits(),
+            own[r].kinetic_energy().to_bits()
+        );
+    }
+    batch.advance(t, dt, &tau);
+    batch.sample_sensors(&tau);
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    for r in [0, 2] {
+        assert_eq!(batch.take_failure(r), None);
+        own[r].advance(t, dt, &tau[2 * r..2 * r + 2]).unwrap();
+        own[r].sample_sensors(&tau[2 * r..2 * r + 2]).unwrap();
+        let mut seat = chains[r].clone();
+        batch.write_state(r, &mut seat);
+        batch.write_sensed(r, &mut seat);
+        assert_eq!(bits(seat.state()), bits(own[r].state()), "collective {r}");
+        for i in 0..2 {
+            assert_eq!(
+                seat.sensors(i),
+                own[r].sensors(i),
+                "collective {r} agent {i}"
+            );
+        }
+    }
 }

@@ -6,6 +6,7 @@
 //! force sampled at the period's start `t_k` before the new torques act, `F(x_k, tau_{k-1})` (the
 //! plant evaluated once more at the end of each step), through the sensor's low-pass filter.
 
+use super::batch::{runs_per_batch, simulate_batch, Shape};
 use super::controllers::Cooperative;
 use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
@@ -25,8 +26,9 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 impl Scenario {
-    /// The metadata of a result of this scenario after `steps` steps.
-    pub fn result_meta(&self, steps: usize) -> ResultMeta {
+    /// The metadata of a result of this scenario after `steps` steps on the kernel build
+    /// `kernel` (the run's [`Outcome::kernel`]).
+    pub fn result_meta(&self, steps: usize, kernel: Option<Kernel>) -> ResultMeta {
         let grasps: Vec<_> = self.agents.iter().map(|a| a.grasp).collect();
         let linkage = VirtualLinkage::new(&grasps).ok();
         ResultMeta {
@@ -52,15 +54,7 @@ impl Scenario {
                     None
                 },
                 scenario: self.to_value(),
-                kernel: match self.plant {
-                    PlantChoice::Analytic => self
-                        .run
-                        .kernel
-                        .resolve(self.agents.len())
-                        .ok()
-                        .map(|k| k.name()),
-                    PlantChoice::Rapier(_) => None,
-                },
+                kernel: kernel.map(|k| k.name()),
             }),
         }
     }
@@ -95,18 +89,25 @@ impl Simulation<ClosedChain, Cooperative> {
     /// Prepares a run of `setup`; the first wrist force reading is the grasp force at rest torques.
     pub fn new(setup: Setup) -> Result<Self> {
         let kernel = setup.run.kernel.resolve(setup.collective.len())?;
-        let mut plant =
-            ClosedChain::with_kernel(setup.collective.clone(), setup.x0.clone(), kernel)?;
         // Workers::new refuses a thread count outside 1..=1024, naming `threads`
         let workers = if setup.run.threads > 1 {
-            let workers = std::sync::Arc::new(crate::parallel::Workers::new(setup.run.threads)?);
-            plant.set_workers(Some(workers.clone()));
-            Some(workers)
+            Some(std::sync::Arc::new(crate::parallel::Workers::new(
+                setup.run.threads,
+            )?))
         } else {
             None
         };
-        let mut sim = Simulation::assemble(plant, setup)?;
+        let mut sim = Simulation::on_kernel(setup, kernel)?;
+        sim.plant.set_workers(workers.clone());
         sim.controllers.workers = workers;
+        Ok(sim)
+    }
+
+    /// [`new`](Self::new) on the kernel build `kernel` (whatever `setup.run.kernel` says), on
+    /// the calling thread.
+    pub(crate) fn on_kernel(setup: Setup, kernel: Kernel) -> Result<Self> {
+        let plant = ClosedChain::with_kernel(setup.collective.clone(), setup.x0.clone(), kernel)?;
+        let mut sim = Simulation::assemble(plant, setup)?;
         sim.controllers.kernel = kernel;
         Ok(sim)
     }
@@ -149,7 +150,9 @@ pub fn rapier_unavailable() -> crate::Error {
     }
 }
 
-/// Runs scenarios in parallel (rayon); each result is bitwise what [`simulate`] gives alone.
+/// Runs scenarios in parallel (rayon), same-shape runs side by side in the SIMD lanes
+/// ([`super::batch`]); each result is bitwise what [`simulate`] gives alone on the kernel build
+/// its `Outcome::kernel` names (a batch resolves `kernel = "auto"` on all its agents).
 pub fn simulate_many(scenarios: &[Scenario]) -> Result<Vec<Result<Outcome>>> {
     simulate_many_until(scenarios, &AtomicBool::new(false))
 }
@@ -189,15 +192,75 @@ pub fn simulate_many_counted(
         limit,
         RECORD_REMEDY,
     )?;
-    Ok(scenarios
+    let mut outcomes: Vec<Option<Result<Outcome>>> = (0..scenarios.len()).map(|_| None).collect();
+    let ended: Vec<Vec<(usize, Result<Outcome>)>> = batches(scenarios)
         .par_iter()
-        .map(|s| {
-            let mut m = StopFlag(stop);
-            let out = simulate_monitored(s, &mut m);
-            finished.fetch_add(1, Ordering::Relaxed);
-            out
+        .map(|(runs, kernel)| match kernel {
+            Some(kernel) => {
+                let batch: Vec<&Scenario> = runs.iter().map(|&i| &scenarios[i]).collect();
+                match simulate_batch(&batch, *kernel, stop, finished) {
+                    Ok(ended) => ended.into_iter().map(|(k, o)| (runs[k], o)).collect(),
+                    // the runs of a batch are of one shape: this is not reached
+                    Err(e) => runs.iter().map(|&i| (i, Err(e.clone()))).collect(),
+                }
+            }
+            None => runs
+                .iter()
+                .map(|&i| {
+                    let out = simulate_monitored(&scenarios[i], &mut StopFlag(stop));
+                    finished.fetch_add(1, Ordering::Relaxed);
+                    (i, out)
+                })
+                .collect(),
         })
-        .collect())
+        .collect();
+    for (i, o) in ended.into_iter().flatten() {
+        outcomes[i] = Some(o);
+    }
+    Ok(outcomes.into_iter().flatten().collect())
+}
+
+/// `scenarios` split into jobs: batches of same-shape runs in the lanes (their indices and the
+/// kernel build), in the order their runs come, and the other runs alone (`None`), one job each.
+fn batches(scenarios: &[Scenario]) -> Vec<(Vec<usize>, Option<Kernel>)> {
+    let mut jobs = Vec::new();
+    // the batches being filled, by shape, in the order they were opened
+    let mut open: Vec<(Shape, Vec<usize>)> = Vec::new();
+    for (i, s) in scenarios.iter().enumerate() {
+        let Some(shape) = Shape::of(s) else {
+            jobs.push((vec![i], None));
+            continue;
+        };
+        let full = runs_per_batch(s.agents.len());
+        let at = match open.iter().position(|(sh, _)| *sh == shape) {
+            Some(at) => at,
+            None => {
+                open.push((shape, Vec::with_capacity(full)));
+                open.len() - 1
+            }
+        };
+        open[at].1.push(i);
+        if open[at].1.len() == full {
+            let (shape, runs) = open.remove(at);
+            jobs.push(batch_job(shape, runs));
+        }
+    }
+    for (shape, runs) in open {
+        jobs.push(batch_job(shape, runs));
+    }
+    // one job a run for the runs that are not batched
+    jobs.into_iter()
+        .flat_map(|(runs, kernel)| match kernel {
+            Some(_) => vec![(runs, kernel)],
+            None => runs.into_iter().map(|i| (vec![i], None)).collect(),
+        })
+        .collect()
+}
+
+/// The job of `runs` of one shape: a batch if one is worth making, else each alone.
+fn batch_job(shape: Shape, runs: Vec<usize>) -> (Vec<usize>, Option<Kernel>) {
+    let kernel = shape.batch_kernel(runs.len());
+    (runs, kernel)
 }
 
 /// Bytes of the record a run of `s` reserves (without building the plant: the signal layout

@@ -7,7 +7,7 @@ use super::simulation::Simulation;
 use crate::control::{ControlOutput, Sensors, SharedPlan};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2};
-use crate::plant::{AgentSensors, AgentTruth, PayloadTruth, Plant, StateLayout};
+use crate::plant::{AgentSensors, AgentTruth, PayloadTruth, Plant, PlantView, StateLayout};
 
 /// One agent whose `q[0]` is a unit mass pushed by `tau[0]` (`q0'' = tau0`, integrated exactly
 /// over each period with the torque held); logs every call.
@@ -30,13 +30,15 @@ impl Toy {
     }
 }
 
-impl Plant for Toy {
+impl PlantView for Toy {
     fn layout(&self) -> StateLayout {
         StateLayout::single()
     }
+
     fn state(&self) -> &[f64] {
         &self.x
     }
+
     fn sensors(&self, _i: usize) -> AgentSensors {
         let l = self.layout();
         AgentSensors {
@@ -49,14 +51,11 @@ impl Plant for Toy {
             grasp_rate: 0.0,
         }
     }
-    fn begin(&mut self, t: f64, _dt: f64, _tau: &[Nu]) -> Result<()> {
-        self.calls.push("begin");
-        self.t_begin = t;
-        Ok(())
-    }
+
     fn closure_violation(&self, _limit: f64) -> Option<usize> {
         (self.t_begin >= self.closure_fails_at).then_some(0)
     }
+
     fn truth(&self, _i: usize) -> AgentTruth {
         let l = self.layout();
         AgentTruth {
@@ -65,18 +64,31 @@ impl Plant for Toy {
             ..Default::default()
         }
     }
+
     fn arm_joints(&self, _i: usize) -> (Vec2, Vec2) {
         (Vec2::zeros(), Vec2::zeros())
     }
+
     fn payload(&self) -> Option<PayloadTruth> {
         None
     }
+
     fn grasp_forces(&self) -> &[Vec2] {
         &[]
     }
+
     fn kinetic_energy(&self) -> f64 {
         0.5 * self.x[7] * self.x[7]
     }
+}
+
+impl Plant for Toy {
+    fn begin(&mut self, t: f64, _dt: f64, _tau: &[Nu]) -> Result<()> {
+        self.calls.push("begin");
+        self.t_begin = t;
+        Ok(())
+    }
+
     fn advance(&mut self, _t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
         self.calls.push("advance");
         let a = tau[0][0];
@@ -84,6 +96,7 @@ impl Plant for Toy {
         self.x[7] += a * dt;
         Ok(())
     }
+
     fn sample_sensors(&mut self, _tau: &[Nu]) -> Result<()> {
         self.calls.push("sample");
         Ok(())

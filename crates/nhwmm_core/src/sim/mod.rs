@@ -4,6 +4,7 @@
 //! sense -> payload control -> agent control -> plant (forward dynamics with loop closure,
 //! integrate) -> record. `collective.rs` and `single.rs` are the two scenario kinds run by it.
 
+pub mod batch;
 pub mod collective;
 pub mod controllers;
 pub mod meta;
@@ -15,6 +16,7 @@ pub mod simulation;
 pub mod single;
 pub mod surroundings;
 
+pub use batch::{runs_per_batch, simulate_batch};
 pub use collective::{
     record_bytes, simulate, simulate_many, simulate_many_counted, simulate_many_until,
     simulate_monitored,
@@ -39,6 +41,8 @@ pub struct Outcome {
     pub error: Option<Error>,
     /// Steps completed.
     pub steps: usize,
+    /// The kernel build the closed chain's equations ran on (`None` for a plant without them).
+    pub kernel: Option<crate::lanes::Kernel>,
 }
 
 /// Finds the first non-finite or huge entry of a state; names it via `name(index)`.
@@ -58,6 +62,8 @@ mod avoidance_tests;
 #[cfg(test)]
 mod adaptation_tests;
 
+#[cfg(test)]
+mod batch_tests;
 #[cfg(all(test, feature = "rapier"))]
 mod rapier_tests;
 #[cfg(test)]

@@ -7,7 +7,7 @@ use crate::plant::rapier::build::integration_parameters;
 use crate::plant::rapier::convert::vector;
 use crate::plant::rapier::sensors::{internal_substep, joint_impulse};
 use crate::plant::RapierPlant;
-use crate::plant::{Plant, PlantChoice, RapierSettings};
+use crate::plant::{Plant, PlantChoice, PlantView, RapierSettings};
 use crate::scenario::Scenario;
 use crate::sim::{simulate, Outcome};
 use rapier3d_f64::dynamics::{

@@ -10,7 +10,7 @@
 use super::controllers::{AgentOutput, Controllers};
 use super::surroundings::Surroundings;
 use crate::control::SharedPlan;
-use crate::plant::Plant;
+use crate::plant::PlantView;
 use crate::record::{Record, SignalId};
 
 /// The signals of a run carrying a payload, besides the common ones.
@@ -132,7 +132,7 @@ impl WheelSignals {
     }
 
     /// Records every agent's wheel contacts at the period start.
-    fn sample<P: Plant>(&self, rec: &mut Record, plant: &P, n: usize) {
+    fn sample<P: PlantView>(&self, rec: &mut Record, plant: &P, n: usize) {
         for i in 0..n {
             let c = plant.wheel_contacts(i).unwrap_or_default();
             rec.push(
@@ -248,7 +248,7 @@ impl Signals {
     }
 
     /// Declares the signals of a run of this plant and these controllers.
-    pub(crate) fn declare_for<P: Plant, C: Controllers>(
+    pub(crate) fn declare_for<P: PlantView, C: Controllers>(
         rec: &mut Record,
         plant: &P,
         controllers: &C,
@@ -265,7 +265,7 @@ impl Signals {
 
     /// Records the period start `t`: the plant's truth (after its `begin`), what each agent
     /// computed, and, with a payload, the plan's set points. `internal` is scratch of M entries.
-    pub(crate) fn sample<P: Plant, O: AgentOutput>(
+    pub(crate) fn sample<P: PlantView, O: AgentOutput>(
         &self,
         rec: &mut Record,
         t: f64,

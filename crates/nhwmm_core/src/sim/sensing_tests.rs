@@ -45,10 +45,15 @@ fn seeded_noise_is_repeatable_independent_of_the_batch_and_degrades_tracking_gra
     let a = run(&noisy(3));
     let b = run(&noisy(3));
     assert_eq!(data(&a, "q"), data(&b, "q"));
+    // in a batch, side by side in the lanes: bitwise the run alone on the batch's kernel
     let batch = simulate_many(&[noisy(4), noisy(3)]).unwrap();
-    let from_batch = &batch[1].as_ref().unwrap().record;
-    assert_eq!(data(&a, "q"), data(from_batch, "q"));
-    assert_eq!(data(&a, "tau"), data(from_batch, "tau"));
+    let from_batch = batch[1].as_ref().unwrap();
+    let mut alone = noisy(3);
+    alone.run.kernel = from_batch.kernel.unwrap().into();
+    let alone = run(&alone);
+    let from_batch = &from_batch.record;
+    assert_eq!(data(&alone, "q"), data(from_batch, "q"));
+    assert_eq!(data(&alone, "tau"), data(from_batch, "tau"));
     let c = run(&noisy(4));
     assert_ne!(data(&a, "q"), data(&c, "q"));
     // what the agents read is noisy: the raw wrist reading minus the truth has the set spread

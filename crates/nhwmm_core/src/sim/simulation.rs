@@ -29,14 +29,14 @@ use super::surroundings::Surroundings;
 use super::{check_state, Outcome};
 use crate::error::{Error, Result};
 use crate::math::{Nu, Vec2};
-use crate::plant::{AgentSensors, ClosedChain, Plant};
+use crate::plant::{AgentSensors, ClosedChain, Plant, PlantView};
 use crate::record::Record;
 use crate::signals::Proximity;
 
 /// A running simulation: the plant, the controllers, the settings and every buffer, allocated
 /// once. The collective's is the default (`Simulation::new` builds it from a
 /// [`crate::scenario::Setup`]); the single agent's is `Simulation<FreeAgent, FixedReferences>`.
-pub struct Simulation<P: Plant = ClosedChain, C: Controllers = super::Cooperative> {
+pub struct Simulation<P: PlantView = ClosedChain, C: Controllers = super::Cooperative> {
     pub plant: P,
     pub controllers: C,
     pub settings: RunSettings,
@@ -86,13 +86,19 @@ impl Recording {
     pub fn into_record(self) -> Record {
         self.record
     }
+
+    /// Where a period samples into if it is recorded (`record`, see
+    /// [`Simulation::period_kind`]).
+    pub(crate) fn target(&mut self, record: bool) -> Option<(&mut Record, &Signals)> {
+        record.then_some((&mut self.record, &self.signals))
+    }
 }
 
 /// What to do about a record that does not fit.
 pub const RECORD_REMEDY: &str =
     "raise `record_every`, shorten `duration`, or raise `record_limit` (bytes; env NHWMM_RECORD_LIMIT)";
 
-impl<P: Plant, C: Controllers> Simulation<P, C> {
+impl<P: PlantView, C: Controllers> Simulation<P, C> {
     /// A run of `plant` under `controllers` (one per agent) with `settings` (validated here).
     pub fn from_parts(plant: P, controllers: C, settings: RunSettings) -> Result<Self> {
         settings.validate()?;
@@ -160,7 +166,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     }
 
     /// Sense and control: every agent computes its torques from its own sensors.
-    fn control(&mut self) -> Result<()> {
+    pub(crate) fn control(&mut self) -> Result<()> {
         let (t, step) = (self.t, self.step);
         if let Some(env) = &mut self.surroundings {
             env.observe(&self.plant);
@@ -184,15 +190,10 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
         Ok(())
     }
 
-    /// One control period (see the module's table); records if `record` is given; the last
-    /// period (`integrate` false) stops after recording.
-    fn period(&mut self, record: Option<(&mut Record, &Signals)>, integrate: bool) -> Result<()> {
-        self.control()?;
-        let (dt, t, step) = (self.settings.dt, self.t, self.step);
-        let agent = self.plant_agent();
-        self.plant
-            .begin(t, dt, &self.tau)
-            .map_err(|e| diverged(t, step, e, agent))?;
+    /// The part of a period after the plant's evaluation at `x_k`: the closure check, then the
+    /// record if `record` is given.
+    pub(crate) fn after_begin(&mut self, record: Option<(&mut Record, &Signals)>) -> Result<()> {
+        let (t, step) = (self.t, self.step);
         // a state whose loop no longer closes is not physical: stop before recording it
         if let Some(i) = self.plant.closure_violation(self.settings.closure_limit) {
             return Err(Error::Diverged {
@@ -221,14 +222,14 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 sig.sample_avoidance(rec, t, env, &self.outputs);
             }
         }
-        if !integrate {
-            return Ok(());
-        }
-        self.plant
-            .advance(t, dt, &self.tau)
-            .map_err(|e| diverged(t, step, e, agent))?;
+        Ok(())
+    }
+
+    /// The part of a period after the plant has advanced to `x_{k+1}`: the clock, then the
+    /// state's entries against `divergence_limit`.
+    pub(crate) fn after_advance(&mut self) -> Result<()> {
         self.step += 1;
-        self.t = self.step as f64 * dt;
+        self.t = self.step as f64 * self.settings.dt;
         if let Some(idx) = check_state(self.plant.state(), self.settings.divergence_limit) {
             let (quantity, agent) = self.plant.layout().name(idx);
             return Err(Error::Diverged {
@@ -238,18 +239,34 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
                 agent,
             });
         }
-        // the wrist sensors sample F(x_{k+1}, tau_k) at t_{k+1}, before the next torques
-        let (t1, step1) = (self.t, self.step);
-        self.plant
-            .sample_sensors(&self.tau)
-            .map_err(|e| diverged(t1, step1, e, agent))
+        Ok(())
     }
 
-    /// One control period without recording.
-    pub fn step(&mut self) -> Result<()> {
-        self.period(None, true)
+    /// A plant's error in this period as the run's divergence (at the clock's time and step).
+    pub(crate) fn plant_error(&self, e: Error) -> Error {
+        diverged(self.t, self.step, e, self.plant_agent())
     }
 
+    /// What the period at the current step is: the last (recorded, not integrated), and
+    /// whether it is recorded (every `record_every`-th and the last).
+    pub(crate) fn period_kind(&self) -> (bool, bool) {
+        let last = self.step == self.settings.steps();
+        (
+            last,
+            last || self.step.is_multiple_of(self.settings.record_every),
+        )
+    }
+
+    /// Ends the run with `e` (a divergence; later calls return it again).
+    pub(crate) fn end_with(&mut self, e: Error) -> Error {
+        self.diverged = Some(e.clone());
+        e
+    }
+
+    /// Marks the run's last period done (its last period run by a batch).
+    pub(crate) fn set_finished(&mut self) {
+        self.finished = true;
+    }
     /// The grasp forces of the plant's last evaluation (world frame).
     pub fn grasp_forces(&self) -> &[Vec2] {
         self.plant.grasp_forces()
@@ -306,6 +323,36 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
     pub fn divergence(&self) -> Option<&Error> {
         self.diverged.as_ref()
     }
+}
+
+impl<P: Plant, C: Controllers> Simulation<P, C> {
+    /// One control period (see the module's table); records if `record` is given; the last
+    /// period (`integrate` false) stops after recording.
+    fn period(&mut self, record: Option<(&mut Record, &Signals)>, integrate: bool) -> Result<()> {
+        self.control()?;
+        let (dt, t) = (self.settings.dt, self.t);
+        if let Err(e) = self.plant.begin(t, dt, &self.tau) {
+            return Err(self.plant_error(e));
+        }
+        self.after_begin(record)?;
+        if !integrate {
+            return Ok(());
+        }
+        if let Err(e) = self.plant.advance(t, dt, &self.tau) {
+            return Err(self.plant_error(e));
+        }
+        self.after_advance()?;
+        // the wrist sensors sample F(x_{k+1}, tau_k) at t_{k+1}, before the next torques
+        match self.plant.sample_sensors(&self.tau) {
+            Ok(()) => Ok(()),
+            Err(e) => Err(self.plant_error(e)),
+        }
+    }
+
+    /// One control period without recording.
+    pub fn step(&mut self) -> Result<()> {
+        self.period(None, true)
+    }
 
     /// Runs the periods from the current step until `until` steps are done (at most the
     /// settings' `steps()`), recording every `record_every`-th period start into `rec`; on
@@ -326,17 +373,13 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
         }
         let steps = self.settings.steps();
         let until = until.min(steps);
-        let every = self.settings.record_every;
         while !self.finished && self.step <= until {
-            let last = self.step == steps;
+            let (last, record) = self.period_kind();
             if !last && self.step == until {
                 break;
             }
-            let record = last || self.step.is_multiple_of(every);
-            let sample = record.then_some((&mut rec.record, &rec.signals));
-            if let Err(e) = self.period(sample, !last) {
-                self.diverged = Some(e.clone());
-                return Err(e);
+            if let Err(e) = self.period(rec.target(record), !last) {
+                return Err(self.end_with(e));
             }
             if last {
                 self.finished = true;
@@ -372,6 +415,7 @@ impl<P: Plant, C: Controllers> Simulation<P, C> {
             record: rec.into_record(),
             error,
             steps: self.step,
+            kernel: self.plant.kernel(),
         })
     }
 }

@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::math::Vec2;
 use crate::model::{lookahead_point, WmmParams};
 use crate::obstacles::Obstacle;
-use crate::plant::Plant;
+use crate::plant::PlantView;
 use crate::signals::{Proximity, SensedKind, SensedObject};
 
 /// The obstacles and the sensor model of a run, with the scratch the sensing uses (allocated
@@ -86,7 +86,7 @@ impl Surroundings {
     }
 
     /// Reads every agent's P_a position and velocity from the plant's current state.
-    pub fn observe<P: Plant>(&mut self, plant: &P) {
+    pub fn observe<P: PlantView>(&mut self, plant: &P) {
         for (i, (p, slot)) in self.params.iter().zip(self.bases.iter_mut()).enumerate() {
             let s = plant.sensors(i).own;
             let k = lookahead_point(p, &s.q, &s.nu);

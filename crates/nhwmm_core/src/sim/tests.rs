@@ -13,7 +13,7 @@ use crate::lanes::{Kernel, KernelChoice};
 use crate::math::{Nu, Vec2, Q};
 use crate::model::{forward_dynamics, null_space_basis, pfaffian, reduced_terms, WmmParams};
 use crate::plant::collective::{payload_pose, payload_twist};
-use crate::plant::{Plant, Rk4};
+use crate::plant::{PlantView, Rk4};
 use crate::record::Record;
 use crate::scenario::Scenario;
 
@@ -409,9 +409,14 @@ fn repeated_runs_are_bitwise_equal_and_batches_match() {
     assert_eq!(a, b);
     let mut s2 = Scenario::formation(3).unwrap();
     s2.run.duration = 1.0;
+    // the two case I runs go side by side into the lanes (sim/batch_tests.rs); formation(3)
+    // alone has no other run of its shape and runs as simulate runs it
     let batch = simulate_many(&[s.clone(), s2.clone(), s.clone()]).unwrap();
-    assert_eq!(batch[0].as_ref().unwrap().record, a);
-    assert_eq!(batch[2].as_ref().unwrap().record, a);
+    let mut on_lanes = s.clone();
+    on_lanes.run.kernel = batch[0].as_ref().unwrap().kernel.unwrap().into();
+    let a_lanes = simulate(&on_lanes).unwrap().record;
+    assert_eq!(batch[0].as_ref().unwrap().record, a_lanes);
+    assert_eq!(batch[2].as_ref().unwrap().record, a_lanes);
     assert_eq!(
         batch[1].as_ref().unwrap().record,
         simulate(&s2).unwrap().record

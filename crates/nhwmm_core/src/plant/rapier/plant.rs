@@ -19,7 +19,7 @@ use crate::error::Result;
 use crate::math::{inverse2, rotate, wrap_angle, Chol4, Mat2, Nu, Vec2, Q};
 use crate::model::reduced_terms;
 use crate::model::WmmParams;
-use crate::plant::interface::{AgentTruth, PayloadTruth, Plant, WheelContacts};
+use crate::plant::interface::{AgentTruth, PayloadTruth, Plant, PlantView, WheelContacts};
 use crate::plant::{AgentSensors, Collective, StateLayout};
 use crate::signals::Sensors;
 use rapier3d_f64::math::Vector;
@@ -186,7 +186,7 @@ fn inertia_along(p: &WmmParams, q: &Q, rho: Vec2) -> f64 {
     inverse2(&compliance).map_or(0.0, |lambda| d.dot(&(lambda * d)))
 }
 
-impl Plant for RapierPlant {
+impl PlantView for RapierPlant {
     fn layout(&self) -> StateLayout {
         StateLayout::collective(self.collective.len())
     }
@@ -206,11 +206,6 @@ impl Plant for RapierPlant {
             grasp_angle: self.grasp[i].0,
             grasp_rate: self.grasp[i].1,
         }
-    }
-
-    /// The readings of `x_k` were taken when the world got there: nothing to evaluate.
-    fn begin(&mut self, _t: f64, _dt: f64, _tau: &[Nu]) -> Result<()> {
-        Ok(())
     }
 
     fn closure_violation(&self, limit: f64) -> Option<usize> {
@@ -245,6 +240,21 @@ impl Plant for RapierPlant {
         self.energy
     }
 
+    fn reports_wheel_contacts(&self) -> bool {
+        true
+    }
+
+    fn wheel_contacts(&self, i: usize) -> Option<WheelContacts> {
+        Some(self.contacts[i])
+    }
+}
+
+impl Plant for RapierPlant {
+    /// The readings of `x_k` were taken when the world got there: nothing to evaluate.
+    fn begin(&mut self, _t: f64, _dt: f64, _tau: &[Nu]) -> Result<()> {
+        Ok(())
+    }
+
     fn advance(&mut self, _t: f64, dt: f64, tau: &[Nu]) -> Result<()> {
         if dt != self.dt {
             self.dt = dt;
@@ -269,13 +279,5 @@ impl Plant for RapierPlant {
     fn sample_sensors(&mut self, _tau: &[Nu]) -> Result<()> {
         self.sensed.copy_from_slice(&self.forces);
         Ok(())
-    }
-
-    fn reports_wheel_contacts(&self) -> bool {
-        true
-    }
-
-    fn wheel_contacts(&self, i: usize) -> Option<WheelContacts> {
-        Some(self.contacts[i])
     }
 }
