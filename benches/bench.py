@@ -28,9 +28,11 @@ divided by wall time (1 ms / wall time per step).
    (dt / that per step), and the exponent k of the least-squares fit
    log(us per step) = a + k log N over N >= 256 (k = 1 is linear).
 3. Batch: 16 copies of case I (5 s, ``record_every = 100``) through ``simulate_many`` with
-   ``threads=1`` and with the default (all cores). Reported: both median wall times, their
-   ratio (the speedup), and whether every signal array of every run is bitwise equal
-   (``np.array_equal``) between the two.
+   ``threads=1`` and with the default (all cores), each run alone on the scalar path
+   (``kernel = "scalar"``, as every batch ran before batches in lanes) and with the default
+   ``kernel = "auto"`` (the runs two by two side by side in the SIMD lanes). Reported: the
+   median wall times, their ratio to the first, and whether every signal array of every run is
+   bitwise equal (``np.array_equal``) between one thread and all cores.
 4. Optional comparisons (columns of table 2; "not installed" when the import fails):
    * Pinocchio: what one agent of a decentralized collective would compute per RK4 step with
      Pinocchio, i.e. 4 x (``crba`` + ``nonLinearEffects`` + ``computeJointJacobians`` +
@@ -241,23 +243,36 @@ def _same_signals(a, b):
 
 
 def bench_batch(reps):
-    """Table 3: ``simulate_many`` on one thread vs all cores, and result equality."""
-    configs = []
-    for _ in range(BATCH_RUNS):
-        cfg = core.preset("case1")
-        cfg["duration"] = 5.0
-        cfg["record_every"] = 100
-        configs.append(cfg)
-    core.simulate_many(configs)
-    (serial, parallel), (serial_runs, parallel_runs) = median_walls(
-        [lambda: core.simulate_many(configs, threads=1), lambda: core.simulate_many(configs)], reps
+    """Table 3: ``simulate_many`` on one thread vs all cores, each run alone on the scalar path
+    (``kernel = "scalar"``, how every batch ran before batches in lanes) and the default
+    (``auto``: case I's runs two by two side by side in the SIMD lanes), and result equality."""
+
+    def configs(kernel):
+        out = []
+        for _ in range(BATCH_RUNS):
+            cfg = core.preset("case1")
+            cfg["duration"] = 5.0
+            cfg["record_every"] = 100
+            cfg["kernel"] = kernel
+            out.append(cfg)
+        return out
+
+    alone, lanes = configs("scalar"), configs("auto")
+    core.simulate_many(lanes)
+    walls, runs = median_walls(
+        [
+            lambda: core.simulate_many(alone, threads=1),
+            lambda: core.simulate_many(alone),
+            lambda: core.simulate_many(lanes, threads=1),
+            lambda: core.simulate_many(lanes),
+        ],
+        reps,
     )
     return {
-        "serial": serial,
-        "parallel": parallel,
-        "speedup": serial / parallel,
-        "identical": _same_signals(serial_runs, parallel_runs),
-        "signals": len(serial_runs[0]["signals"]),
+        "walls": walls,
+        "identical": _same_signals(runs[0], runs[1]) and _same_signals(runs[2], runs[3]),
+        "kernel": runs[3][0]["meta"]["kernel"],
+        "signals": len(runs[0]["signals"]),
     }
 
 
@@ -536,15 +551,18 @@ def batch_lines(batch, markdown):
         "bitwise identical",
     ]
     identical = "yes" if batch["identical"] else "NO"
-    table = [
-        ["simulate_many(threads=1)", _fmt(1e3 * batch["serial"]), "1.00x", "reference"],
-        [
-            f"simulate_many() ({os.cpu_count()} CPUs)",
-            _fmt(1e3 * batch["parallel"]),
-            f"{batch['speedup']:.2f}x",
-            f"{identical} ({BATCH_RUNS} runs x {batch['signals']} signals)",
-        ],
+    ref = batch["walls"][0]
+    names = [
+        "each alone, scalar, threads=1",
+        f"each alone, scalar ({os.cpu_count()} CPUs)",
+        f"two by two in the lanes ({batch['kernel']}), threads=1",
+        f"two by two in the lanes ({batch['kernel']}, {os.cpu_count()} CPUs)",
     ]
+    table = [
+        [name, _fmt(1e3 * w), f"{ref / w:.2f}x", "reference" if k == 0 else ""]
+        for k, (name, w) in enumerate(zip(names, batch["walls"], strict=True))
+    ]
+    table[-1][-1] = f"{identical} (1 vs all CPUs, {BATCH_RUNS} runs x {batch['signals']} signals)"
     return _title("3. Batch of independent runs", markdown) + render(headers, table, markdown)
 
 
@@ -626,7 +644,8 @@ def summary_line(case1, results, fits, batch):
         f"{100 * (simd1['wall'] / simd100['wall'] - 1):.0f} %) | N = {largest['n']}: "
         f"{largest['variants'][2]['rtf']:.2f}x real time on {largest['variants'][2]['threads']} "
         f"threads | exponent (SIMD, one core, N >= {FIT_FROM}): k = {fits[1]:.3f} | "
-        f"batch speedup: {batch['speedup']:.2f}x on {os.cpu_count()} CPUs "
+        f"batch: lanes {batch['walls'][1] / batch['walls'][3]:.2f}x the scalar runs alone on "
+        f"{os.cpu_count()} CPUs, {batch['walls'][2] / batch['walls'][3]:.2f}x 1 vs all CPUs "
         f"({'bitwise identical' if batch['identical'] else 'RESULTS DIFFER'})"
     )
 
