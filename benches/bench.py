@@ -5,7 +5,7 @@ GitHub markdown with ``--markdown``. ``--quick`` uses fewer repetitions and shor
 
 Every timing is a wall-clock ``time.perf_counter`` interval and each reported time is the median
 over R repetitions (R = 5, ``--quick``: 2). Calls that are compared with each other (the two
-case I variants, the two batch variants) alternate within each repetition so that background
+case I variants, the four batch variants) alternate within each repetition so that background
 load hits them alike; case I and the batch get one untimed warm-up call first. Nothing is
 subtracted: each ``simulate`` call includes scenario resolution, setup, stepping and the
 conversion of the recorded signals to numpy arrays. The real-time factor RTF is simulated time
