@@ -17,7 +17,7 @@
 //! ```
 //! A run that diverges ends with its error and its record so far, as alone; the others go on,
 //! repacked into a new batch without it. A stop ends every run with
-//! [`Error::Interrupted`](crate::Error::Interrupted). Each run's outcome is bitwise what
+//! [`Error::Interrupted`]. Each run's outcome is bitwise what
 //! [`super::simulate`] gives for it alone on the batch's kernel build (`meta["kernel"]`; a
 //! batch resolves `kernel = "auto"` on all its agents, so at N = 2 on the lanes where a run
 //! alone takes the scalar path).
@@ -110,11 +110,11 @@ impl Seat {
 }
 
 /// Runs `scenarios` side by side as one batch on `kernel` on the calling thread (what
-/// [`simulate_many`] does with each batch it forms); returns each one's index in `scenarios`
+/// [`simulate_many`](super::simulate_many) does with each batch it forms); returns each one's index in `scenarios`
 /// and its outcome, in the order the runs ended, and counts the ended runs in `finished`. The
 /// scenarios must be of one shape: the analytic plant, the same number of agents, time step
 /// and duration (a scenario that is not runs alone). Setting `stop` ends every run with
-/// [`Error::Interrupted`](crate::Error::Interrupted) and its record so far.
+/// [`Error::Interrupted`] and its record so far.
 pub fn simulate_batch(
     scenarios: &[&Scenario],
     kernel: Kernel,
