@@ -272,7 +272,7 @@ def bench_batch(reps):
         "walls": walls,
         "identical": _same_signals(runs[0], runs[1]) and _same_signals(runs[2], runs[3]),
         "kernel": runs[3][0]["meta"]["kernel"],
-        "signals": len(runs[0]["signals"]),
+        "signals": len(runs[0][0]["signals"]),
     }
 
 

@@ -153,6 +153,35 @@ pub fn sym2_eigen<T: Real>(m: &M2<T>) -> (T, T, V2<T>) {
 }
 
 /// All entries finite?
+/// `a b^T` for two 3 x 2 matrices, summed as nalgebra's product sums (`k = 0` then `k = 1`),
+/// so the bits are the same; written out so that a kernel built for one instruction set
+/// inlines it (nalgebra's generic product is sometimes left out of line, then built for the
+/// baseline set).
+#[inline(always)]
+pub fn mul_abt<T: Real>(a: &M3x2<T>, b: &M3x2<T>) -> M3<T> {
+    let e = |r: usize, c: usize| a[(r, 0)] * b[(c, 0)] + a[(r, 1)] * b[(c, 1)];
+    // entries listed row by row; written out (nalgebra's `from_fn` is not always inlined)
+    M3::new(
+        e(0, 0),
+        e(0, 1),
+        e(0, 2),
+        e(1, 0),
+        e(1, 1),
+        e(1, 2),
+        e(2, 0),
+        e(2, 1),
+        e(2, 2),
+    )
+}
+
+/// `m v` for a 4 x 4 matrix, summed column by column as nalgebra's product sums (see
+/// [`mul_abt`]).
+#[inline(always)]
+pub fn mul4<T: Real>(m: &M4<T>, v: &V4<T>) -> V4<T> {
+    let e = |r: usize| m[(r, 0)] * v[0] + m[(r, 1)] * v[1] + m[(r, 2)] * v[2] + m[(r, 3)] * v[3];
+    V4::new(e(0), e(1), e(2), e(3))
+}
+
 #[inline]
 pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
     m.iter().all(|v| v.is_finite())

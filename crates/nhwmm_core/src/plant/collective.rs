@@ -19,8 +19,8 @@ use crate::error::{Error, Result};
 use crate::lanes::isa::{Avx2, Baseline, Isa, LaneKernel};
 use crate::lanes::{F64x4, Kernel, Real};
 use crate::math::{
-    inverse2_lanes, perp, rotate, wrap_angle, Ldl, M3x2, M4x2, Mat3, Nu, Rot2, Vec2, Vec3, M2, M3,
-    Q, V2, V3, V4, V7,
+    inverse2_lanes, mul4, mul_abt, perp, rotate, wrap_angle, Ldl, M3x2, M4x2, Mat3, Nu, Rot2, Vec2,
+    Vec3, M2, M3, Q, V2, V3, V4, V7,
 };
 use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
 use crate::parallel::{for_each_part, Groups, Workers};
@@ -122,20 +122,22 @@ struct Chunks<T: Real> {
     prepared: Vec<Prepared<T>>,
     finished: Vec<Finished<T>>,
     parts: Vec<SystemPart<T>>,
+    /// Per collective, its payload and its payload's acceleration in every lane: what a chunk
+    /// whose lanes all hold that collective's agents reads (a chunk shared by two collectives
+    /// gathers its lanes' own).
+    pays: Vec<PayloadLanes<T>>,
+    accs: Vec<V3<T>>,
 }
 
 impl<T: Real> Chunks<T> {
     /// Storage for `chunks` chunks; the lane builds gather the agents of `cs` (one collective,
     /// or a batch's) side by side, the scalar build reads them in place (`cs` empty).
-    fn new(cs: &[Collective], chunks: usize) -> Self {
+    fn new(cs: &[Collective], systems: usize, chunks: usize) -> Self {
         let n = cs.first().map_or(0, Collective::len);
         let total = n * cs.len();
         let whole = n > 0 && cs.iter().all(|c| c.len() == n && c.grasps.len() == n);
         let (params, grasps) = if whole {
-            let agent = |ch: usize, k: usize| {
-                let g = lane_agent::<T>(total, ch, k);
-                (&cs[g / n], g % n)
-            };
+            let agent = |ch: usize, k: usize| locate(cs, n, lane_agent::<T>(total, ch, k));
             (
                 (0..chunks)
                     .map(|ch| {
@@ -164,7 +166,19 @@ impl<T: Real> Chunks<T> {
             prepared: vec![Prepared::default(); chunks],
             finished: vec![Finished::default(); chunks],
             parts: vec![SystemPart::default(); chunks],
+            pays: vec![PayloadLanes::splat(&PayloadScalars::default()); systems],
+            accs: vec![V3::zeros(); systems],
         }
+    }
+}
+
+/// Agent `g` of the collectives `cs` of `n` agents each, one after another: its collective
+/// and its index in it.
+#[inline(always)]
+fn locate(cs: &[Collective], n: usize, g: usize) -> (&Collective, usize) {
+    match cs {
+        [c] => (c, g),
+        _ => (&cs[g / n], g % n),
     }
 }
 
@@ -196,17 +210,13 @@ impl KernelReal for f64 {
         _: &'a [WmmParams<f64>],
         chunk: usize,
     ) -> &'a WmmParams<f64> {
-        match cs {
-            [c] => &c.agents[chunk],
-            _ => &cs[chunk / n].agents[chunk % n],
-        }
+        let (c, i) = locate(cs, n, chunk);
+        &c.agents[i]
     }
     #[inline(always)]
     fn grasp(cs: &[Collective], n: usize, _: &[V2<f64>], chunk: usize) -> V2<f64> {
-        match cs {
-            [c] => c.grasps[chunk],
-            _ => cs[chunk / n].grasps[chunk % n],
-        }
+        let (c, i) = locate(cs, n, chunk);
+        c.grasps[i]
     }
 }
 
@@ -305,7 +315,7 @@ impl Workspace {
         let total = n * systems;
         Workspace {
             kernel: Kernel::Scalar,
-            scalar: Chunks::new(&[], total),
+            scalar: Chunks::new(&[], systems, total),
             lanes: Chunks::default(),
             systems: vec![PayloadSystem::default(); systems],
             workers: None,
@@ -330,7 +340,7 @@ impl Workspace {
             let total = n * cs.len();
             ws.kernel = kernel;
             ws.scalar = Chunks::default();
-            ws.lanes = Chunks::new(cs, total.div_ceil(F64x4::LANES));
+            ws.lanes = Chunks::new(cs, cs.len(), total.div_ceil(F64x4::LANES));
         }
         ws
     }
@@ -558,6 +568,7 @@ impl Collective {
 }
 
 /// The payload's pose and twist as every lane sees them.
+#[derive(Debug, Clone, Copy)]
 struct PayloadLanes<T: Real> {
     p_o: V2<T>,
     v_o: V2<T>,
@@ -618,7 +629,8 @@ fn lane_v3<T: Real>(v: &V3<T>, k: usize) -> Vec3 {
 
 /// The state-dependent inputs of every chunk's preparation, and the torques if the torque
 /// half's first part runs in the same pass.
-struct PrepareInputs<'a, T: Real> {
+struct PrepareInputs<'a, T: Real, C: Count> {
+    count: C,
     cs: &'a [Collective],
     /// Agents per collective.
     n: usize,
@@ -626,60 +638,103 @@ struct PrepareInputs<'a, T: Real> {
     params: &'a [WmmParams<T>],
     grasps: &'a [V2<T>],
     systems: &'a [PayloadSystem],
+    /// Each collective's payload in every lane ([`Chunks::pays`]).
+    pays: &'a [PayloadLanes<T>],
     tau: Option<&'a [Nu]>,
+}
+
+/// How many collectives an evaluation runs: [`One`], known when compiling, for a run alone
+/// (the kernels then compile to the one collective's code), or [`Many`] for a batch.
+trait Count: Copy + Send + Sync {
+    fn get(self) -> usize;
+}
+
+/// One collective.
+#[derive(Clone, Copy)]
+struct One;
+
+impl Count for One {
+    #[inline(always)]
+    fn get(self) -> usize {
+        1
+    }
+}
+
+/// A batch's collectives.
+#[derive(Clone, Copy)]
+struct Many(usize);
+
+impl Count for Many {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self.0
+    }
 }
 
 /// The collective (index into the payload systems) of agent `g` of collectives of `n` agents.
 #[inline(always)]
-fn system_of(n: usize, g: usize) -> usize {
-    if g < n {
+fn system_of(count: impl Count, n: usize, g: usize) -> usize {
+    if count.get() == 1 || g < n {
         0
     } else {
         g / n
     }
 }
 
-/// Offset of agent `g`'s `q` in the state of `systems` collectives (their payloads first).
+/// Offset of agent `g`'s `q` in the state of `count` collectives (their payloads first).
 #[inline(always)]
-fn agent_offset(systems: usize, g: usize) -> usize {
-    PAYLOAD_STATE * systems + AGENT_STATE * g
+fn agent_offset(count: impl Count, g: usize) -> usize {
+    PAYLOAD_STATE * count.get() + AGENT_STATE * g
 }
 
 impl<T: Real> PayloadLanes<T> {
+    /// One payload in every lane.
+    #[inline(always)]
+    fn splat(p: &PayloadScalars) -> Self {
+        Self::gather(|_| p)
+    }
+
     /// Each lane's payload: lane k's of `pay(k)`.
     #[inline(always)]
     fn gather<'a>(pay: impl Fn(usize) -> &'a PayloadScalars) -> Self {
-        let f = |get: fn(&PayloadScalars) -> f64| T::from_fn(|k| get(pay(k)));
         PayloadLanes {
-            p_o: V2::new(f(|p| p.p_o.x), f(|p| p.p_o.y)),
-            v_o: V2::new(f(|p| p.v_o.x), f(|p| p.v_o.y)),
-            psid: f(|p| p.psid),
+            p_o: V2::new(T::from_fn(|k| pay(k).p_o.x), T::from_fn(|k| pay(k).p_o.y)),
+            v_o: V2::new(T::from_fn(|k| pay(k).v_o.x), T::from_fn(|k| pay(k).v_o.y)),
+            psid: T::from_fn(|k| pay(k).psid),
             rot: Rot2 {
-                c: f(|p| p.cos),
-                s: f(|p| p.sin),
+                c: T::from_fn(|k| pay(k).cos),
+                s: T::from_fn(|k| pay(k).sin),
             },
-            psid2: f(|p| p.psid2),
-            alpha2: f(|p| p.alpha2),
-            beta2: f(|p| p.beta2),
+            psid2: T::from_fn(|k| pay(k).psid2),
+            alpha2: T::from_fn(|k| pay(k).alpha2),
+            beta2: T::from_fn(|k| pay(k).beta2),
         }
     }
+}
+
+/// The collective of chunk `ci`'s agents if they are all one collective's (collectives of
+/// `n` agents, `total` agents in all).
+#[inline(always)]
+fn chunk_system<T: Real>(count: impl Count, n: usize, total: usize, ci: usize) -> Option<usize> {
+    let first = system_of(count, n, lane_agent::<T>(total, ci, 0));
+    (first == system_of(count, n, lane_agent::<T>(total, ci, T::LANES - 1))).then_some(first)
 }
 
 /// Gathers chunk `ci`'s agents from the flat state and runs the torque-free kernel on them,
 /// then, if `inp.tau` is given, the torque kernel on the fresh terms. Returns what recording
 /// reads.
 #[inline(always)]
-fn prepare_chunk_at<T: KernelReal>(
-    inp: &PrepareInputs<'_, T>,
+fn prepare_chunk_at<T: KernelReal, C: Count>(
+    inp: &PrepareInputs<'_, T, C>,
     ci: usize,
     pr: &mut Prepared<T>,
     fin: &mut Finished<T>,
     part: &mut SystemPart<T>,
 ) -> EvaluationLanes<T> {
-    let (n, systems) = (inp.n, inp.systems.len());
-    let total = n * systems;
+    let (n, count) = (inp.n, inp.count);
+    let total = n * count.get();
     let x = inp.x;
-    let at = |j: usize| T::from_fn(|k| x[agent_offset(systems, lane_agent::<T>(total, ci, k)) + j]);
+    let at = |j: usize| T::from_fn(|k| x[agent_offset(count, lane_agent::<T>(total, ci, k)) + j]);
     let mut q = V7::<T>::zeros();
     for (j, v) in q.iter_mut().enumerate() {
         *v = at(j);
@@ -690,10 +745,17 @@ fn prepare_chunk_at<T: KernelReal>(
     }
     let p = T::params(inp.cs, n, inp.params, ci);
     let rho = T::grasp(inp.cs, n, inp.grasps, ci);
-    let pay = PayloadLanes::<T>::gather(|k| {
-        &inp.systems[system_of(n, lane_agent::<T>(total, ci, k))].pay
-    });
-    let ev = prepare_chunk(p, &q, &nu, rho, &pay, pr, part);
+    let shared;
+    let pay = match chunk_system::<T>(count, n, total, ci) {
+        Some(s) => &inp.pays[s],
+        None => {
+            shared = PayloadLanes::<T>::gather(|k| {
+                &inp.systems[system_of(count, n, lane_agent::<T>(total, ci, k))].pay
+            });
+            &shared
+        }
+    };
+    let ev = prepare_chunk(p, &q, &nu, rho, pay, pr, part);
     if let Some(tau) = inp.tau {
         torque_chunk_at(pr, tau, total, ci, fin, &mut part.rhs_part);
     }
@@ -744,15 +806,15 @@ fn force_chunk_at<T: KernelReal>(
 /// The chunk kernels, each a [`LaneKernel`]: [`Isa::run`] runs it as a function compiled for
 /// one instruction set (the pool calls it from any thread), so that its whole body, inlined
 /// kernels included, is compiled for that instruction set.
-struct PrepareKernel<'a, 'b, T: KernelReal> {
-    inp: &'a PrepareInputs<'b, T>,
+struct PrepareKernel<'a, 'b, T: KernelReal, C: Count> {
+    inp: &'a PrepareInputs<'b, T, C>,
     ci: usize,
     pr: &'a mut Prepared<T>,
     fin: &'a mut Finished<T>,
     part: &'a mut SystemPart<T>,
 }
 
-impl<T: KernelReal> LaneKernel for PrepareKernel<'_, '_, T> {
+impl<T: KernelReal, C: Count> LaneKernel for PrepareKernel<'_, '_, T, C> {
     type Output = EvaluationLanes<T>;
     #[inline(always)]
     fn run(self) -> EvaluationLanes<T> {
@@ -806,12 +868,21 @@ pub(crate) fn evaluate_collectives(
     ws: &mut Workspace,
     half: Half<'_>,
 ) {
+    match cs.len() {
+        1 => on_kernel(One, cs, x, ws, half),
+        k => on_kernel(Many(k), cs, x, ws, half),
+    }
+}
+
+/// [`evaluate_collectives`] on the workspace's kernel build.
+#[inline(always)]
+fn on_kernel(count: impl Count, cs: &[Collective], x: &[f64], ws: &mut Workspace, half: Half<'_>) {
     match ws.kernel {
-        Kernel::Scalar => evaluate_all::<f64, _>(Baseline, cs, x, ws, half),
-        Kernel::Lanes => evaluate_all::<F64x4, _>(Baseline, cs, x, ws, half),
+        Kernel::Scalar => evaluate_all::<f64, _>(Baseline, count, cs, x, ws, half),
+        Kernel::Lanes => evaluate_all::<F64x4, _>(Baseline, count, cs, x, ws, half),
         Kernel::LanesAvx2 => match Avx2::detect() {
-            Some(avx2) => evaluate_all::<F64x4, _>(avx2, cs, x, ws, half),
-            None => evaluate_all::<F64x4, _>(Baseline, cs, x, ws, half),
+            Some(avx2) => evaluate_all::<F64x4, _>(avx2, count, cs, x, ws, half),
+            None => evaluate_all::<F64x4, _>(Baseline, count, cs, x, ws, half),
         },
     }
 }
@@ -821,34 +892,19 @@ pub(crate) fn evaluate_collectives(
 #[inline(always)]
 fn evaluate_all<T: KernelReal, I: Isa>(
     isa: I,
+    count: impl Count,
     cs: &[Collective],
     x: &[f64],
     ws: &mut Workspace,
     half: Half<'_>,
 ) {
     match half {
-        Half::Prepare => prepare_all::<T, I>(isa, cs, x, None, true, ws),
-        Half::Finish { tau, xdot } => finish_all::<T, I>(isa, cs, x, tau, false, ws, xdot),
+        Half::Prepare => prepare_all::<T, I>(isa, count, cs, x, None, true, ws),
+        Half::Finish { tau, xdot } => finish_all::<T, I>(isa, count, cs, x, tau, false, ws, xdot),
         Half::Both { tau, xdot, records } => {
-            prepare_all::<T, I>(isa, cs, x, Some(tau), records, ws);
+            prepare_all::<T, I>(isa, count, cs, x, Some(tau), records, ws);
             if ws.systems.iter().any(|s| s.failure.is_none()) {
-                finish_all::<T, I>(isa, cs, x, tau, true, ws, xdot);
-            }
-        }
-    }
-}
-
-/// Walks the agents of collectives of `n` agents each, chunk by chunk and lane by lane, in
-/// agent order: `f(chunk, lane, collective, agent in it)`.
-#[inline(always)]
-fn for_each_lane<T: Real>(n: usize, systems: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
-    let (mut s, mut i) = (0, 0);
-    for ci in 0..(n * systems).div_ceil(T::LANES) {
-        for lane in 0..valid_lanes::<T>(n * systems, ci) {
-            f(ci, lane, s, i);
-            i += 1;
-            if i == n {
-                (s, i) = (s + 1, 0);
+                finish_all::<T, I>(isa, count, cs, x, tau, true, ws, xdot);
             }
         }
     }
@@ -860,6 +916,7 @@ fn for_each_lane<T: Real>(n: usize, systems: usize, mut f: impl FnMut(usize, usi
 #[inline(always)]
 fn prepare_all<T: KernelReal, I: Isa>(
     isa: I,
+    count: impl Count,
     cs: &[Collective],
     x: &[f64],
     tau: Option<&[Nu]>,
@@ -867,6 +924,7 @@ fn prepare_all<T: KernelReal, I: Isa>(
     ws: &mut Workspace,
 ) {
     let n = cs[0].len();
+    let total = n * count.get();
     let Workspace {
         scalar,
         lanes,
@@ -898,14 +956,21 @@ fn prepare_all<T: KernelReal, I: Isa>(
         prepared,
         finished,
         parts,
+        pays,
+        ..
     } = T::pick(scalar, lanes);
+    for (lanes, sys) in pays.iter_mut().zip(systems.iter()) {
+        *lanes = PayloadLanes::splat(&sys.pay);
+    }
     let inp = PrepareInputs {
+        count,
         cs,
         n,
         x,
         params,
         grasps,
         systems,
+        pays,
         tau,
     };
     // each chunk writes only its own slots and its agents' records: the chunks are independent
@@ -948,39 +1013,53 @@ fn prepare_all<T: KernelReal, I: Isa>(
         },
     );
     // in agent order, as one agent at a time would: each collective's first failure, its
-    // payload system and (with the torques) its right-hand side, in one pass
+    // payload system and (with the torques) its right-hand side, in one pass over the chunks,
+    // each chunk's lanes taken collective by collective
     for (c, sys) in cs.iter().zip(systems.iter_mut()) {
-        sys.k = c.payload.mass_matrix();
-        sys.rhs = Vec3::zeros();
+        (sys.k, sys.rhs) = (c.payload.mass_matrix(), Vec3::zeros());
     }
-    let parts = &*parts;
-    for_each_lane::<T>(n, cs.len(), |ci, lane, s, i| {
-        let (part, sys) = (&parts[ci], &mut systems[s]);
-        if sys.failure.is_some() {
-            return;
-        }
-        let bit = 1u32 << lane;
-        if (part.bad_chol | part.bad_lambda) & bit != 0 {
-            sys.failure = Some(if part.bad_chol & bit != 0 {
-                Error::NonFinite {
-                    quantity: format!("state of agent {i}"),
-                }
+    for (ci, part) in parts.iter().enumerate() {
+        let valid = valid_lanes::<T>(total, ci);
+        let mut lane = 0;
+        while lane < valid {
+            let g = ci * T::LANES + lane;
+            let s = system_of(count, n, g);
+            // this chunk's lanes of collective s: lane..end
+            let end = valid.min((s + 1) * n - ci * T::LANES);
+            let sys = &mut systems[s];
+            let mine = ((1u32 << end) - 1) & !((1u32 << lane) - 1);
+            let bad = (part.bad_chol | part.bad_lambda) & mine;
+            if sys.failure.is_some() {
+            } else if bad != 0 {
+                let first = bad.trailing_zeros();
+                let i = ci * T::LANES + first as usize - s * n;
+                sys.failure = Some(if part.bad_chol & (1 << first) != 0 {
+                    Error::NonFinite {
+                        quantity: format!("state of agent {i}"),
+                    }
+                } else {
+                    Error::Singular {
+                        what: format!("J M~^-1 J^T of agent {i}"),
+                    }
+                });
             } else {
-                Error::Singular {
-                    what: format!("J M~^-1 J^T of agent {i}"),
+                // summed in locals, in the same order
+                let (mut k, mut rhs) = (sys.k, sys.rhs);
+                for l in lane..end {
+                    let mut m = Mat3::zeros();
+                    for (to, from) in m.iter_mut().zip(part.k_part.iter()) {
+                        *to = from.lane(l);
+                    }
+                    k += m;
+                    if tau.is_some() {
+                        rhs += lane_v3(&part.rhs_part, l);
+                    }
                 }
-            });
-            return;
+                (sys.k, sys.rhs) = (k, rhs);
+            }
+            lane = end;
         }
-        let mut m = Mat3::zeros();
-        for (to, from) in m.iter_mut().zip(part.k_part.iter()) {
-            *to = from.lane(lane);
-        }
-        sys.k += m;
-        if tau.is_some() {
-            sys.rhs += lane_v3(&part.rhs_part, lane);
-        }
-    });
+    }
     for sys in systems.iter_mut().filter(|s| s.failure.is_none()) {
         match Ldl::<3>::new(&sys.k) {
             Some(ldl) => sys.ldl = ldl,
@@ -1035,7 +1114,7 @@ fn prepare_chunk<T: Real>(
     let norm = (r.x * r.x + r.y * r.y).sqrt();
     let d = r / norm;
     let inertia = T::zero_where_not_above_zero(norm, d.dot(&(lambda * d)));
-    part.k_part = wl * w.transpose();
+    part.k_part = mul_abt(&wl, &w);
     part.bad_chol = bad_chol;
     part.bad_lambda = bad_lambda;
     *pr = Prepared {
@@ -1053,7 +1132,7 @@ fn prepare_chunk<T: Real>(
         ee: t.ee.position,
         lookahead: t.lookahead.position,
         closure: phi,
-        momentum: t.mass * nu,
+        momentum: mul4(&t.mass, nu),
         inertia_along_grasp: inertia,
     }
 }
@@ -1062,8 +1141,10 @@ fn prepare_chunk<T: Real>(
 /// systems' right-hand sides for `tau` ([`prepare_all`]), else the torque pass runs here. A
 /// collective that failed gets no acceleration (zero) and its agents' results mean nothing.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn finish_all<T: KernelReal, I: Isa>(
     isa: I,
+    count: impl Count,
     cs: &[Collective],
     x: &[f64],
     tau: &[Nu],
@@ -1071,8 +1152,8 @@ fn finish_all<T: KernelReal, I: Isa>(
     ws: &mut Workspace,
     mut xdot: Option<&mut [f64]>,
 ) {
-    let (n, k) = (cs[0].len(), cs.len());
-    let total = n * k;
+    let n = cs[0].len();
+    let total = n * count.get();
     let Workspace {
         scalar,
         lanes,
@@ -1086,6 +1167,7 @@ fn finish_all<T: KernelReal, I: Isa>(
         prepared,
         finished,
         parts,
+        accs,
         ..
     } = T::pick(scalar, lanes);
     let prepared = &*prepared;
@@ -1104,13 +1186,13 @@ fn finish_all<T: KernelReal, I: Isa>(
                 })
             },
         );
-        for sys in systems.iter_mut() {
-            sys.rhs = Vec3::zeros();
+        for (s, sys) in systems.iter_mut().enumerate() {
+            let mut rhs = Vec3::zeros();
+            for g in s * n..(s + 1) * n {
+                rhs += lane_v3(&parts[g / T::LANES].rhs_part, g % T::LANES);
+            }
+            sys.rhs = rhs;
         }
-        let parts = &*parts;
-        for_each_lane::<T>(n, k, |ci, lane, s, _| {
-            systems[s].rhs += lane_v3(&parts[ci].rhs_part, lane);
-        });
     }
     for sys in systems.iter_mut() {
         sys.acc = match sys.failure {
@@ -1126,15 +1208,25 @@ fn finish_all<T: KernelReal, I: Isa>(
             xd[p + 3..p + 6].copy_from_slice(sys.acc.as_slice());
         }
     }
-    let systems = &*systems;
-    // each lane's payload acceleration
-    let acc_at = |ci: usize| {
-        let acc = |k: usize| &systems[system_of(n, lane_agent::<T>(total, ci, k))].acc;
-        V3::new(
-            T::from_fn(|k| acc(k).x),
-            T::from_fn(|k| acc(k).y),
-            T::from_fn(|k| acc(k).z),
-        )
+    for (lanes, sys) in accs.iter_mut().zip(systems.iter()) {
+        *lanes = V3::new(
+            T::splat(sys.acc.x),
+            T::splat(sys.acc.y),
+            T::splat(sys.acc.z),
+        );
+    }
+    let (systems, accs) = (&*systems, &*accs);
+    // each lane's payload acceleration: its collective's, gathered only in a shared chunk
+    let acc_at = |ci: usize| match chunk_system::<T>(count, n, total, ci) {
+        Some(s) => accs[s],
+        None => {
+            let acc = |k: usize| &systems[system_of(count, n, lane_agent::<T>(total, ci, k))].acc;
+            V3::new(
+                T::from_fn(|k| acc(k).x),
+                T::from_fn(|k| acc(k).y),
+                T::from_fn(|k| acc(k).z),
+            )
+        }
     };
     let forces = Groups {
         slice: &mut grasp_forces[..],
@@ -1143,7 +1235,7 @@ fn finish_all<T: KernelReal, I: Isa>(
     match xdot {
         Some(xd) => {
             let rates = Groups {
-                slice: &mut xd[agent_offset(k, 0)..],
+                slice: &mut xd[agent_offset(count, 0)..],
                 stride: T::LANES * AGENT_STATE,
             };
             for_each_part(

@@ -138,8 +138,8 @@ pub fn simulate_batch(
     Ok(run_batch(scenarios, kernel, stop, finished))
 }
 
-/// [`simulate_batch`] of checked scenarios.
-fn run_batch(
+/// [`simulate_batch`] of scenarios of one shape.
+pub(crate) fn run_batch(
     scenarios: &[&Scenario],
     kernel: Kernel,
     stop: &AtomicBool,
@@ -163,110 +163,27 @@ fn run_batch(
         }
     }
     let mut monitor = StopFlag(stop);
-    let mut plant = match pack(&seats, kernel) {
-        Ok(p) => p,
-        Err(e) => {
-            for seat in seats {
-                end(&mut out, (seat.index, Err(e.clone())));
-            }
-            return out;
-        }
-    };
-    let mut tau = vec![Nu::zeros(); plant.agents() * plant.len()];
     // the runs that end in a period: their seat and error (None: the run is complete)
     let mut ended: Vec<(usize, Option<Error>)> = Vec::with_capacity(seats.len());
+    // one batch plant of the runs going on, packed again when some end (the new one prepares
+    // afresh: the same bits, as a run alone after its own sample)
     while !seats.is_empty() {
-        let first = &seats[0].sim;
-        let (t, dt, steps) = (first.t, first.settings.dt, first.settings.steps());
-        let (last, _) = first.period_kind();
-        let n = plant.agents();
-        let live = |ended: &[(usize, Option<Error>)], r: usize| ended.iter().all(|e| e.0 != r);
-        for (r, seat) in seats.iter_mut().enumerate() {
-            match seat.sim.control() {
-                Ok(()) => tau[n * r..n * (r + 1)].copy_from_slice(seat.sim.torques()),
-                Err(e) => ended.push((r, Some(seat.sim.end_with(e)))),
-            }
-        }
-        plant.begin(t, dt, &tau);
-        for (r, seat) in seats.iter_mut().enumerate() {
-            if !live(&ended, r) {
-                continue;
-            }
-            let result = match plant.take_failure(r) {
-                Some(e) => Err(seat.sim.plant_error(e)),
-                None => {
-                    plant.write_evaluation(r, &mut seat.sim.plant);
-                    let (_, record) = seat.sim.period_kind();
-                    seat.sim.after_begin(seat.rec.target(record))
+        let mut plant = match Batch::new(seats.iter().map(|s| &s.sim.plant), kernel) {
+            Ok(plant) => plant,
+            Err(e) => {
+                for seat in seats.drain(..) {
+                    end(&mut out, (seat.index, Err(e.clone())));
                 }
-            };
-            match result {
-                Err(e) => ended.push((r, Some(seat.sim.end_with(e)))),
-                Ok(()) if last => {
-                    seat.sim.set_finished();
-                    ended.push((r, None));
-                }
-                Ok(()) => {}
-            }
-        }
-        if !last {
-            plant.advance(t, dt, &tau);
-            for (r, seat) in seats.iter_mut().enumerate() {
-                if !live(&ended, r) {
-                    continue;
-                }
-                let result = match plant.take_failure(r) {
-                    Some(e) => Err(seat.sim.plant_error(e)),
-                    None => {
-                        plant.write_state(r, &mut seat.sim.plant);
-                        seat.sim.after_advance()
-                    }
-                };
-                if let Err(e) = result {
-                    ended.push((r, Some(seat.sim.end_with(e))));
-                }
-            }
-            // the wrist sensors sample F(x_{k+1}, tau_k) at t_{k+1}, before the next torques
-            plant.sample_sensors(&tau);
-            for (r, seat) in seats.iter_mut().enumerate() {
-                if !live(&ended, r) {
-                    continue;
-                }
-                match plant.take_failure(r) {
-                    Some(e) => ended.push((r, Some(seat.sim.end_with(seat.sim.plant_error(e))))),
-                    None => plant.write_sensed(r, &mut seat.sim.plant),
-                }
-            }
-        }
-        if !ended.is_empty() {
-            ended.sort_by_key(|e| e.0);
-            for (r, error) in ended.drain(..).rev() {
-                let seat = seats.remove(r);
-                end(&mut out, seat.outcome(error, kernel));
-            }
-            if seats.is_empty() {
                 break;
             }
-            // the others go on in a batch without them (the new one prepares afresh: the same
-            // bits, as a run alone after its own sample)
-            plant = match pack(&seats, kernel) {
-                Ok(p) => p,
-                Err(e) => {
-                    for seat in seats {
-                        end(&mut out, (seat.index, Err(e.clone())));
-                    }
-                    return out;
-                }
-            };
-            tau.truncate(plant.agents() * plant.len());
-        }
-        let sim = &seats[0].sim;
-        let progress = Progress {
-            step: sim.step,
-            steps,
-            time: sim.t,
         };
-        if sim.step < steps && monitor.poll(progress).is_break() {
+        let mut tau = vec![Nu::zeros(); plant.agents() * plant.len()];
+        let stopped = periods(&mut plant, &mut seats, &mut tau, &mut ended, &mut monitor);
+        ended.sort_by_key(|e| e.0);
+        for (r, error) in ended.drain(..).rev() {
+            end(&mut out, seats.remove(r).outcome(error, kernel));
+        }
+        if stopped {
             for seat in seats.drain(..) {
                 let stopped = Error::Interrupted {
                     time: seat.sim.t,
@@ -279,7 +196,90 @@ fn run_batch(
     out
 }
 
-/// The batch plant of `seats`' collectives at their current states.
-fn pack(seats: &[Seat], kernel: Kernel) -> Result<Batch> {
-    Batch::new(seats.iter().map(|s| &s.sim.plant), kernel)
+/// Runs the periods of `seats` on `plant` (their batch) until some run ends (into `ended`) or
+/// `monitor` stops the others (returns true), polling it after every step before the last.
+fn periods(
+    plant: &mut Batch,
+    seats: &mut [Seat],
+    tau: &mut [Nu],
+    ended: &mut Vec<(usize, Option<Error>)>,
+    monitor: &mut impl Monitor,
+) -> bool {
+    let n = plant.agents();
+    while ended.is_empty() {
+        let first = &seats[0].sim;
+        let (t, dt, steps) = (first.t, first.settings.dt, first.settings.steps());
+        let (last, _) = first.period_kind();
+        for (r, seat) in seats.iter_mut().enumerate() {
+            match seat.sim.control() {
+                Ok(()) => tau[n * r..n * (r + 1)].copy_from_slice(seat.sim.torques()),
+                Err(e) => ended.push((r, Some(seat.sim.end_with(e)))),
+            }
+        }
+        plant.begin(t, dt, tau);
+        settle(plant, seats, ended, |plant, r, seat| {
+            plant.write_evaluation(r, &mut seat.sim.plant);
+            let (_, record) = seat.sim.period_kind();
+            seat.sim.after_begin(seat.rec.target(record))
+        });
+        if last {
+            for (r, seat) in seats.iter_mut().enumerate() {
+                if ended.iter().all(|e| e.0 != r) {
+                    seat.sim.set_finished();
+                    ended.push((r, None));
+                }
+            }
+            return false;
+        }
+        plant.advance(t, dt, tau);
+        settle(plant, seats, ended, |plant, r, seat| {
+            plant.write_state(r, &mut seat.sim.plant);
+            seat.sim.after_advance()
+        });
+        // the wrist sensors sample F(x_{k+1}, tau_k) at t_{k+1}, before the next torques
+        plant.sample_sensors(tau);
+        settle(plant, seats, ended, |plant, r, seat| {
+            plant.write_sensed(r, &mut seat.sim.plant);
+            Ok(())
+        });
+        // polled as each run alone polls, by the runs going on (they share a clock)
+        let going = seats
+            .iter()
+            .enumerate()
+            .find(|(r, _)| ended.iter().all(|e| e.0 != *r));
+        if let Some((_, seat)) = going {
+            let progress = Progress {
+                step: seat.sim.step,
+                steps,
+                time: seat.sim.t,
+            };
+            if seat.sim.step < steps && monitor.poll(progress).is_break() {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// After a call of the batch plant: each run still going ends with its collective's failure
+/// (as its divergence, as alone), or else goes on with `then` (its part of the period), ending
+/// if that fails.
+fn settle(
+    plant: &mut Batch,
+    seats: &mut [Seat],
+    ended: &mut Vec<(usize, Option<Error>)>,
+    mut then: impl FnMut(&Batch, usize, &mut Seat) -> Result<()>,
+) {
+    for (r, seat) in seats.iter_mut().enumerate() {
+        if ended.iter().any(|e| e.0 == r) {
+            continue;
+        }
+        let result = match plant.take_failure(r) {
+            Some(e) => Err(seat.sim.plant_error(e)),
+            None => then(plant, r, seat),
+        };
+        if let Err(e) = result {
+            ended.push((r, Some(seat.sim.end_with(e))));
+        }
+    }
 }

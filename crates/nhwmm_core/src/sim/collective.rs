@@ -6,7 +6,7 @@
 //! force sampled at the period's start `t_k` before the new torques act, `F(x_k, tau_{k-1})` (the
 //! plant evaluated once more at the end of each step), through the sensor's low-pass filter.
 
-use super::batch::{runs_per_batch, simulate_batch, Shape};
+use super::batch::{run_batch, runs_per_batch, Shape};
 use super::controllers::Cooperative;
 use super::meta::{CollectiveMeta, ResultMeta};
 use super::monitor::{Monitor, StopFlag, Unmonitored};
@@ -198,11 +198,11 @@ pub fn simulate_many_counted(
         .map(|(runs, kernel)| match kernel {
             Some(kernel) => {
                 let batch: Vec<&Scenario> = runs.iter().map(|&i| &scenarios[i]).collect();
-                match simulate_batch(&batch, *kernel, stop, finished) {
-                    Ok(ended) => ended.into_iter().map(|(k, o)| (runs[k], o)).collect(),
-                    // the runs of a batch are of one shape: this is not reached
-                    Err(e) => runs.iter().map(|&i| (i, Err(e.clone()))).collect(),
-                }
+                // of one shape, as `batches` formed it
+                run_batch(&batch, *kernel, stop, finished)
+                    .into_iter()
+                    .map(|(k, o)| (runs[k], o))
+                    .collect()
             }
             None => runs
                 .iter()
