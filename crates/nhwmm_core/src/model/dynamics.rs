@@ -41,6 +41,17 @@ pub struct ReducedTerms<T = f64> {
 /// (the wheels' spin) and `h~ = T^T h_u`; points are rotated into the world frame last.
 #[inline(always)]
 pub fn reduced_terms<T: Real>(p: &WmmParams<T>, q: &V7<T>, nu: &V4<T>) -> ReducedTerms<T> {
+    terms_and_kinematics(p, q, nu).0
+}
+
+/// [`reduced_terms`] and the base-frame kinematics they were computed from (the plant's
+/// evaluation reads the arm's joints off the latter without another sine).
+#[inline(always)]
+pub(crate) fn terms_and_kinematics<T: Real>(
+    p: &WmmParams<T>,
+    q: &V7<T>,
+    nu: &V4<T>,
+) -> (ReducedTerms<T>, BaseFrameKinematics<T>) {
     let kin = BaseFrameKinematics::<T>::new(p, q, nu);
     let (hr, k, v, w, d) = (kin.hr, kin.k, kin.v, kin.w, kin.d);
 
@@ -100,13 +111,14 @@ pub fn reduced_terms<T: Real>(p: &WmmParams<T>, q: &V7<T>, nu: &V4<T>) -> Reduce
     let bias = V4::new(hr * hu[0] + k * hu[1], hr * hu[0] - k * hu[1], hu[2], hu[3]);
 
     let pd = kin.rot.apply(V2::new(v, d * w));
-    ReducedTerms::<T> {
+    let terms = ReducedTerms::<T> {
         mass,
         bias,
         ee: kin.point_in_world(&kin.link2_point(p.link2_length)),
         lookahead: kin.point_in_world(&kin.base_point(p.lookahead, T::zero())),
         qdot: V7::from_column_slice(&[pd.x, pd.y, w, nu[0], nu[1], nu[2], nu[3]]),
-    }
+    };
+    (terms, kin)
 }
 
 /// M~(q) = S^T M S, 4 x 4.

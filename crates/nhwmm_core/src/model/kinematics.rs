@@ -143,6 +143,17 @@ impl<T: Real> BaseFrameKinematics<T> {
         }
     }
 
+    /// World positions of the shoulder (joint 1) and the elbow (joint 2): the base CM plus the
+    /// heading rotation of `(a, 0)` and of `(a, 0) + l_1 e_1`.
+    #[inline(always)]
+    pub fn arm_joints(&self) -> (V2<T>, V2<T>) {
+        let shoulder = V2::new(self.a, T::zero());
+        (
+            self.base + self.rot.apply(shoulder),
+            self.base + self.rot.apply(shoulder + self.e1 * self.l1),
+        )
+    }
+
     /// The point in the world frame, with its Jacobian in `nu`: columns
     /// `R ((r/2) (1, 0) +- (r/2b) g_omega)`, `R g_1`, `R g_2`.
     #[inline(always)]
@@ -189,10 +200,10 @@ pub fn link2_yaw_rate<T: Real>(p: &WmmParams<T>, nu: &V4<T>) -> T {
     UnicycleMap::<T>::new(p).yaw_rate(nu) + nu[2] + nu[3]
 }
 
-/// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing.
+/// World positions of the shoulder (joint 1) and the elbow (joint 2), for drawing: the same
+/// arithmetic as the plant's evaluation, which records them (`shoulder`, `elbow`).
 pub fn arm_joints(p: &WmmParams, q: &Q) -> (Vec2, Vec2) {
-    let shoulder = Vec2::new(q[0], q[1]) + unit(q[2]) * p.mount_offset;
-    (shoulder, shoulder + unit(q[2] + q[5]) * p.link1_length)
+    BaseFrameKinematics::new(p, q, &Nu::zeros()).arm_joints()
 }
 
 /// Phi of eq. (17): the 2 x 2 map from the wheel rates `[thetadot_R, thetadot_L]` to the velocity

@@ -235,6 +235,32 @@ fn inverse_kinematics_reaches_target() {
     }
 }
 
+/// The arm's joints (read off the base-frame kinematics, as the plant records them) are the
+/// shoulder `base + a (cos phi, sin phi)` and the elbow `+ l_1 (cos(phi + theta_1), sin(...))`,
+/// and the end-effector is `l_2` from the elbow along `phi + theta_1 + theta_2`. Reaches 4.4e-16
+/// m over these configurations; the bound is 5e-15 m.
+#[test]
+fn arm_joints_are_the_shoulder_and_the_elbow() {
+    let p = WmmParams::default();
+    let mut rng = Rng::new(12);
+    let mut worst: f64 = 0.0;
+    for _ in 0..500 {
+        let q = rng.q();
+        let (shoulder, elbow) = arm_joints(&p, &q);
+        let base = Vec2::new(q[0], q[1]);
+        let s = base + crate::math::unit(q[2]) * p.mount_offset;
+        let e = s + crate::math::unit(q[2] + q[5]) * p.link1_length;
+        let ee = e + crate::math::unit(q[2] + q[5] + q[6]) * p.link2_length;
+        let ee_model = end_effector(&p, &q, &Nu::zeros()).position;
+        worst = worst
+            .max((shoulder - s).amax())
+            .max((elbow - e).amax())
+            .max((ee_model - ee).amax());
+    }
+    println!("arm joints: worst {worst:.1e} m");
+    assert!(worst < 5e-15, "{worst:e}");
+}
+
 fn inverse_kinematics_reaches_target_for(p: &WmmParams) {
     let p = *p;
     let mut rng = Rng::new(9);

@@ -118,9 +118,10 @@ impl PlantView for ClosedChain {
         }
     }
 
+    /// Read off the last evaluation (the arithmetic of [`crate::model::arm_joints`]).
     fn arm_joints(&self, i: usize) -> (Vec2, Vec2) {
-        let q = self.layout().q(&self.x, i);
-        crate::model::arm_joints(&self.collective.agents[i], &q)
+        let ev = &self.ws.agents[i];
+        (ev.shoulder, ev.elbow)
     }
 
     fn payload(&self) -> Option<PayloadTruth> {

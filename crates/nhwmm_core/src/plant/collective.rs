@@ -22,7 +22,8 @@ use crate::math::{
     inverse2_lanes, mul4, mul_abt, perp, rotate, wrap_angle, Ldl, M3x2, M4x2, Mat3, Nu, Rot2, Vec2,
     Vec3, M2, M3, Q, V2, V3, V4, V7,
 };
-use crate::model::{link2_heading, link2_yaw_rate, reduced_terms, WmmParams};
+use crate::model::dynamics::terms_and_kinematics;
+use crate::model::{link2_heading, link2_yaw_rate, WmmParams};
 use crate::parallel::{for_each_part, Groups, Workers};
 use crate::payload::{grasp_map, PayloadInertia};
 use crate::signals::{AgentSensors, Sensors};
@@ -293,6 +294,9 @@ pub struct AgentEvaluation {
     pub ee: Vec2,
     /// Look-ahead point P_a, world frame.
     pub lookahead: Vec2,
+    /// The shoulder (joint 1) and the elbow (joint 2), world frame ([`crate::model::arm_joints`]).
+    pub shoulder: Vec2,
+    pub elbow: Vec2,
     /// Loop-closure residual `ee - (x_o + R rho)`.
     pub closure: Vec2,
     /// `M~ nu`: the agent's generalized momentum (its kinetic energy is `1/2 nu . M~ nu`).
@@ -641,6 +645,8 @@ struct PrepareInputs<'a, T: Real, C: Count> {
     /// Each collective's payload in every lane ([`Chunks::pays`]).
     pays: &'a [PayloadLanes<T>],
     tau: Option<&'a [Nu]>,
+    /// The evaluation fills `ws.agents`: compute what only they (the record) read.
+    fill: bool,
 }
 
 /// How many collectives an evaluation runs: [`One`], known when compiling, for a run alone
@@ -755,7 +761,7 @@ fn prepare_chunk_at<T: KernelReal, C: Count>(
             &shared
         }
     };
-    let ev = prepare_chunk(p, &q, &nu, rho, pay, pr, part);
+    let ev = prepare_chunk(p, &q, &nu, rho, pay, inp.fill, pr, part);
     if let Some(tau) = inp.tau {
         torque_chunk_at(pr, tau, total, ci, fin, &mut part.rhs_part);
     }
@@ -972,6 +978,7 @@ fn prepare_all<T: KernelReal, I: Isa>(
         systems,
         pays,
         tau,
+        fill: records,
     };
     // each chunk writes only its own slots and its agents' records: the chunks are independent
     let fill = records;
@@ -1000,6 +1007,8 @@ fn prepare_all<T: KernelReal, I: Isa>(
                 *out = AgentEvaluation {
                     ee: lane_v2(&ev.ee, lane),
                     lookahead: lane_v2(&ev.lookahead, lane),
+                    shoulder: lane_v2(&ev.shoulder, lane),
+                    elbow: lane_v2(&ev.elbow, lane),
                     closure: lane_v2(&ev.closure, lane),
                     momentum: Nu::new(
                         ev.momentum[0].lane(lane),
@@ -1077,24 +1086,28 @@ fn prepare_all<T: KernelReal, I: Isa>(
 struct EvaluationLanes<T: Real> {
     ee: V2<T>,
     lookahead: V2<T>,
+    shoulder: V2<T>,
+    elbow: V2<T>,
     closure: V2<T>,
     momentum: V4<T>,
     inertia_along_grasp: T,
 }
 
 /// The torque-free half for one chunk into `pr`; its part of the payload system and its
-/// failures go to `part`. Returns what recording reads.
+/// failures go to `part`. Returns what recording reads (the arm's joints only with `fill`).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn prepare_chunk<T: Real>(
     p: &WmmParams<T>,
     q: &V7<T>,
     nu: &V4<T>,
     rho: V2<T>,
     pay: &PayloadLanes<T>,
+    fill: bool,
     pr: &mut Prepared<T>,
     part: &mut SystemPart<T>,
 ) -> EvaluationLanes<T> {
-    let t = reduced_terms(p, q, nu);
+    let (t, kin) = terms_and_kinematics(p, q, nu);
     let (chol, bad_chol) = Ldl::<4, T>::factor(&t.mass);
     let j = &t.ee.jacobian;
     // M~^-1 = L^-T D^-1 L^-1: J M~^-1 J^T needs only the forward halves
@@ -1128,9 +1141,16 @@ fn prepare_chunk<T: Real>(
         b_terms: [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2],
         qdot: t.qdot,
     };
+    let (shoulder, elbow) = if fill {
+        kin.arm_joints()
+    } else {
+        (V2::zeros(), V2::zeros())
+    };
     EvaluationLanes {
         ee: t.ee.position,
         lookahead: t.lookahead.position,
+        shoulder,
+        elbow,
         closure: phi,
         momentum: mul4(&t.mass, nu),
         inertia_along_grasp: inertia,

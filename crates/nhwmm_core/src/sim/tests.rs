@@ -947,3 +947,43 @@ fn agents_side_by_side_equal_agent_by_agent_but_for_the_lanes_sine_and_cosine() 
         assert!(lanes.1.to_string().contains("agent state"), "{}", lanes.1);
     }
 }
+
+/// `shoulder` and `elbow`, read off the plant's evaluation at each period start, are
+/// `model::arm_joints` of the recorded `q`: bitwise on the scalar path (the same arithmetic),
+/// and on the lanes (whose sine differs from libm's in the last bits) within 1e-15 m (reaches
+/// 1.1e-16 m over formation(5)).
+#[test]
+fn recorded_arm_joints_are_those_of_the_recorded_configuration() {
+    let mut kernels = vec![KernelChoice::Scalar, KernelChoice::Sse2];
+    if crate::lanes::avx2_available() {
+        kernels.push(KernelChoice::Avx2);
+    }
+    for kernel in kernels {
+        let mut s = Scenario::formation(5).unwrap();
+        s.run.duration = 0.3;
+        s.run.kernel = kernel;
+        let o = simulate(&s).unwrap();
+        assert!(o.error.is_none());
+        let r = &o.record;
+        let (q, sh, el) = (
+            &r.get("q").unwrap().data,
+            &r.get("shoulder").unwrap().data,
+            &r.get("elbow").unwrap().data,
+        );
+        let p = &s.agents[0].params;
+        let mut worst: f64 = 0.0;
+        for k in 0..q.len() / 7 {
+            let (a, b) = crate::model::arm_joints(p, &Q::from_column_slice(&q[7 * k..7 * k + 7]));
+            let (ra, rb) = (
+                Vec2::new(sh[2 * k], sh[2 * k + 1]),
+                Vec2::new(el[2 * k], el[2 * k + 1]),
+            );
+            if kernel == KernelChoice::Scalar {
+                assert_eq!((ra, rb), (a, b), "sample/agent {k}");
+            }
+            worst = worst.max((ra - a).amax()).max((rb - b).amax());
+        }
+        println!("{kernel:?}: worst {worst:.1e} m");
+        assert!(worst < 1e-15, "{kernel:?}: {worst:e}");
+    }
+}
