@@ -6,11 +6,17 @@ silently skipping the reference checks.
 
 ``--fuzz-cases N`` / ``--fuzz-seed S`` (or env ``NHWMM_FUZZ_CASES`` / ``NHWMM_FUZZ_SEED``): the
 size and seed of the fuzz corpus (tests/test_fuzz.py).
+
+SIGINT: a runner that starts the tests from the background of a non-interactive shell hands
+them SIGINT ignored (POSIX), Python then installs no handler, and every child process inherits
+the ignore; the Ctrl-C tests (tests/test_hostile_core.py, test_cli_errors.py,
+test_simulation.py) need it delivered, so the suite puts Python's own handler back.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import threading
 import time
@@ -20,6 +26,9 @@ from typing import Any
 import pytest
 
 pytest_plugins = ["pytester"]
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 _MISSING = "could not import"
 
