@@ -120,8 +120,9 @@ pub trait PlantView {
 pub trait Plant: PlantView {
     /// Evaluates the plant at `x_k` with the torques `tau` (one per agent) about to be held over
     /// `[t, t + dt]`: afterwards [`truth`](PlantView::truth),
-    /// [`grasp_forces`](PlantView::grasp_forces), [`kinetic_energy`](PlantView::kinetic_energy)
-    /// and [`closure_violation`](PlantView::closure_violation) describe `x_k`. A plant whose truth
+    /// [`arm_joints`](PlantView::arm_joints), [`grasp_forces`](PlantView::grasp_forces),
+    /// [`kinetic_energy`](PlantView::kinetic_energy) and
+    /// [`closure_violation`](PlantView::closure_violation) describe `x_k`. A plant whose truth
     /// needs no evaluation may do nothing here.
     fn begin(&mut self, t: f64, dt: f64, tau: &[Nu]) -> Result<()>;
 
