@@ -1130,17 +1130,15 @@ fn prepare_chunk<T: Real>(
     part.k_part = mul_abt(&wl, &w);
     part.bad_chol = bad_chol;
     part.bad_lambda = bad_lambda;
-    *pr = Prepared {
-        chol,
-        bias: t.bias,
-        y0,
-        y1,
-        lambda,
-        r,
-        wl,
-        b_terms: [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2],
-        qdot: t.qdot,
-    };
+    pr.chol = chol;
+    pr.bias = t.bias;
+    pr.y0 = y0;
+    pr.y1 = y1;
+    pr.lambda = lambda;
+    pr.r = r;
+    pr.wl = wl;
+    pr.b_terms = [t.ee.bias, r * pay.psid2, phid * pay.alpha2, phi * pay.beta2];
+    pr.qdot = t.qdot;
     let (shoulder, elbow) = if fill {
         kin.arm_joints()
     } else {
