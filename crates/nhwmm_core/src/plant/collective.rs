@@ -740,15 +740,17 @@ fn prepare_chunk_at<T: KernelReal, C: Count>(
     let (n, count) = (inp.n, inp.count);
     let total = n * count.get();
     let x = inp.x;
-    let at = |j: usize| T::from_fn(|k| x[agent_offset(count, lane_agent::<T>(total, ci, k)) + j]);
-    let mut q = V7::<T>::zeros();
-    for (j, v) in q.iter_mut().enumerate() {
-        *v = at(j);
-    }
-    let mut nu = V4::<T>::zeros();
-    for (j, v) in nu.iter_mut().enumerate() {
-        *v = at(7 + j);
-    }
+    // each lane's agent, its 11 state entries bounds-checked once
+    let row = |k: usize| -> &[f64; AGENT_STATE] {
+        let o = agent_offset(count, lane_agent::<T>(total, ci, k));
+        x[o..o + AGENT_STATE]
+            .try_into()
+            .expect("the state holds every agent")
+    };
+    let rows: [&[f64; AGENT_STATE]; 4] = std::array::from_fn(|k| row(k.min(T::LANES - 1)));
+    let at = |j: usize| T::from_fn(|k| rows[k][j]);
+    let q = V7::<T>::from_fn(|j, _| at(j));
+    let nu = V4::<T>::from_fn(|j, _| at(7 + j));
     let p = T::params(inp.cs, n, inp.params, ci);
     let rho = T::grasp(inp.cs, n, inp.grasps, ci);
     let shared;
