@@ -404,8 +404,13 @@ def test_ctrl_c_during_import_is_a_keyboard_interrupt_not_a_panic() -> None:
             # machine) is turned by CPython's PyCapsule_Import into numpy's ImportError: not
             # nhwmm's to change; the process still ends with a Python exception, not a panic
             in_numpy_import = "ImportError" in err and "site-packages/numpy/" in err
+            # likewise CPython wraps an interrupt raised while a class body's attributes get
+            # their names into RuntimeError("Error calling __set_name__ ..."), the interrupt
+            # its direct cause (seen inside matplotlib's import under load)
+            wrapped = ("KeyboardInterrupt\n" in err and "direct cause" in err
+                       and "__set_name__" in last)
             assert ("KeyboardInterrupt" in last or "RunInterrupted" in err
-                    or in_numpy_import), err
+                    or in_numpy_import or wrapped), err
 
 
 def test_run_interrupted_is_a_keyboard_interrupt_and_not_an_nhwmm_error() -> None:
