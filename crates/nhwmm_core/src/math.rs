@@ -152,7 +152,6 @@ pub fn sym2_eigen<T: Real>(m: &M2<T>) -> (T, T, V2<T>) {
     (l_max, l_min, unit)
 }
 
-/// All entries finite?
 /// `a b^T` for two 3 x 2 matrices, summed as nalgebra's product sums (`k = 0` then `k = 1`),
 /// so the bits are the same; written out so that a kernel built for one instruction set
 /// inlines it (nalgebra's generic product is sometimes left out of line, then built for the
@@ -182,6 +181,7 @@ pub fn mul4<T: Real>(m: &M4<T>, v: &V4<T>) -> V4<T> {
     V4::new(e(0), e(1), e(2), e(3))
 }
 
+/// All entries finite?
 #[inline]
 pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
     m.iter().all(|v| v.is_finite())

@@ -747,7 +747,10 @@ fn prepare_chunk_at<T: KernelReal, C: Count>(
             .try_into()
             .expect("the state holds every agent")
     };
-    let rows: [&[f64; AGENT_STATE]; 4] = std::array::from_fn(|k| row(k.min(T::LANES - 1)));
+    // room for the widest build's lanes (a wider one fails to compile here)
+    const { assert!(T::LANES <= F64x4::LANES) };
+    let rows: [&[f64; AGENT_STATE]; F64x4::LANES] =
+        std::array::from_fn(|k| row(k.min(T::LANES - 1)));
     let at = |j: usize| T::from_fn(|k| rows[k][j]);
     let q = V7::<T>::from_fn(|j, _| at(j));
     let nu = V4::<T>::from_fn(|j, _| at(7 + j));
@@ -983,7 +986,6 @@ fn prepare_all<T: KernelReal, I: Isa>(
         fill: records,
     };
     // each chunk writes only its own slots and its agents' records: the chunks are independent
-    let fill = records;
     let records = Groups {
         slice: &mut agents[..],
         stride: T::LANES,
@@ -1002,7 +1004,7 @@ fn prepare_all<T: KernelReal, I: Isa>(
                 fin: &mut fin[0],
                 part: &mut part[0],
             });
-            if !fill {
+            if !inp.fill {
                 return;
             }
             for (lane, out) in records.iter_mut().enumerate() {
