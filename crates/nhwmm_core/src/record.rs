@@ -83,11 +83,18 @@ impl Record {
         crate::memory::Prefault::start(ranges)
     }
 
-    /// Appends one sample (its length must equal the signal's width).
+    /// Appends one sample, or one agent's part of a sample of an (N, ...) signal (the agents
+    /// pushed in order): `values` is the signal's width or a divisor of it.
     #[inline]
     pub fn push(&mut self, id: SignalId, values: &[f64]) {
         let s = &mut self.signals[id.0];
-        debug_assert_eq!(values.len(), s.width(), "signal {}", s.name);
+        debug_assert!(
+            values.len() <= s.width() && s.width().is_multiple_of(values.len().max(1)),
+            "signal {}: a push of {} values into samples of {}",
+            s.name,
+            values.len(),
+            s.width()
+        );
         s.data.extend_from_slice(values);
     }
 
