@@ -409,9 +409,11 @@ unsafe impl<T: Send> Sync for RawSlice<T> {}
 impl<'a, T: Send> SplitMut<'a> for &'a mut [T] {
     type Piece = &'a mut [T];
     type Raw = RawSlice<T>;
+    #[inline]
     fn into_raw(self) -> (RawSlice<T>, usize) {
         (RawSlice(self.as_mut_ptr()), self.len())
     }
+    #[inline]
     unsafe fn piece(raw: RawSlice<T>, range: Range<usize>) -> &'a mut [T] {
         // SAFETY: the caller's contract: within the slice, disjoint, borrowed for 'a.
         unsafe { std::slice::from_raw_parts_mut(raw.0.add(range.start), range.len()) }
@@ -449,6 +451,7 @@ unsafe impl<T: Send> Sync for RawGroups<T> {}
 impl<'a, T: Send> SplitMut<'a> for Groups<'a, T> {
     type Piece = &'a mut [T];
     type Raw = RawGroups<T>;
+    #[inline]
     fn into_raw(self) -> (RawGroups<T>, usize) {
         assert!(self.stride > 0, "Groups: stride must be at least 1");
         let len = self.slice.len();
@@ -461,6 +464,7 @@ impl<'a, T: Send> SplitMut<'a> for Groups<'a, T> {
             len.div_ceil(self.stride),
         )
     }
+    #[inline]
     unsafe fn piece(raw: RawGroups<T>, range: Range<usize>) -> &'a mut [T] {
         let start = (range.start * raw.stride).min(raw.len);
         let end = (range.end.saturating_mul(raw.stride)).min(raw.len);
@@ -473,12 +477,14 @@ impl<'a, T: Send> SplitMut<'a> for Groups<'a, T> {
 impl<'a, A: SplitMut<'a>, B: SplitMut<'a>> SplitMut<'a> for (A, B) {
     type Piece = (A::Piece, B::Piece);
     type Raw = (A::Raw, B::Raw);
+    #[inline]
     fn into_raw(self) -> (Self::Raw, usize) {
         let (a, n) = self.0.into_raw();
         let (b, m) = self.1.into_raw();
         assert_eq!(n, m, "for_each_chunk_mut: slices of different lengths");
         ((a, b), n)
     }
+    #[inline]
     unsafe fn piece(raw: Self::Raw, range: Range<usize>) -> Self::Piece {
         // SAFETY: the caller's contract holds for each slice of the tuple.
         unsafe { (A::piece(raw.0, range.clone()), B::piece(raw.1, range)) }
@@ -488,6 +494,7 @@ impl<'a, A: SplitMut<'a>, B: SplitMut<'a>> SplitMut<'a> for (A, B) {
 impl<'a, A: SplitMut<'a>, B: SplitMut<'a>, C: SplitMut<'a>> SplitMut<'a> for (A, B, C) {
     type Piece = (A::Piece, B::Piece, C::Piece);
     type Raw = (A::Raw, B::Raw, C::Raw);
+    #[inline]
     fn into_raw(self) -> (Self::Raw, usize) {
         let (a, n) = self.0.into_raw();
         let (b, m) = self.1.into_raw();
@@ -498,6 +505,7 @@ impl<'a, A: SplitMut<'a>, B: SplitMut<'a>, C: SplitMut<'a>> SplitMut<'a> for (A,
         );
         ((a, b, c), n)
     }
+    #[inline]
     unsafe fn piece(raw: Self::Raw, range: Range<usize>) -> Self::Piece {
         // SAFETY: the caller's contract holds for each slice of the tuple.
         unsafe {
