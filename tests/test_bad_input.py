@@ -253,6 +253,24 @@ def test_numpy_scalars_beyond_float_become_infinite_and_are_refused() -> None:
         nhwmm.simulate({"dt": np.datetime64("2020-01-01")})
 
 
+def test_a_formation_above_the_agent_cap_is_refused_before_it_is_built() -> None:
+    # 2^31 agents once built their table first and aborted the process asking for 800 GB
+    for n in (10_001, 2**31, 2**32 - 1):
+        with pytest.raises(nhwmm.ConfigError, match=f"`agents`: {n} agents; at most 10000"):
+            nhwmm.formation(n)
+    with pytest.raises(nhwmm.ConfigError, match="at most 10000"):
+        nhwmm.Scenario.from_dict({"preset": "formation", "agents": 2**31})
+    assert len(nhwmm.formation(10_000).to_dict()["agents"]) == 10_000
+
+
+def test_simulate_many_refuses_one_scenario_and_an_executor_without_map() -> None:
+    for one in ({"duration": 0.05}, "case1", nhwmm.paper_case1()):
+        with pytest.raises(nhwmm.ConfigError, match="expected a list of scenarios, got one"):
+            nhwmm.simulate_many(one)  # type: ignore[arg-type]
+    with pytest.raises(nhwmm.ConfigError, match="`executor` must be a concurrent.futures"):
+        nhwmm.simulate_many([{"duration": 0.05}], executor=object())  # type: ignore[arg-type]
+
+
 def test_formation_sizes_and_simulate_many_threads_are_checked() -> None:
     with pytest.raises(nhwmm.ScenarioError, match="at least 2 agents, got -1"):
         nhwmm.formation(-1)

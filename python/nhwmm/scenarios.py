@@ -118,7 +118,8 @@ class Scenario:
         Raises
         ------
         ConfigError
-            ``name`` is no preset name, or ``n_agents`` is not an integer.
+            ``name`` is no preset name, ``n_agents`` is not an integer, or a formation of more
+            than 10000 agents (refused before anything is built).
         ScenarioError
             ``n_agents`` < 2 (or too large to address).
         """

@@ -7,7 +7,7 @@ use nhwmm_core::control::damped_inverse;
 use nhwmm_core::control::operational_space::MAX_CONDITION;
 use nhwmm_core::math::{Mat2, Vec2};
 use nhwmm_core::model::{arm_inverse_kinematics, WmmParams};
-use nhwmm_core::scenario::Scenario;
+use nhwmm_core::scenario::{Scenario, MAX_FORMATION_AGENTS};
 use nhwmm_core::sim::{
     self, simulate, simulate_many_until, simulate_monitored, Monitor, Progress, SingleScenario,
 };
@@ -428,4 +428,30 @@ fn closure_gains_beyond_1e12_are_refused_naming_their_key() {
             "{m}"
         );
     }
+}
+
+/// A formation above the agent cap is refused before anything of its size is built:
+/// `Scenario::formation(2^31)` once asked the allocator for 800 GB and aborted the process.
+#[test]
+fn a_formation_above_the_cap_is_refused_before_it_is_built() {
+    for n in [MAX_FORMATION_AGENTS + 1, 1 << 31, usize::MAX] {
+        match Scenario::formation(n) {
+            Err(Error::Config { key, message }) => {
+                assert_eq!(key, "agents");
+                assert_eq!(
+                    message,
+                    format!("{n} agents; at most {MAX_FORMATION_AGENTS}")
+                );
+            }
+            other => panic!("formation({n}): {other:?}"),
+        }
+        assert!(Scenario::preset("formation", n).is_err());
+    }
+    assert_eq!(
+        Scenario::formation(MAX_FORMATION_AGENTS)
+            .unwrap()
+            .agents
+            .len(),
+        MAX_FORMATION_AGENTS
+    );
 }

@@ -15,7 +15,7 @@ mod reach;
 mod reference_keys;
 mod validate;
 
-pub use convert::agent_gains_from_value;
+pub use convert::{agent_gains_from_value, MAX_FORMATION_AGENTS};
 pub(crate) use convert::{arr2, read_agent_gains, read_line_sine, read_params, vec2};
 pub use obstacle_keys::plan_from_value;
 pub use presets::{PAPER_PAYLOAD_LENGTH, PRESETS};

@@ -1,7 +1,7 @@
 //! The preset scenarios: the paper's two case studies and N-agent formations, and the dispatch
 //! by name that scenario files (`preset = "..."`) and the Python bindings share.
 
-use super::{AgentSpec, BasePathSpec, Scenario};
+use super::{AgentSpec, BasePathSpec, Scenario, MAX_FORMATION_AGENTS};
 use crate::control::{Adaptation, AdaptationLaw, AgentGains, PayloadGains, PayloadReference};
 use crate::error::{Error, Result};
 use crate::math::{unit, Vec2, Vec3};
@@ -99,10 +99,19 @@ impl Scenario {
 
     /// `n` agents spread evenly around a disc payload (1 kg per agent), bases `reach` m outside
     /// the grasp circle, all following the paper's reference. The disc grows with `n` so that
-    /// neighbouring bases stay at least 0.6 m apart.
+    /// neighbouring bases stay at least 0.6 m apart. `n` is 2 ([`Error::TooFewAgents`]) to
+    /// [`MAX_FORMATION_AGENTS`] ([`Error::Config`] naming
+    /// `agents`, before anything is built).
     pub fn formation(n: usize) -> Result<Self> {
         if n < 2 {
             return Err(Error::TooFewAgents { got: n });
+        }
+        // before anything of size n is built (2^31 agents would ask for 800 GB)
+        if n > MAX_FORMATION_AGENTS {
+            return Err(Error::Config {
+                key: "agents".into(),
+                message: format!("{n} agents; at most {}", MAX_FORMATION_AGENTS),
+            });
         }
         let reach = 0.55;
         let spacing = 0.6;
