@@ -89,6 +89,17 @@ def test_the_record_is_decimated_to_fit_its_budget_and_says_so(tmp_path):
     assert Result.load_npz(tmp_path / "full" / "result.npz").meta["record_every"] == 1
 
 
+def test_a_record_budget_below_two_samples_is_refused_not_looped_on(tmp_path):
+    # once an endless loop: no decimation fits a budget smaller than the first and last samples
+    for target, extra in (("case1", []), ("formation", ["--agents", "300"])):
+        p = subprocess.run([sys.executable, "-m", "nhwmm", "run", target, *extra, "--duration",
+                            "0.05", "--no-animation", "--out", "o", "--max-record-mb", "1e-9"],
+                           capture_output=True, text=True, cwd=tmp_path, timeout=120)
+        assert p.returncode == 2, p.stderr
+        assert "--max-record-mb 1e-09: a run records at least its first and last samples" \
+            in p.stderr, p.stderr
+
+
 def test_output_folder_names_have_no_spaces(tmp_path):
     (tmp_path / "s.toml").write_text('name = "five heavy"\nduration = 0.1\n')
     p = _cli("run", "s.toml", "--no-animation", cwd=tmp_path)

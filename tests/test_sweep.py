@@ -92,6 +92,100 @@ def test_bad_axes_are_config_errors():
         sweep(_base(), samples={"control.ee_kp": ("gamma", 1.0, 2.0)}, n=2)
 
 
+def test_sweeps_too_large_or_with_bad_draws_are_refused_before_anything_runs():
+    # n = 10^12 once grew the process's memory at 33 MB/s drawing rows that never ran
+    for n in (10**12, 10**400, 1_000_001):
+        with pytest.raises(ConfigError, match="runs .grid points times sweep.n.; at most 1000000"):
+            sweep(_base(), samples={"payload.mass": ("uniform", 1.0, 2.0)}, n=n)
+    with pytest.raises(ConfigError, match="at most 1000000"):
+        sweep(_base(), grid={"payload.mass": [1.0] * 1001, "control.ee_kp": [1.0] * 1000})
+    nan, inf = float("nan"), float("inf")
+    for spec in (("uniform", nan, 2.0), ("uniform", 0.0, inf), ("uniform", -1e308, 1e308),
+                 ("loguniform", 1.0, inf), ("normal", 0.0, nan), ("normal", inf, 1.0),
+                 ("normal", 0.0, -1.0), ("uniform", 10**400, 1.0), ("uniform", "a", 1.0)):
+        with pytest.raises(ConfigError, match="sweep.samples.payload.mass"):
+            sweep(_base(), samples={"payload.mass": spec}, n=2)
+    with pytest.raises(ConfigError, match="sweep.seed: expected a non-negative integer"):
+        sweep(_base(), grid={"payload.mass": [1.0]}, seed=-1)
+    with pytest.raises(ConfigError, match="sweep.grid: keys are dotted scenario keys"):
+        sweep(_base(), grid={5: [1.0]})  # type: ignore[dict-item]
+    with pytest.raises(ConfigError, match="`executor` must be a concurrent.futures.Executor"):
+        sweep(_base(), grid={"payload.mass": [1.0]}, executor=5)  # type: ignore[arg-type]
+
+
+def test_the_command_refuses_too_many_workers_and_starts_no_more_than_runs(tmp_path: Path):
+    from nhwmm.cli import main
+
+    f = tmp_path / "mass.toml"
+    f.write_text('preset = "case2"\nduration = 0.05\n[sweep]\n'
+                 'grid = { "payload.estimated_mass" = [1.0, 1.5] }\n')
+    # --workers 10^6 once forked thousands of processes
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o1"), "--workers", "1025"]) == 2
+    assert not (tmp_path / "o1").exists()
+    started: list[int] = []
+    real = cf.ProcessPoolExecutor
+
+    class Counting(real):  # type: ignore[misc, valid-type]
+        def __init__(self, max_workers: int) -> None:
+            started.append(max_workers)
+            super().__init__(max_workers)
+
+    cf.ProcessPoolExecutor = Counting  # type: ignore[misc]
+    try:
+        assert main(["sweep", str(f), "--out", str(tmp_path / "o2"), "--workers", "40"]) == 0
+    finally:
+        cf.ProcessPoolExecutor = real  # type: ignore[misc]
+    assert started == [2]
+    assert len(pd.read_csv(tmp_path / "o2" / "sweep.csv")) == 2
+
+
+_SWEEP_THEN_WAIT = """
+import sys
+import nhwmm
+from nhwmm.errors import RunInterrupted
+print("start", flush=True)
+try:
+    nhwmm.sweep({"duration": 30000.0, "record_every": 10000},
+                grid={"payload.estimated_mass": [1.0, 2.0]}, progress=False)
+except RunInterrupted as e:
+    print("interrupted", len(e.result), flush=True)
+    sys.exit(3)
+"""
+
+
+def test_a_ctrl_c_of_the_parent_alone_stops_the_running_workers(tmp_path: Path):
+    """Jupyter's "interrupt kernel" and `kill -INT` reach the parent only, not its workers: the
+    sweep's own pool terminates them, so nothing of the sweep keeps running (each run here
+    would take minutes)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = subprocess.Popen([sys.executable, "-c", _SWEEP_THEN_WAIT], stdout=subprocess.PIPE,
+                         text=True, start_new_session=True, cwd=tmp_path)
+    try:
+        assert p.stdout is not None and p.stdout.readline().strip() == "start"
+        time.sleep(3.0)  # the two workers are forked and running their rows
+        p.send_signal(signal.SIGINT)  # the parent only, not its process group
+        out, _ = p.communicate(timeout=60)
+        assert p.returncode == 3 and out.strip() == "interrupted 0", (p.returncode, out)
+        # no process of the sweep's session is left (the workers were terminated)
+        for _ in range(100):
+            try:
+                os.killpg(p.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            os.killpg(p.pid, signal.SIGKILL)
+            raise AssertionError("worker processes of the sweep were still running")
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+
+
 class _StopsAtRun(cf.Executor):
     """Runs each task at once; the future of task `stop` raises KeyboardInterrupt (Ctrl-C)."""
 

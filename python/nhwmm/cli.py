@@ -223,7 +223,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=Path, default=None,
                     help="output directory (default: ./nhwmm-sweep-<file stem>)")
     sw.add_argument("--workers", type=_int_at_least(1), default=None,
-                    help="local worker processes (default: one per core)")
+                    help="local worker processes, at most 1024 and no more than runs "
+                         "(default: one per core)")
     sw.add_argument("--force", action="store_true",
                     help="write into an --out folder that holds another run's or sweep's files, "
                          "replacing them; without it such a folder is refused")
@@ -263,6 +264,9 @@ def _common_options(p: argparse.ArgumentParser, set_example: str) -> None:
 
 
 _MAX_INT_DIGITS = 18
+
+#: The most worker processes ``nhwmm sweep --workers`` starts (as ``simulate_many``'s threads).
+MAX_WORKERS = 1024
 """Longest integer an option takes (beyond, the option is refused before anything runs)."""
 
 
@@ -466,7 +470,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
     from .errors import RunInterrupted
     from .plotting import save_sweep_figures
-    from .sweep import sweep
+    from .sweep import run_count, stop_workers, sweep
 
     config = _read_toml(args.file)
     table = config.pop("sweep", None)
@@ -477,18 +481,24 @@ def _sweep(args: argparse.Namespace) -> int:
     if unknown:
         raise ConfigError(f"sweep.{unknown[0]}: unknown key; known: {', '.join(SWEEP_KEYS)}")
     base = Scenario(config)
+    runs = run_count(table.get("grid"), table.get("samples"), table.get("n"))
+    if args.workers is not None and args.workers > MAX_WORKERS:
+        raise ConfigError(f"--workers {args.workers}: at most {MAX_WORKERS}")
     out = _output_folder(args.out or Path(f"nhwmm-sweep-{_folder_name(args.file.stem)}"),
                          args.force)
     out.mkdir(parents=True, exist_ok=True)
-    executor = cf.ProcessPoolExecutor(args.workers) if args.workers else None
+    # no more processes than runs (a process pool forks all its workers at once)
+    executor = cf.ProcessPoolExecutor(min(args.workers, runs)) if args.workers else None
     start = time.perf_counter()
     status = EXIT_OK
     try:
         df = sweep(base, grid=table.get("grid"), samples=table.get("samples"), n=table.get("n"),
-                   seed=int(table.get("seed", 0)), executor=executor)
+                   seed=table.get("seed", 0), executor=executor)
     except RunInterrupted as e:
         df, status = e.result, EXIT_INTERRUPTED
         print("nhwmm: interrupted; writing the finished runs", file=sys.stderr)
+        if executor is not None:
+            stop_workers(executor)
     finally:
         if executor is not None:
             executor.shutdown(wait=False, cancel_futures=True)
@@ -559,10 +569,14 @@ def _fit_record(scenario: Scenario, max_mb: float) -> Scenario:
     total = per_sample * (steps // every + 2)
     if total <= budget:
         return scenario
-    factor = math.ceil(per_sample * (steps // every + 2) / budget)
-    while factor > 1 and per_sample * (steps // (every * factor) + 2) > budget * (1 + 1e-12):
-        factor += 1
-    new_every = every * factor
+    # the run's first and last samples are always recorded: at least two
+    room = math.floor(budget * (1 + 1e-12) / per_sample) - 2
+    if room < 0:
+        raise ConfigError(f"--max-record-mb {max_mb:g}: a run records at least its first and "
+                          f"last samples, {2 * per_sample / 1e6:.3g} MB here; raise it")
+    # the least k with steps // (every k) <= room, directly (steps may be huge)
+    new_every = steps // (room + 1) + 1
+    new_every = max(every, math.ceil(new_every / every) * every)
     print(f"nhwmm: recording one sample every {new_every} steps ({new_every * dt:g} s): one "
           f"every {every} would take {total / 1e6:.0f} MB, above --max-record-mb {max_mb:g} "
           "(--record-every chooses)", file=sys.stderr)

@@ -142,7 +142,8 @@ def simulate_many(
     ValueError
         Both ``threads`` and ``executor`` were given.
     ConfigError
-        ``threads`` is not an integer of 1 to :data:`MAX_THREADS`; or as for :func:`simulate`.
+        ``threads`` is not an integer of 1 to :data:`MAX_THREADS`; ``scenarios`` is one scenario
+        (not a list of them); ``executor`` has no ``map``; or as for :func:`simulate`.
     RunInterrupted
         Ctrl-C stopped every run; its ``result`` is the list of (partial) results.
     MemoryLimitError
@@ -152,6 +153,12 @@ def simulate_many(
         raise ValueError("give `threads` or `executor`, not both")
     if threads is not None:
         threads = _thread_count(threads)
+    if isinstance(scenarios, (Mapping, str, bytes, os.PathLike, Scenario)):
+        raise ConfigError("simulate_many: expected a list of scenarios, got one "
+                          f"({type(scenarios).__name__}); wrap it in a list")
+    if executor is not None and not callable(getattr(executor, "map", None)):
+        raise ConfigError("simulate_many: `executor` must be a concurrent.futures.Executor "
+                          f"(with .map), got {type(executor).__name__}")
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
         results = []

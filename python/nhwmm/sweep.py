@@ -98,13 +98,18 @@ def sweep(
     Raises
     ------
     ConfigError
-        No axis, an unknown distribution, ``n`` missing or not a positive integer.
+        No axis, an unknown distribution or one with parameters that are not finite (or a
+        negative standard deviation), ``n`` missing or not a positive integer, ``seed`` not a
+        non-negative integer, or more than :data:`MAX_RUNS` runs.
     RunInterrupted
         Ctrl-C: the runs not started are cancelled; its ``result`` is the DataFrame of the rows
         finished so far.
     """
     import pandas as pd
 
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ConfigError("sweep: `executor` must be a concurrent.futures.Executor (with "
+                          f".submit), got {type(executor).__name__}")
     points = _points(grid, samples, n, seed)
     base = scenario_config(base_scenario)
     Scenario(base)  # an invalid base raises here, before anything runs
@@ -133,7 +138,7 @@ def sweep(
                 row = f.result()
                 rows[int(row["run"])] = row
         if own:
-            executor.shutdown(wait=False, cancel_futures=True)
+            stop_workers(executor)
             own = False
         table = _table(pd, rows, points)
         raise RunInterrupted(
@@ -202,19 +207,67 @@ def _table(pd: Any, rows: Mapping[int, dict[str, Any]], points: Sequence[Mapping
     return out
 
 
-def _points(grid: Mapping[str, Sequence[Any]] | None, samples: Mapping[str, Sequence[Any]] | None,
-            n: int | None, seed: int) -> list[dict[str, Any]]:
-    """The runs' parameters: the grid's product, each with ``n`` draws of ``samples``."""
+#: The most runs one sweep may have (grid points times draws); more is refused before anything
+#: is drawn or run.
+MAX_RUNS = 1_000_000
+
+
+def run_count(grid: Mapping[str, Sequence[Any]] | None,
+              samples: Mapping[str, Sequence[Any]] | None, n: int | None) -> int:
+    """The number of runs of a sweep (see :func:`sweep`), its axes checked: at most
+    :data:`MAX_RUNS`.
+
+    Raises
+    ------
+    ConfigError
+        No axis, a grid axis that is no non-empty list, ``n`` missing or not a positive integer
+        with ``samples``, or more than :data:`MAX_RUNS` runs.
+    """
     grid = dict(grid or {})
-    samples = dict(samples or {})
     if not grid and not samples:
         raise ConfigError("sweep: give a `grid` and/or `samples` (no axis to vary)")
+    count = 1
     for k, v in grid.items():
+        if not isinstance(k, str):
+            raise ConfigError(f"sweep.grid: keys are dotted scenario keys (strings), got {k!r}")
         if isinstance(v, (str, bytes)) or not isinstance(v, Sequence) or len(v) == 0:
             raise ConfigError(f"sweep.grid.{k}: expected a non-empty list of values")
+        count *= len(v)
     if samples:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"sweep.n: expected a positive integer of draws, got {n!r}")
+        count *= int(n)
+    if count > MAX_RUNS:
+        shown = f"{count:.3g}" if count < 10**300 else f"about 10^{len(str(count)) - 1}"
+        raise ConfigError(f"sweep: {shown} runs (grid points times sweep.n); at most "
+                          f"{MAX_RUNS}")
+    return count
+
+
+def stop_workers(executor: cf.Executor) -> None:
+    """Shuts ``executor`` down at once: the runs not started are cancelled and, for a
+    ``ProcessPoolExecutor``, the worker processes still running a run are terminated (a Ctrl-C
+    that reached only this process, as Jupyter's "interrupt kernel" or ``kill -INT`` sends it,
+    would otherwise leave them running to their ends)."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+
+
+def _points(grid: Mapping[str, Sequence[Any]] | None, samples: Mapping[str, Sequence[Any]] | None,
+            n: int | None, seed: int) -> list[dict[str, Any]]:
+    """The runs' parameters: the grid's product, each with ``n`` draws of ``samples``."""
+    run_count(grid, samples, n)
+    grid = dict(grid or {})
+    samples = dict(samples or {})
+    for k, spec in samples.items():
+        if not isinstance(k, str):
+            raise ConfigError(f"sweep.samples: keys are dotted scenario keys (strings), got {k!r}")
+        _check_distribution(k, spec)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"sweep.seed: expected a non-negative integer, got {seed!r}")
     rng = np.random.default_rng(seed)
     keys = list(grid)
     out: list[dict[str, Any]] = []
@@ -229,6 +282,30 @@ def _points(grid: Mapping[str, Sequence[Any]] | None, samples: Mapping[str, Sequ
                 draw[k] = _draw(rng, k, spec)
             out.append(draw)
     return out
+
+
+def _check_distribution(key: str, spec: Any) -> None:
+    """Refuses, naming ``sweep.samples.<key>``, a distribution whose numbers are not finite
+    or whose bounds or spread cannot be drawn from (before any draw)."""
+    if isinstance(spec, (str, bytes)) or not isinstance(spec, Sequence) or len(spec) < 2:
+        return  # `_draw` names the expected forms
+    kind, *args = spec
+    if kind not in ("uniform", "loguniform", "normal") or len(args) != 2:
+        return
+    try:
+        a, b = (float(x) for x in args)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"sweep.samples.{key}: {kind}'s two parameters must be numbers, got "
+                          f"{args!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ConfigError(f"sweep.samples.{key}: {kind}'s parameters must be finite, got "
+                          f"{a!r}, {b!r}")
+    if kind == "uniform" and not math.isfinite(b - a):
+        raise ConfigError(f"sweep.samples.{key}: uniform({a!r}, {b!r}): the range is too wide "
+                          "to draw from")
+    if kind == "normal" and b < 0:
+        raise ConfigError(f"sweep.samples.{key}: normal's standard deviation must be >= 0, "
+                          f"got {b!r}")
 
 
 def _draw(rng: np.random.Generator, key: str, spec: Sequence[Any]) -> Any:
@@ -246,7 +323,7 @@ def _draw(rng: np.random.Generator, key: str, spec: Sequence[Any]) -> Any:
             return float(rng.normal(float(args[0]), float(args[1])))
         if kind == "choice" and len(args) == 1 and len(args[0]) > 0:
             return _plain(args[0][int(rng.integers(len(args[0])))])
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:
         raise ConfigError(f"sweep.samples.{key}: {e}") from None
     raise ConfigError(f"sweep.samples.{key}: expected one of uniform(lo, hi), loguniform(lo, hi), "
                       f"normal(mean, std), choice([values]); got {list(spec)!r}")
