@@ -40,12 +40,20 @@ ACCEPTED = (nhwmm.NhwmmError, MemoryError, KeyboardInterrupt)
 """Exceptions a case may end with (besides a case's own ``allow``)."""
 
 
+#: Signals whose documented values include +inf (docs/results.md): the clearance to the nearest
+#: obstacle of a run without obstacles. NaN and -inf in them still fail a case.
+INFINITE_WHEN_DOCUMENTED = frozenset({"clearance_obstacle"})
+
+
 def non_finite(value: Any, where: str = "result", depth: int = 0) -> str | None:
-    """The first place in a returned value that holds NaN or infinity, or None."""
+    """The first place in a returned value that holds NaN or infinity, or None (the +inf a
+    signal of :data:`INFINITE_WHEN_DOCUMENTED` documents excepted)."""
     if depth > 8:
         return None
     if isinstance(value, Result):
-        found = (non_finite(value.signals, where + ".signals", depth + 1)
+        signals = {k: (np.where(np.isposinf(v), 0.0, v) if k in INFINITE_WHEN_DOCUMENTED else v)
+                   for k, v in value.signals.items()}
+        found = (non_finite(signals, where + ".signals", depth + 1)
                  or non_finite(value.meta, where + ".meta", depth + 1))
         if found:
             return found
