@@ -283,3 +283,36 @@ def test_formation_sizes_and_simulate_many_threads_are_checked() -> None:
         with pytest.raises(nhwmm.ConfigError, match="`threads`: expected an integer"):
             nhwmm.simulate_many([{"duration": 0.01}], threads=threads)  # type: ignore[arg-type]
     assert len(nhwmm.simulate_many([{"duration": 0.01}], threads=np.int64(1))) == 1
+
+
+def test_result_files_agent_indices_and_obstacle_helpers_give_named_errors(tmp_path) -> None:
+    r = nhwmm.simulate({"duration": 0.02})
+    # an npz nhwmm did not write, a file that is no npz, a directory as the target
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(nhwmm.ConfigError, match="not a result nhwmm saved .no `__meta__`"):
+        nhwmm.Result.load_npz(tmp_path / "other.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not an archive at all")
+    with pytest.raises(nhwmm.ConfigError, match="junk.npz: not a result nhwmm saved"):
+        nhwmm.Result.load_npz(tmp_path / "junk.npz")
+    with pytest.raises(FileNotFoundError):
+        nhwmm.Result.load_npz(tmp_path / "missing.npz")
+    with pytest.raises(nhwmm.ConfigError, match="a directory; give the file to write"):
+        r.save_npz(tmp_path)
+    assert not (tmp_path.parent / (tmp_path.name + ".npz")).exists()
+    back = nhwmm.Result.load_npz(r.save_npz(tmp_path / "r"))
+    assert np.array_equal(back["q"], r["q"])
+    # agent indices: integers only (1.5 once reached numpy's IndexError)
+    for bad in (1.5, "0", True):
+        with pytest.raises(TypeError, match="integer"):
+            r.ee_error(bad)  # type: ignore[arg-type]
+    assert np.array_equal(r.ee_error(np.int64(1)), r.ee_error(1))
+    with pytest.raises(IndexError, match="agent 2 out of range"):
+        r.ee_error(2)
+    from nhwmm import obstacles
+
+    with pytest.raises(nhwmm.ConfigError, match="obstacles: center: expected 2 numbers"):
+        obstacles.circle("ab", 1.0)
+    with pytest.raises(nhwmm.ConfigError, match="obstacles: radius: expected a number"):
+        obstacles.circle((0.0, 0.0), "wide")  # type: ignore[arg-type]
+    with pytest.raises(nhwmm.ConfigError, match="obstacles: points"):
+        obstacles.polygon([["a", 1], [2, 3], [4, 5]])

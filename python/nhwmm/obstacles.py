@@ -26,7 +26,11 @@ __all__ = ["circle", "polygon", "plan_path", "obstacles_of", "draw_obstacles",
 
 
 def _pair(value: ArrayLike, name: str) -> list[float]:
-    a = np.asarray(value, dtype=float)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"obstacles: {name}: expected 2 numbers, got {value!r} ({e})") \
+            from None
     if a.shape != (2,):
         raise ConfigError(f"obstacles: {name}: expected 2 numbers, got shape {a.shape}")
     return [float(a[0]), float(a[1])]
@@ -36,14 +40,21 @@ def circle(center: ArrayLike, radius: float, *,
            velocity: ArrayLike = (0.0, 0.0)) -> dict[str, Any]:
     """A disc of ``radius`` (m) about ``center`` (m) at ``t = 0``, translating at ``velocity``
     (m/s; default fixed)."""
-    return {"kind": "circle", "center": _pair(center, "center"), "radius": float(radius),
+    try:
+        r = float(radius)
+    except (TypeError, ValueError):
+        raise ConfigError(f"obstacles: radius: expected a number, got {radius!r}") from None
+    return {"kind": "circle", "center": _pair(center, "center"), "radius": r,
             "velocity": _pair(velocity, "velocity")}
 
 
 def polygon(points: ArrayLike, *, velocity: ArrayLike = (0.0, 0.0)) -> dict[str, Any]:
     """A convex polygon through ``points`` (K, 2), m, in either order (the core puts them
     counter-clockwise and refuses a non-convex list), translating at ``velocity`` (m/s)."""
-    p = np.asarray(points, dtype=float)
+    try:
+        p = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"obstacles: points: expected (K, 2) numbers ({e})") from None
     if p.ndim != 2 or p.shape[1] != 2:
         raise ConfigError(f"obstacles: points: expected shape (K, 2), got {p.shape}")
     return {"kind": "polygon", "points": p.tolist(), "velocity": _pair(velocity, "velocity")}

@@ -7,6 +7,7 @@ recorded arrays (errors, RMS, maxima) and stores or exports them.
 from __future__ import annotations
 
 import json
+import operator
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -14,6 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .errors import ConfigError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -161,7 +164,12 @@ class Result:
         ------
         IndexError
             ``i`` is not an agent of this run.
+        TypeError
+            ``i`` is not an integer.
         """
+        if isinstance(i, bool):
+            raise TypeError(f"agent index: expected an integer, got {i!r}")
+        i = operator.index(i)
         if not 0 <= i < self.n_agents:
             raise IndexError(f"agent {i} out of range: this run has {self.n_agents} agent(s)")
         data = self._signals[name]
@@ -331,8 +339,16 @@ class Result:
         -------
         pathlib.Path
             The file written.
+
+        Raises
+        ------
+        ConfigError
+            ``path`` is a directory.
         """
         path = Path(path)
+        if path.is_dir():
+            raise ConfigError(f"{path}: a directory; give the file to write (e.g. "
+                              f"{path / 'result.npz'})")
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
         header = {"meta": self.meta, "error": self.error, "wall_time": self.wall_time}
@@ -352,11 +368,29 @@ class Result:
         Returns
         -------
         Result
+
+        Raises
+        ------
+        ConfigError
+            ``path`` is no ``.npz`` file that :meth:`save_npz` wrote (not an npz archive, or
+            without nhwmm's header). A missing file is ``FileNotFoundError``.
         """
-        with np.load(Path(path), allow_pickle=False) as data:
-            header = json.loads(str(data[_META_KEY]), object_hook=_decode_json)
-            signals = {k: data[k] for k in data.files if k != _META_KEY}
-        return cls(signals, header["meta"], header["error"], header["wall_time"])
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if not hasattr(data, "files") or _META_KEY not in data.files:
+                    raise ConfigError(f"{path}: not a result nhwmm saved (no `{_META_KEY}` "
+                                      "entry); Result.save_npz writes them")
+                header = json.loads(str(data[_META_KEY]), object_hook=_decode_json)
+                signals = {k: data[k] for k in data.files if k != _META_KEY}
+            return cls(signals, header["meta"], header["error"], header["wall_time"])
+        except (FileNotFoundError, IsADirectoryError, PermissionError):
+            raise
+        except ConfigError:
+            raise
+        except (ValueError, KeyError, TypeError, OSError, EOFError) as e:
+            raise ConfigError(f"{path}: not a result nhwmm saved ({type(e).__name__}: "
+                              f"{e})") from None
 
     def to_pandas(self, signals: str | Sequence[str] | None = None) -> pd.DataFrame:
         """The signals as a long-form DataFrame with named columns (see :mod:`nhwmm.tables`).
