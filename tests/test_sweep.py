@@ -248,3 +248,17 @@ def test_the_readme_commands_write_their_figures(tmp_path: Path, capsys):
     table = pd.read_csv(tmp_path / "mass_sweep.csv")
     assert table["mass_error"].tolist() == [-0.5, -0.5, 1.0, 1.0]
     assert (tmp_path / "mass_sweep.png").stat().st_size > 0
+
+
+def test_the_command_sweeps_the_number_of_agents_of_a_formation_file(tmp_path: Path):
+    """The file's keys go to each run unresolved, so a grid over `agents` of a formation file
+    builds formations of those sizes (it once resolved the file first: every row failed with
+    "agents = N only for preset = formation" and the command still exited 0)."""
+    from nhwmm.cli import main
+
+    f = tmp_path / "n.toml"
+    f.write_text('preset = "formation"\nduration = 0.05\n[sweep]\ngrid = { agents = [2, 3] }\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
+    df = pd.read_csv(tmp_path / "o" / "sweep.csv")
+    assert df["agents"].tolist() == [2, 3]
+    assert df["error"].isna().all(), df["error"].tolist()

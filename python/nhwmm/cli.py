@@ -492,8 +492,10 @@ def _sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     status = EXIT_OK
     try:
-        df = sweep(base, grid=table.get("grid"), samples=table.get("samples"), n=table.get("n"),
-                   seed=table.get("seed", 0), executor=executor)
+        # the file's own keys, not `base` resolved: a partial scenario lets each run derive
+        # what depends on the swept keys (`preset = "formation"` with a grid over `agents`)
+        df = sweep(config, grid=table.get("grid"), samples=table.get("samples"),
+                   n=table.get("n"), seed=table.get("seed", 0), executor=executor)
     except RunInterrupted as e:
         df, status = e.result, EXIT_INTERRUPTED
         print("nhwmm: interrupted; writing the finished runs", file=sys.stderr)
