@@ -54,9 +54,27 @@ fn required_numbers(t: &mut TableReader<'_>, key: &str, kind: &str) -> Result<Ve
     })
 }
 
+/// The most `points` a `waypoints` reference may have: building its path costs about 0.1 ms per
+/// point, uninterruptible, so 10^4 points take about a second and 10^6 would hold the process
+/// (and Ctrl-C) for minutes.
+pub const MAX_WAYPOINTS: usize = 10_000;
+
 fn read_points(t: &mut TableReader<'_>, base: Option<&[Vec2]>) -> Result<Vec<Vec2>> {
     let path = t.path("points");
-    match t.value("points") {
+    let value = t.value("points");
+    if let Some(Value::List(items)) = value {
+        if items.len() > MAX_WAYPOINTS {
+            return Err(Error::Config {
+                key: path,
+                message: format!(
+                    "{} points; at most {MAX_WAYPOINTS} (a path through more is a `samples` \
+                     reference)",
+                    items.len()
+                ),
+            });
+        }
+    }
+    match value {
         None => base.map(|b| b.to_vec()).ok_or_else(|| Error::Config {
             key: path,
             message: "required for reference.kind = \"waypoints\" (a list of [x, y], m)".into(),
@@ -424,6 +442,21 @@ mod tests {
             err_key(wp(&[[0.0, 0.0], [1.0, 0.0]]).with("origin", [0.0, 0.0])),
             "reference.origin"
         );
+        // more points than MAX_WAYPOINTS are refused before the path is built (10^5 points
+        // once held the process, Ctrl-C included, for 11 s)
+        let many: Vec<[f64; 2]> = (0..=MAX_WAYPOINTS)
+            .map(|i| [0.5 + 1e-3 * i as f64, 0.0])
+            .collect();
+        match with_reference(wp(&many)) {
+            Err(Error::Config { key, message }) => {
+                assert_eq!(key, "reference.points");
+                assert!(
+                    message.starts_with("10001 points; at most 10000"),
+                    "{message}"
+                );
+            }
+            other => panic!("expected a config error, got {other:?}"),
+        }
         let samples = |t: Vec<f64>, x: Vec<f64>| {
             Value::table()
                 .with("kind", "samples")
