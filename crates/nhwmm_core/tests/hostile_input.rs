@@ -455,3 +455,26 @@ fn a_formation_above_the_cap_is_refused_before_it_is_built() {
         MAX_FORMATION_AGENTS
     );
 }
+
+/// A planned reference's bad footprint radius is named by its own key (it was reported as the
+/// planner's `radius`).
+#[test]
+fn a_planned_path_names_its_footprint_radius() {
+    for r in [-1.0, f64::NAN, f64::INFINITY] {
+        let v = Value::table()
+            .with("start", [0.0, 0.0])
+            .with("goal", [1.0, 0.0])
+            .with("footprint_radius", r);
+        match nhwmm_core::scenario::plan_from_value(&v) {
+            Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "footprint_radius"),
+            other => panic!("footprint_radius {r}: {other:?}"),
+        }
+        let s = Value::table().with("reference", v.clone().with("kind", "planned"));
+        match Scenario::from_value(&s) {
+            Err(Error::InvalidParameter { name, .. }) => {
+                assert_eq!(name, "reference.footprint_radius")
+            }
+            other => panic!("reference.footprint_radius {r}: {other:?}"),
+        }
+    }
+}

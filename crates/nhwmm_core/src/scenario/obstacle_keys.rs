@@ -216,6 +216,14 @@ pub(crate) fn read_planned(
     let radius = t
         .opt_f64("footprint_radius")?
         .ok_or_else(|| missing(t, "footprint_radius"))?;
+    // named here: the planner knows it only as its footprint's radius
+    if !(radius >= 0.0 && radius.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: t.path("footprint_radius"),
+            value: radius,
+            requirement: "finite and >= 0 (m)",
+        });
+    }
     let mut req = crate::planner::PlanRequest::new(start, goal, radius);
     req.resolution = t.f64_or("resolution", req.resolution)?;
     req.spacing = t.f64_or("spacing", req.spacing)?;
