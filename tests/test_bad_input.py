@@ -296,6 +296,11 @@ def test_result_files_agent_indices_and_obstacle_helpers_give_named_errors(tmp_p
         nhwmm.Result.load_npz(tmp_path / "junk.npz")
     with pytest.raises(FileNotFoundError):
         nhwmm.Result.load_npz(tmp_path / "missing.npz")
+    # a result file cut short (a zip archive whose directory is gone: zipfile.BadZipFile)
+    whole = r.save_npz(tmp_path / "whole").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(nhwmm.ConfigError, match="cut.npz: not a result nhwmm saved"):
+        nhwmm.Result.load_npz(tmp_path / "cut.npz")
     with pytest.raises(nhwmm.ConfigError, match="a directory; give the file to write"):
         r.save_npz(tmp_path)
     assert not (tmp_path.parent / (tmp_path.name + ".npz")).exists()

@@ -264,10 +264,10 @@ def _common_options(p: argparse.ArgumentParser, set_example: str) -> None:
 
 
 _MAX_INT_DIGITS = 18
-
-#: The most worker processes ``nhwmm sweep --workers`` starts (as ``simulate_many``'s threads).
-MAX_WORKERS = 1024
 """Longest integer an option takes (beyond, the option is refused before anything runs)."""
+
+MAX_WORKERS = 1024
+"""The most worker processes ``nhwmm sweep --workers`` starts (as ``simulate_many``'s threads)."""
 
 
 def _int_at_least(low: int) -> Any:

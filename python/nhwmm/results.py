@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import operator
 import os
+import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -388,7 +389,7 @@ class Result:
             raise
         except ConfigError:
             raise
-        except (ValueError, KeyError, TypeError, OSError, EOFError) as e:
+        except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile) as e:
             raise ConfigError(f"{path}: not a result nhwmm saved ({type(e).__name__}: "
                               f"{e})") from None
 

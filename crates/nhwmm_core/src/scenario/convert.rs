@@ -110,6 +110,14 @@ pub const EXTRA_AGENT_REACH: f64 = 0.55;
 /// The most agents a scenario may have (`agents = N` or a list).
 pub const MAX_FORMATION_AGENTS: usize = 10_000;
 
+/// `n` agents is more than [`MAX_FORMATION_AGENTS`]: `Error::Config` naming `agents`.
+pub(crate) fn too_many_agents(n: usize) -> Error {
+    Error::Config {
+        key: "agents".into(),
+        message: format!("{n} agents; at most {MAX_FORMATION_AGENTS}"),
+    }
+}
+
 /// Reads an agent's `base_path` (`"derived"` with `base_offset`, or `"line"` with
 /// `base_start` and `base_velocity`) over `base`. The keys of the other form are refused by
 /// name. Switching form, the defaults keep the start: a derived path's offset from a line's
@@ -261,11 +269,9 @@ impl Scenario {
         if n_given.is_some_and(|n| n < 2) {
             return Err(Error::TooFewAgents { got: n_hint });
         }
+        // an `agents` list of any preset; `formation(n)` checks its own `n` too
         if n_hint > MAX_FORMATION_AGENTS {
-            return Err(Error::Config {
-                key: "agents".into(),
-                message: format!("{n_hint} agents; at most {MAX_FORMATION_AGENTS}"),
-            });
+            return Err(too_many_agents(n_hint));
         }
         let mut s = Scenario::preset(&preset, n_hint.max(2))?;
         s.name = r.text_or("name", &s.name)?;

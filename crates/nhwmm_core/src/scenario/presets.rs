@@ -100,18 +100,14 @@ impl Scenario {
     /// `n` agents spread evenly around a disc payload (1 kg per agent), bases `reach` m outside
     /// the grasp circle, all following the paper's reference. The disc grows with `n` so that
     /// neighbouring bases stay at least 0.6 m apart. `n` is 2 ([`Error::TooFewAgents`]) to
-    /// [`MAX_FORMATION_AGENTS`] ([`Error::Config`] naming
-    /// `agents`, before anything is built).
+    /// [`MAX_FORMATION_AGENTS`] ([`Error::Config`] naming `agents`, before anything is built).
     pub fn formation(n: usize) -> Result<Self> {
         if n < 2 {
             return Err(Error::TooFewAgents { got: n });
         }
         // before anything of size n is built (2^31 agents would ask for 800 GB)
         if n > MAX_FORMATION_AGENTS {
-            return Err(Error::Config {
-                key: "agents".into(),
-                message: format!("{n} agents; at most {}", MAX_FORMATION_AGENTS),
-            });
+            return Err(super::convert::too_many_agents(n));
         }
         let reach = 0.55;
         let spacing = 0.6;
