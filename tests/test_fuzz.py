@@ -83,3 +83,24 @@ def test_the_harness_reports_each_injected_failure() -> None:
     summary = report.summary()
     for counted in ("non-finite 3", "crash 1", "hang 1", "unexpected-exception 1"):
         assert counted in summary, summary
+
+
+def test_the_judge_allows_only_the_documented_infinity():
+    """`clearance_obstacle` is +inf in a run without obstacles (docs/results.md): the judge lets
+    that pass, and still reports NaN or -inf there, or +inf in any other signal."""
+    import numpy as np
+
+    import nhwmm
+    from fuzz.worker import non_finite
+
+    r = nhwmm.simulate({"duration": 0.02, "control": {"avoidance": "on"}})
+    assert np.isposinf(r.signals["clearance_obstacle"]).all()
+    assert non_finite(r) is None
+    for name, bad in (("clearance_obstacle", np.nan), ("clearance_obstacle", -np.inf),
+                      ("clearance_agents", np.inf)):
+        signals = dict(r.signals)
+        signals[name] = signals[name].copy()
+        signals[name][0, 0] = bad
+        broken = nhwmm.Result(signals, r.meta, r.error, r.wall_time)
+        found = non_finite(broken)
+        assert found is not None and name in found, (name, bad, found)
