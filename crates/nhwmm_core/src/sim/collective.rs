@@ -65,12 +65,7 @@ impl<P: Plant> Simulation<P, Cooperative> {
     /// cooperative controllers, the sensing layer (`[sensors]`, `[motors]`) and, with obstacles
     /// or avoidance, the agents' proximity sensor. Every plant gets all of them.
     fn assemble(plant: P, setup: Setup) -> Result<Self> {
-        let controllers = Cooperative {
-            agents: setup.agents,
-            plan: setup.plan,
-            workers: None,
-            kernel: Kernel::Scalar,
-        };
+        let controllers = Cooperative::new(setup.agents, setup.plan);
         let sim = Simulation::from_parts(plant, controllers, setup.run)?
             .with_sensing(setup.sensors, setup.motors)?;
         match setup.surroundings {

@@ -117,6 +117,13 @@ pub trait Controllers {
     /// The plan the agents share when they carry a payload (its reference and internal-force set
     /// points are recorded next to the truth); `None` otherwise.
     fn plan(&self) -> Option<&SharedPlan>;
+
+    /// The plan's reference at `t` (recorded as `payload_pose_desired`): by default evaluated
+    /// here; controllers that evaluated it in this period's [`control_all`](Self::control_all)
+    /// give that value (the same function of the same `t`: bitwise the same).
+    fn plan_reference(&self, t: f64) -> Option<PoseReference> {
+        self.plan().map(|p| p.reference.at(t))
+    }
 }
 
 /// The decentralized controllers of the collective.
@@ -133,6 +140,23 @@ pub struct Cooperative {
     /// (`control/side_by_side.rs`). An agent's output does not depend on which agents share
     /// its group.
     pub kernel: Kernel,
+    /// The plan's reference at the time of the last [`control_all`](Controllers::control_all)
+    /// that evaluated it once for all agents (every agent on the collective's plan).
+    set_point: Option<(f64, PoseReference)>,
+}
+
+impl Cooperative {
+    /// The controllers of `agents` sharing `plan`, on the calling thread and the scalar path
+    /// (set [`workers`](Self::workers) and [`kernel`](Self::kernel) for others).
+    pub fn new(agents: Vec<CooperativeAgent>, plan: Arc<SharedPlan>) -> Self {
+        Cooperative {
+            agents,
+            plan,
+            workers: None,
+            kernel: Kernel::Scalar,
+            set_point: None,
+        }
+    }
 }
 
 impl Controllers for Cooperative {
@@ -175,6 +199,7 @@ impl Controllers for Cooperative {
             .iter()
             .all(|a| Arc::ptr_eq(&a.plan, plan))
             .then(|| plan.reference.at(t));
+        self.set_point = shared.map(|r| (t, r));
         let shared = shared.as_ref();
         let w = match self.workers.as_deref() {
             // the first period fills `out`; the parallel pass writes into its slots
@@ -223,6 +248,13 @@ impl Controllers for Cooperative {
 
     fn plan(&self) -> Option<&SharedPlan> {
         Some(&self.plan)
+    }
+
+    fn plan_reference(&self, t: f64) -> Option<PoseReference> {
+        match self.set_point {
+            Some((at, r)) if at == t => Some(r),
+            _ => Some(self.plan.reference.at(t)),
+        }
     }
 }
 

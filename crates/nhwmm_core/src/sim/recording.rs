@@ -49,6 +49,7 @@ impl EstimateSignals {
         }
     }
 
+    #[inline]
     fn record(&self, rec: &mut Record, c: &crate::control::CooperativeOutput) {
         rec.push1(self.mass, c.payload_estimate.mass);
         rec.push1(self.inertia, c.payload_estimate.inertia);
@@ -80,6 +81,7 @@ impl MotorSignals {
         }
     }
 
+    #[inline]
     fn record<O>(&self, rec: &mut Record, torques: &Torques<'_, O>, i: usize) {
         rec.push(self.tau_commanded, torques.commanded[i].as_slice());
         rec.push(self.saturated, torques.saturated[i].as_slice());
@@ -264,14 +266,15 @@ impl Signals {
     }
 
     /// Records the period start `t`: the plant's truth (after its `begin`), what each agent
-    /// computed, and, with a payload, the plan's set points. `internal` is scratch of M entries.
+    /// computed, and, with a payload, the plan's set points (`plan` with its reference pose at
+    /// `t`). `internal` is scratch of M entries.
     pub(crate) fn sample<P: PlantView, O: AgentOutput>(
         &self,
         rec: &mut Record,
         t: f64,
         plant: &P,
         torques: &Torques<'_, O>,
-        plan: Option<&SharedPlan>,
+        plan: Option<(&SharedPlan, crate::math::Vec3)>,
         internal: &mut [f64],
     ) {
         rec.push1(self.t, t);
@@ -279,13 +282,10 @@ impl Signals {
             (Some(sig), Some(truth), Some(plan)) => Some((sig, truth, plan)),
             _ => None,
         };
-        if let Some((sig, truth, plan)) = payload {
+        if let Some((sig, truth, (_, desired))) = payload {
             rec.push(sig.payload_pose, truth.pose.as_slice());
             rec.push(sig.payload_twist, truth.twist.as_slice());
-            rec.push(
-                sig.payload_pose_desired,
-                plan.reference.at(t).pose.as_slice(),
-            );
+            rec.push(sig.payload_pose_desired, desired.as_slice());
         }
         for (i, o) in torques.outputs.iter().enumerate() {
             let truth = plant.truth(i);
@@ -321,7 +321,7 @@ impl Signals {
             rec.push1(self.ee_condition, control.ee_condition);
             rec.push1(self.base_condition, control.base_condition);
         }
-        if let Some((sig, truth, plan)) = payload {
+        if let Some((sig, truth, (plan, _))) = payload {
             plan.linkage
                 .internal_forces(truth.pose.z, plant.grasp_forces(), internal);
             rec.push(sig.internal_force, internal);

@@ -210,12 +210,14 @@ impl<P: PlantView, C: Controllers> Simulation<P, C> {
                 commanded: &self.commanded,
                 saturated: &self.saturated,
             };
+            let plan = self.controllers.plan();
+            let desired = self.controllers.plan_reference(t).map(|r| r.pose);
             sig.sample(
                 rec,
                 t,
                 &self.plant,
                 &torques,
-                self.controllers.plan(),
+                plan.zip(desired),
                 &mut self.internal,
             );
             if let Some(env) = &self.surroundings {

@@ -775,12 +775,8 @@ fn changing_another_agent_leaves_an_agents_torques_bitwise_unchanged() {
         sensors[j].grasp_angle += 0.05;
         // all agents' controllers again, on the run's kernel (side by side on the SIMD builds:
         // agent j shares its group with the others)
-        let mut controllers = Cooperative {
-            agents: changed,
-            plan: sim.controllers.plan.clone(),
-            workers: None,
-            kernel: sim.controllers.kernel,
-        };
+        let mut controllers = Cooperative::new(changed, sim.controllers.plan.clone());
+        controllers.kernel = sim.controllers.kernel;
         let mut again = Vec::new();
         controllers.control_all(t, &sensors, &mut again).unwrap();
         for (i, out) in again.iter().enumerate() {
@@ -873,12 +869,8 @@ fn agents_side_by_side_equal_agent_by_agent_but_for_the_lanes_sine_and_cosine() 
             let model = *agents[j].low_level.model();
             agents[j].low_level = AgentController::new(model, gains, sim.settings.dt).unwrap();
         }
-        let mut c = Cooperative {
-            agents,
-            plan: sim.controllers.plan.clone(),
-            workers: None,
-            kernel,
-        };
+        let mut c = Cooperative::new(agents, sim.controllers.plan.clone());
+        c.kernel = kernel;
         let mut out = Vec::new();
         c.control_all(t, sensors, &mut out).map(|()| out)
     };
