@@ -201,16 +201,20 @@ fn normalize_polygon(key: &str, points: &mut [Vec2]) -> Result<()> {
             a.x * b.y - a.y * b.x
         })
         .sum();
-    if area2 < 0.0 {
+    let reversed = area2 < 0.0;
+    if reversed {
         points.reverse();
     }
+    // errors name a point by its index in the list as given
+    let given = |j: usize| if reversed { n - 1 - j } else { j };
     let scale = points.iter().map(|p| p.norm()).fold(1.0, f64::max);
     for k in 0..n {
         let (a, b, c) = (points[k], points[(k + 1) % n], points[(k + 2) % n]);
         if (b - a).norm() <= 1e-12 * scale {
+            let (i, j) = (given(k), given((k + 1) % n));
             return Err(Error::Config {
                 key: pk,
-                message: format!("points {k} and {} coincide", (k + 1) % n),
+                message: format!("points {} and {} coincide", i.min(j), i.max(j)),
             });
         }
         let (u, v) = (b - a, c - b);
@@ -221,7 +225,7 @@ fn normalize_polygon(key: &str, points: &mut [Vec2]) -> Result<()> {
                 message: format!(
                     "the polygon is not strictly convex at point {} (give the vertices of a \
                      convex polygon in order, no three collinear)",
-                    (k + 1) % n
+                    given((k + 1) % n)
                 ),
             });
         }
@@ -356,6 +360,23 @@ mod tests {
                     assert!(message.contains(what), "{message}");
                 }
                 other => panic!("{pts:?}: {other:?}"),
+            }
+        }
+        // the point named is the one of the list as given, in either order
+        let dent = [[0.0, 0.0], [2.0, 0.0], [1.0, 0.1], [1.0, 2.0]];
+        let same = [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
+        for (pts, ccw, cw) in [
+            (dent, "convex at point 2 ", "convex at point 1 "),
+            (same, "points 0 and 1 coincide", "points 2 and 3 coincide"),
+        ] {
+            for clockwise in [false, true] {
+                let mut p: Vec<_> = pts.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+                if clockwise {
+                    p.reverse();
+                }
+                let want = if clockwise { cw } else { ccw };
+                let e = Obstacle::polygon(p).validate("o").unwrap_err().to_string();
+                assert!(e.contains(want), "clockwise {clockwise}: {e}");
             }
         }
         // a pentagram's vertex order turns every corner the same way but winds twice
