@@ -462,3 +462,25 @@ def test_cli_divergence(tmp_path):
 def test_cli_version():
     p = _cli("--version", cwd=REPO)
     assert p.returncode == 0 and p.stdout.strip() == f"nhwmm {nhwmm.__version__}"
+
+
+def test_every_error_and_warning_class_is_importable_from_nhwmm():
+    """docs/errors.md: every class of nhwmm.errors is also importable from nhwmm (and listed in
+    its __all__, so `from nhwmm import *` has them)."""
+    import inspect
+
+    import nhwmm
+    import nhwmm.errors as errors
+
+    classes = [
+        name
+        for name, obj in vars(errors).items()
+        if inspect.isclass(obj)
+        and obj.__module__ == errors.__name__
+        and issubclass(obj, (Exception, Warning, KeyboardInterrupt))
+    ]
+    assert {"MemoryLimitError", "RunInterrupted", "LinkageWarning"} <= set(classes)
+    missing = [c for c in classes if getattr(nhwmm, c, None) is not getattr(errors, c)]
+    assert missing == [], missing
+    unlisted = [c for c in classes if c not in nhwmm.__all__]
+    assert unlisted == [], unlisted

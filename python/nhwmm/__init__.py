@@ -27,11 +27,16 @@ from ._core import (
 )
 from .obstacles import plan_path
 from .errors import (
+    AvoidanceWarning,
     ConfigError,
     DivergenceError,
+    LinkageWarning,
+    MemoryLimitError,
     NhwmmError,
     NonFiniteError,
     ParameterError,
+    ReachWarning,
+    RunInterrupted,
     ScenarioError,
     ShapeError,
     SingularError,
@@ -60,6 +65,11 @@ __all__ = [
     "ScenarioError",
     "SingularError",
     "DivergenceError",
+    "MemoryLimitError",
+    "RunInterrupted",
+    "LinkageWarning",
+    "ReachWarning",
+    "AvoidanceWarning",
     "__version__",
     "Scenario",
     "paper_case1",

@@ -9,16 +9,17 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
 
     preset: "case1" | "case2" | "case2_adaptive" | "formation"
     name: str
-    dt, duration, divergence_limit: float
-    record_every: int
+    dt, duration, divergence_limit, closure_limit, record_limit: float   (record_limit: bytes)
+    record_every, threads: int
+    kernel: "auto" | "scalar" | "sse2" | "avx2"
     payload: {mass, inertia, estimated_mass, estimated_inertia: float,
               initial_offset: [dx, dy, dpsi], mass_bounds, inertia_bounds: [min, max]}
     plant: "analytic" | "rapier"
     rapier: {friction: float, substeps, iterations: int}   (plant = "rapier" only)
     reference: {kind: "line_sine" | "arc" | "waypoints" | "samples" | "planned", ...}
                (line_sine: origin: [x, y], velocity: [vx, vy], amplitude: [ax, ay],
-                omega, phase, heading, heading_rate: float; the other kinds' keys:
-                docs/scenarios.md)
+                omega, phase, heading_rate, heading_offset: float,
+                heading: float | "tangent"; the other kinds' keys: docs/scenarios.md)
     obstacles: [{kind: "circle", center: [x, y], radius: float, velocity: [vx, vy]}
                 | {kind: "polygon", points: [[x, y], ...], velocity: [vx, vy]}]
     formation_scale: [[t, scale], ...]
@@ -26,7 +27,7 @@ Scenario dict schema (every key optional; absent keys take the defaults of the p
               null_space: "prioritized" | "paper" | "paper_inertial",
               force_feedforward: "desired" | "measured",
               force_filter_time, singularity_threshold: float,
-              internal_force: float | list of 2N-3 floats,
+              internal_force: float | list of 2N-3 floats, squeeze: float (not both),
               adaptation: "off" | "desired_compensation" | "slotine_li",
               adaptation_gain: [gamma_m, gamma_I],
               avoidance: "on" | "off", safety_distance, footprint_radius, sensing_range,
@@ -84,15 +85,16 @@ class _GraspDescription(TypedDict):  # stub-only type
     """(M, 2): the agent index pair of each member."""
 
 class _RunOutput(TypedDict, total=False):  # stub-only type
-    """What the simulate functions return (``error`` only for diverged runs of simulate_many)."""
+    """What the simulate functions return (``error`` only for a run that stopped early: a diverged
+    run of simulate_many, or :meth:`Simulation.result` of a diverged simulation)."""
 
     signals: dict[str, _F64]
     meta: dict[str, Any]
     error: dict[str, Any]
 
 def preset(name: str, n_agents: int = 2) -> dict[str, Any]:
-    """A fully resolved preset scenario: ``"case1"``, ``"case2"`` (two agents) or
-    ``"formation"`` (``n_agents`` around a disc payload)."""
+    """A fully resolved preset scenario: ``"case1"``, ``"case2"``, ``"case2_adaptive"`` (two
+    agents) or ``"formation"`` (``n_agents`` around a disc payload)."""
 
 def resolve_scenario(config: dict[str, Any]) -> dict[str, Any]:
     """The fully resolved scenario dict of a (partial) one.
@@ -159,10 +161,10 @@ def simulate_single(
     config: dict[str, Any] | None = None, progress: Callable[[int, int], object] | None = None
 ) -> _RunOutput:
     """One WMM without payload (``progress`` as for :func:`simulate`). Keys: params, model (WmmParams overrides), control (ee_kp,
-    ee_kv, ee_kf, base_kp, base_kv, null_space, force_filter_time, singularity_threshold),
-    ee_reference, base_reference ({origin, velocity, amplitude, omega, phase}),
-    initial_ee_offset, initial_base_offset, initial_heading, elbow, dt, duration, record_every,
-    record_limit.
+    ee_kv, ee_kf, base_kp, base_kv, null_space, force_feedforward, force_filter_time,
+    singularity_threshold), ee_reference, base_reference ({origin, velocity, amplitude, omega,
+    phase}), initial_ee_offset, initial_base_offset, initial_heading, elbow, dt, duration,
+    record_every, divergence_limit, record_limit, kernel, threads.
 
     Signals: t, kinetic_energy, ee_condition, base_condition (T,); q (T, 7); nu, tau (T, 4);
     ee, ee_desired, base, base_desired (T, 2)."""

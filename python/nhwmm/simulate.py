@@ -197,10 +197,11 @@ def simulate_single(
     **config
         Keys of the single-WMM scenario, all optional: ``params``, ``model`` (WmmParams field
         overrides), ``control`` (``ee_kp``, ``ee_kv``, ``ee_kf``, ``base_kp``, ``base_kv``,
-        ``null_space``, ``force_filter_time``, ``singularity_threshold``), ``ee_reference``,
-        ``base_reference`` (``origin``, ``velocity``, ``amplitude``, ``omega``, ``phase``),
-        ``initial_ee_offset``, ``initial_base_offset``, ``initial_heading``, ``elbow``, ``dt``,
-        ``duration``, ``record_every``, ``divergence_limit``, ``record_limit``.
+        ``null_space``, ``force_feedforward``, ``force_filter_time``,
+        ``singularity_threshold``), ``ee_reference``, ``base_reference`` (``origin``,
+        ``velocity``, ``amplitude``, ``omega``, ``phase``), ``initial_ee_offset``,
+        ``initial_base_offset``, ``initial_heading``, ``elbow``, ``dt``, ``duration``,
+        ``record_every``, ``divergence_limit``, ``record_limit``, ``kernel``, ``threads``.
 
     Returns
     -------
