@@ -317,6 +317,9 @@ def test_record_limit_env_variable() -> None:
     assert _child(code, {"NHWMM_RECORD_LIMIT": "1000"}).stdout.strip() == "MemoryLimitError"
     p = _child(code, {"NHWMM_RECORD_LIMIT": "lots"})
     assert "NHWMM_RECORD_LIMIT" in p.stderr and "ConfigError" in p.stderr
+    # a fraction of a byte is refused by name, not read as 1000 bytes (as the record_limit key)
+    p = _child(code, {"NHWMM_RECORD_LIMIT": "1000.5"})
+    assert "expected an integer number of bytes" in p.stderr and "ConfigError" in p.stderr
 
 
 # ---- Ctrl-C ------------------------------------------------------------------------------

@@ -163,15 +163,23 @@ impl<'a> TableReader<'a> {
         }
     }
 
-    pub fn usize_or(&mut self, key: &str, default: usize) -> Result<usize> {
+    /// A whole number below 1e15 (a count); `expected` says which the key accepts ("a
+    /// positive integer", "an integer from 1 to 64") for the messages of a negative, fractional
+    /// or non-number value. The range itself is the caller's to check (its validation), which
+    /// names the key again.
+    pub fn usize_or(&mut self, key: &str, default: usize, expected: &str) -> Result<usize> {
         match self.take(key) {
             None => Ok(default),
             Some(Value::Number(v)) if *v >= 0.0 && v.fract() == 0.0 && *v < 1e15 => Ok(*v as usize),
             Some(Value::Number(v)) => Err(Error::Config {
                 key: self.path(key),
-                message: format!("expected a non-negative integer, got {v}"),
+                message: if *v >= 1e15 {
+                    format!("expected {expected} below 1e15, got {v}")
+                } else {
+                    format!("expected {expected}, got {v}")
+                },
             }),
-            Some(other) => Err(wrong(self.path(key), "a non-negative integer", other)),
+            Some(other) => Err(wrong(self.path(key), expected, other)),
         }
     }
 

@@ -41,10 +41,10 @@ pub fn available_bytes() -> Option<u64> {
 pub fn default_record_limit() -> Result<u64> {
     if let Ok(v) = std::env::var(RECORD_LIMIT_ENV) {
         return match v.trim().parse::<f64>() {
-            Ok(x) if (1.0..1.8e19).contains(&x) => Ok(x as u64),
+            Ok(x) if (1.0..1.8e19).contains(&x) && x.fract() == 0.0 => Ok(x as u64),
             _ => Err(Error::Config {
                 key: RECORD_LIMIT_ENV.into(),
-                message: format!("expected a number of bytes >= 1, got `{v}`"),
+                message: format!("expected an integer number of bytes >= 1, got `{v}`"),
             }),
         };
     }

@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::math::{Vec2, Vec3};
 use crate::model::{WmmParams, PARAM_NAMES};
 use crate::payload::PayloadInertia;
+use crate::plant::rapier::settings::{MAX_ITERATIONS, MAX_SUBSTEPS};
 use crate::plant::PlantChoice;
 use crate::sim::settings::{MotorSettings, RunSettings, SensorSettings, SettingsKeys};
 
@@ -258,7 +259,7 @@ impl Scenario {
                 ),
                 })
             }
-            Some(Value::Number(_)) => Some(r.usize_or("agents", 0)?),
+            Some(Value::Number(_)) => Some(r.usize_or("agents", 0, "an integer of at least 2")?),
             _ => None,
         };
         let n_hint = match (n_given, v.get("agents")) {
@@ -545,8 +546,16 @@ fn read_plant(r: &mut TableReader<'_>, base: PlantChoice) -> Result<PlantChoice>
     let given = table.is_some();
     if let Some(mut t) = table {
         settings.friction = t.f64_or("friction", settings.friction)?;
-        settings.substeps = t.usize_or("substeps", settings.substeps)?;
-        settings.iterations = t.usize_or("iterations", settings.iterations)?;
+        settings.substeps = t.usize_or(
+            "substeps",
+            settings.substeps,
+            &format!("an integer from 1 to {MAX_SUBSTEPS}"),
+        )?;
+        settings.iterations = t.usize_or(
+            "iterations",
+            settings.iterations,
+            &format!("an integer from 1 to {MAX_ITERATIONS}"),
+        )?;
         t.finish()?;
     }
     let plant = match name.as_str() {

@@ -134,7 +134,7 @@ impl RunSettings {
             return Err(Error::InvalidParameter {
                 name: "record_limit".into(),
                 value: 0.0,
-                requirement: "a number of bytes from 1 to 1.8e19",
+                requirement: "an integer number of bytes from 1 to 1.8e19",
             });
         }
         if !(1..=MAX_THREADS).contains(&self.threads) {
@@ -153,7 +153,7 @@ impl RunSettings {
         let mut s = base;
         s.dt = r.f64_or("dt", s.dt)?;
         s.duration = r.f64_or("duration", s.duration)?;
-        s.record_every = r.usize_or("record_every", s.record_every)?;
+        s.record_every = r.usize_or("record_every", s.record_every, "a positive integer")?;
         s.divergence_limit = r.f64_or("divergence_limit", s.divergence_limit)?;
         if keys == SettingsKeys::All {
             s.closure_limit = r.f64_or("closure_limit", s.closure_limit)?;
@@ -168,15 +168,23 @@ impl RunSettings {
                 ),
             })?;
         }
-        s.threads = r.usize_or("threads", s.threads)?;
+        s.threads = r.usize_or("threads", s.threads, "an integer from 1 to 1024")?;
         s.record_limit = match r.opt_f64("record_limit")? {
             None => s.record_limit,
+            // a whole number of bytes, as the other integer settings (`usize_or`): 1.5 is not
+            // read as 1
+            Some(v) if v.is_finite() && v.fract() != 0.0 => {
+                return Err(Error::Config {
+                    key: r.path("record_limit"),
+                    message: format!("expected an integer number of bytes (1 to 1.8e19), got {v}"),
+                })
+            }
             Some(v) if (1.0..1.8e19).contains(&v) => Some(v as u64),
             Some(v) => {
                 return Err(Error::InvalidParameter {
                     name: "record_limit".into(),
                     value: v,
-                    requirement: "a number of bytes from 1 to 1.8e19",
+                    requirement: "an integer number of bytes from 1 to 1.8e19",
                 })
             }
         };
@@ -436,6 +444,26 @@ mod tests {
                 "closure_limit",
             ),
             ("record_limit", Value::Number(0.5), "record_limit"),
+            (
+                "record_limit",
+                Value::Number(1.5),
+                "`record_limit`: expected an integer number of bytes (1 to 1.8e19), got 1.5",
+            ),
+            (
+                "record_every",
+                Value::Number(-1.0),
+                "`record_every`: expected a positive integer, got -1",
+            ),
+            (
+                "record_every",
+                Value::Number(2.5),
+                "`record_every`: expected a positive integer, got 2.5",
+            ),
+            (
+                "threads",
+                Value::Number(-3.0),
+                "`threads`: expected an integer from 1 to 1024, got -3",
+            ),
             ("dt", Value::Text("fast".into()), "dt"),
         ] {
             let v = Value::table().with(key, value);
