@@ -21,7 +21,7 @@
 //! its assumptions are in `docs/control.md`.
 
 use super::payload::{resultant_wrench, PayloadGains, PoseReference};
-use crate::error::{Error, Result};
+use crate::error::{float, Error, Result};
 use crate::math::Vec3;
 use crate::payload::PayloadInertia;
 
@@ -78,7 +78,9 @@ impl Default for Adaptation {
 
 impl Adaptation {
     /// Gains non-negative and finite, bounds positive, finite and ordered, the initial estimate
-    /// `initial` inside them (when the law is on).
+    /// `initial` inside them (when the law is on). Values out of range are
+    /// [`Error::InvalidParameter`]; reversed bounds are [`Error::Config`] naming the key and both
+    /// bounds (one value cannot say what is wrong with a pair).
     pub fn validate(&self, initial: &PayloadInertia) -> Result<()> {
         let bounded = crate::model::params::MAX_PARAM_MAGNITUDE;
         for &g in &self.gain {
@@ -108,10 +110,14 @@ impl Adaptation {
                 }
             }
             if b[0] > b[1] {
-                return Err(Error::InvalidParameter {
-                    name: name.into(),
-                    value: b[0],
-                    requirement: "[min, max] with min <= max",
+                return Err(Error::Config {
+                    key: name.into(),
+                    message: format!(
+                        "the bounds are reversed: the lower bound {} is above the upper \
+                         bound {}; give [min, max] with min <= max",
+                        float(b[0]),
+                        float(b[1])
+                    ),
                 });
             }
             if self.law != AdaptationLaw::Off && !(b[0] <= x0 && x0 <= b[1]) {
@@ -363,13 +369,6 @@ mod tests {
             ),
             (
                 Adaptation {
-                    mass_bounds: [2.0, 1.0],
-                    ..on
-                },
-                "payload.mass_bounds",
-            ),
-            (
-                Adaptation {
                     mass_bounds: [1.6, 3.0],
                     ..on
                 },
@@ -388,6 +387,37 @@ mod tests {
                 Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, key),
                 other => panic!("{key}: {other:?}"),
             }
+        }
+        // reversed bounds name the key and both values (once only "got 100")
+        for (a, key) in [
+            (
+                Adaptation {
+                    mass_bounds: [100.0, 1.0],
+                    ..on
+                },
+                "payload.mass_bounds",
+            ),
+            (
+                Adaptation {
+                    inertia_bounds: [2.0, 0.5],
+                    ..Adaptation::default()
+                },
+                "payload.inertia_bounds",
+            ),
+        ] {
+            let m = a.validate(&m0).unwrap_err().to_string();
+            let [lo, hi] = if key == "payload.mass_bounds" {
+                ["100", "1"]
+            } else {
+                ["2", "0.5"]
+            };
+            assert_eq!(
+                m,
+                format!(
+                    "config key `{key}`: the bounds are reversed: the lower bound {lo} is above \
+                     the upper bound {hi}; give [min, max] with min <= max"
+                )
+            );
         }
     }
 }
