@@ -35,7 +35,9 @@ pub enum Error {
     /// narrower than the narrowest formation the arms allow. `reason` names it.
     Infeasible { reason: String },
     /// Along the reference, a desired end-effector leaves its arm's reachable annulus (kept
-    /// `margin` m inside its edges) around the desired base path, at `time` s.
+    /// `margin` m inside its edges) around the desired base path, at `time` s. `[min, max]` is
+    /// the distance allowed, the annulus `[|l_1 - l_2|, l_1 + l_2]` less `margin` at both edges:
+    /// empty (`min > max`) when the shorter link is under `margin`, and then no grasp is.
     OutOfReach {
         agent: usize,
         time: f64,
@@ -111,6 +113,27 @@ impl fmt::Display for Error {
             Error::DegenerateGrasp { agents, reason } => {
                 write!(f, "degenerate grasp (agents {agents:?}): {reason}")
             }
+            Error::OutOfReach {
+                agent,
+                time,
+                distance,
+                min,
+                max,
+                margin,
+            } if min > max => write!(
+                f,
+                "agent {agent}: at t = {} s the desired end-effector (its grasp point on the \
+                 payload reference) is {} m from the arm's shoulder, and no distance is \
+                 allowed: the arm's reachable annulus [{}, {}] m (twice its shorter link wide) \
+                 is narrower than twice the {} m kept inside its edges; lengthen the shorter of \
+                 the agent's link1_length and link2_length beyond {} m",
+                float4(*time),
+                float4(*distance),
+                float4(*min - *margin),
+                float4(*max + *margin),
+                float4(*margin),
+                float4(*margin)
+            ),
             Error::OutOfReach {
                 agent,
                 time,

@@ -243,6 +243,29 @@ mod tests {
     }
 
     #[test]
+    fn an_arm_too_short_for_the_margin_says_so_with_its_annulus_in_order() {
+        // links of 0.01 and 0.015 m: the annulus [0.005, 0.025] m is 0.02 m wide, less than the
+        // 0.04 m the two margins take, so no distance is allowed; the message once printed the
+        // allowed interval as the annulus, reversed: [0.0250, 0.0050]
+        let mut s = Scenario::paper_case1();
+        s.agents[1].params.link1_length = 0.01;
+        s.agents[1].params.link2_length = 0.015;
+        let e = report(&s).unwrap_err();
+        assert!(
+            matches!(e, Error::OutOfReach { agent: 1, min, max, .. } if min > max),
+            "{e:?}"
+        );
+        let m = e.to_string();
+        assert!(
+            m.starts_with("agent 1: at t = 0.0000 s")
+                && m.contains("no distance is allowed")
+                && m.contains("annulus [0.0050, 0.0250] m (twice its shorter link wide)")
+                && m.contains("beyond 0.0200 m"),
+            "{m}"
+        );
+    }
+
+    #[test]
     fn a_turn_tighter_than_an_agents_offset_is_a_cusp() {
         // three agents 0.85 m from the payload centre, the payload heading along its tangent
         // from rest toward a 90 degree corner: starting from rest the carrier turns on a radius
