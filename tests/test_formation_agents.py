@@ -58,3 +58,18 @@ def test_agents_option_is_refused_elsewhere(tmp_path, capsys):
             == EXIT_BAD_INPUT
         err = capsys.readouterr().err
         assert "--agents applies to `formation`" in err and "Traceback" not in err, err
+
+
+def test_a_number_of_agents_over_a_resolved_formation_says_why_and_what_to_do():
+    # a resolved formation names no preset: replace(agents=4) once said "preset "case1" takes a
+    # list of agent tables", a preset nobody gave; the formation of 4 is nhwmm.formation(4)
+    import nhwmm
+
+    three = nhwmm.formation(3)
+    for attempt in (lambda: three.replace(agents=4),
+                    lambda: Scenario.from_dict({**three.to_dict(), "agents": 4})):
+        with pytest.raises(ConfigError) as e:
+            attempt()
+        message = str(e.value)
+        assert message.startswith("config key `agents`: ") and "names no preset" in message
+        assert "nhwmm.formation(N)" in message and "case1" not in message, message

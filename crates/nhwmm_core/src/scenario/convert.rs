@@ -253,11 +253,23 @@ impl Scenario {
             Some(Value::Number(_)) if preset != "formation" => {
                 return Err(Error::Config {
                     key: "agents".into(),
-                    message: format!(
-                    "a number of agents is only for preset = \"formation\" (preset \"{preset}\" \
-                         takes a list of agent tables)"
-                ),
-                })
+                    message: if r.has("preset") {
+                        format!(
+                            "a number of agents is only for preset = \"formation\" (preset \
+                             \"{preset}\" takes a list of agent tables)"
+                        )
+                    } else {
+                        // a resolved scenario (Python's Scenario.to_dict() and replace(), a
+                        // result's saved scenario) names no preset: its agents are a list
+                        "a number of agents is only for preset = \"formation\", and this \
+                         scenario names no preset: a resolved scenario (Scenario.to_dict(), \
+                         replace(), a result's saved scenario), even a formation's, lists its \
+                         agents as tables, so a number cannot rebuild them; build the formation \
+                         anew with preset = \"formation\" and agents = N (Python: \
+                         nhwmm.formation(N)), or edit the list of agent tables"
+                            .into()
+                    },
+                });
             }
             Some(Value::Number(_)) => Some(r.usize_or("agents", 0, "an integer of at least 2")?),
             _ => None,
@@ -625,10 +637,42 @@ mod tests {
                 other => panic!("{bad}: {other:?}"),
             }
         }
-        match read(Value::table().with("agents", 3.0)) {
+        match read(Value::table().with("preset", "case2").with("agents", 3.0)) {
             Err(Error::Config { key, message }) => {
                 assert_eq!(key, "agents");
-                assert!(message.contains("formation"), "{message}");
+                assert!(
+                    message.contains("(preset \"case2\" takes a list"),
+                    "{message}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_number_of_agents_on_a_resolved_formation_says_why_it_cannot_be_and_what_to_do() {
+        // a resolved formation names no preset; `agents = 4` over it once said "preset
+        // \"case1\" takes a list of agent tables", naming a preset nobody gave
+        let resolved = Scenario::formation(3).unwrap().to_value();
+        assert!(resolved.get("preset").is_none());
+        let Value::Table(mut entries) = resolved else {
+            panic!("a scenario is a table")
+        };
+        for (k, v) in entries.iter_mut() {
+            if k == "agents" {
+                *v = Value::Number(4.0);
+            }
+        }
+        match read(Value::Table(entries)) {
+            Err(Error::Config { key, message }) => {
+                assert_eq!(key, "agents");
+                assert!(
+                    message.contains("names no preset")
+                        && message.contains("preset = \"formation\" and agents = N")
+                        && message.contains("nhwmm.formation(N)")
+                        && !message.contains("case1"),
+                    "{message}"
+                );
             }
             other => panic!("{other:?}"),
         }
