@@ -262,3 +262,31 @@ def test_the_command_sweeps_the_number_of_agents_of_a_formation_file(tmp_path: P
     df = pd.read_csv(tmp_path / "o" / "sweep.csv")
     assert df["agents"].tolist() == [2, 3]
     assert df["error"].isna().all(), df["error"].tolist()
+
+
+def test_the_command_exits_5_when_runs_failed_and_0_when_none_did(tmp_path: Path, capsys):
+    """A sweep whose every run diverged once exited 0 like a good one; now it writes its table
+    and exits 5 (EXIT_RUNS_FAILED), saying how many failed, and a sweep without failures 0."""
+    from nhwmm.cli import EXIT_OK, EXIT_RUNS_FAILED, main
+
+    assert EXIT_RUNS_FAILED == 5
+    f = tmp_path / "bad.toml"
+    f.write_text('preset = "case1"\nduration = 0.05\n[sweep]\n'
+                 'grid = { divergence_limit = [1e-3, 2e-3] }\n')
+    capsys.readouterr()
+    assert main(["sweep", str(f), "--out", str(tmp_path / "bad"), "--workers", "1"]) == 5
+    err = capsys.readouterr().err
+    assert "nhwmm: 2 of 2 runs failed" in err, err
+    df = pd.read_csv(tmp_path / "bad" / "sweep.csv")
+    assert len(df) == 2 and df["error"].notna().all()
+    assert json.loads((tmp_path / "bad" / "sweep.json").read_text())["failed"] == 2
+    # one failed row of two is enough
+    f.write_text('preset = "case1"\nduration = 0.05\n[sweep]\n'
+                 'grid = { divergence_limit = [1e-3, 1e6] }\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "half"), "--workers", "1"]) == 5
+    assert "nhwmm: 1 of 2 runs failed" in capsys.readouterr().err
+    f.write_text('preset = "case1"\nduration = 0.05\n[sweep]\n'
+                 'grid = { divergence_limit = [1e5, 1e6] }\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "good"), "--workers", "1"]) == EXIT_OK
+    assert "failed" not in capsys.readouterr().err
+    assert pd.read_csv(tmp_path / "good" / "sweep.csv")["error"].isna().all()

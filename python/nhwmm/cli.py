@@ -17,7 +17,9 @@ about a second. ``animation.mp4`` is written beside ``animation.gif`` where ffmp
 Exit codes (the table in docs/errors.md): 0 success; 2 bad input (the message is printed,
 without a traceback); 3 the simulation diverged (what was computed up to the divergence is still
 written); 4 out of memory (a record or buffer did not fit); 130 interrupted by Ctrl-C (what was
-computed up to the interrupt is written, without the animation). Output folders that the
+computed up to the interrupt is written, without the animation); ``nhwmm sweep``: 5 when the
+sweep finished but some of its runs failed (the table is written, its ``error`` column says
+why). Output folders that the
 command names itself (``nhwmm-<scenario name>``) keep only the characters ``[A-Za-z0-9._-]`` of
 the name; ``--out`` is checked to be writable before the run, and a folder that holds another
 run's ``metrics.json`` or ``result.npz`` is refused unless ``--force`` is given (which removes that
@@ -60,7 +62,7 @@ from .simulate import simulate as _probe
 
 __all__ = [
     "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
-    "EXIT_WRITE_FAILED",
+    "EXIT_WRITE_FAILED", "EXIT_RUNS_FAILED",
 ]
 
 EXIT_OK = 0
@@ -70,6 +72,9 @@ EXIT_OUT_OF_MEMORY = 4
 EXIT_INTERRUPTED = 130
 EXIT_WRITE_FAILED = 1
 """The run ended but writing its results failed (an OSError: disk full, permissions changed)."""
+EXIT_RUNS_FAILED = 5
+"""``nhwmm sweep`` finished and wrote its table, but some of its runs failed (diverged, or their
+scenario was refused): the rows' ``error`` column says why."""
 
 
 class _WriteFailed(Exception):
@@ -216,6 +221,12 @@ def _parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("sweep", help="run a scenario over a grid or random draws of its keys "
                                       "(a [sweep] table) and write the table and plots",
+                        description="Run a scenario over a grid or random draws of its keys "
+                                    "(a [sweep] table)\nand write the table and plots.\n\n"
+                                    "Exit codes: 0 when every run succeeded, 5 when some "
+                                    "failed (diverged or refused:\nthe table is still written, "
+                                    "its `error` column says why), otherwise as `nhwmm run`\n"
+                                    "(docs/errors.md).",
                         epilog=_SWEEP_EXAMPLES, formatter_class=raw)
     sw.add_argument("file", type=Path, help="a TOML scenario file with a [sweep] table (grid = "
                                             "{key = [values]}, samples = {key = [dist, ...]}, n, "
@@ -528,6 +539,10 @@ def _sweep(args: argparse.Namespace) -> int:
     print("wrote:")
     for p in paths:
         print(f"  {p}")
+    if failed and status == EXIT_OK:
+        print(f"nhwmm: {failed} of {len(df)} runs failed (diverged or refused; the `error` "
+              f"column of {paths[0]} says why)", file=sys.stderr)
+        status = EXIT_RUNS_FAILED
     return status
 
 

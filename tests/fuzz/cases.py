@@ -780,4 +780,4 @@ def make_case(seed: int, index: int) -> Case:
 def cli_exit_codes() -> set[int]:
     from nhwmm import cli as c
     return {c.EXIT_OK, c.EXIT_BAD_INPUT, c.EXIT_DIVERGED, c.EXIT_OUT_OF_MEMORY,
-            getattr(c, "EXIT_INTERRUPTED", 130)}
+            getattr(c, "EXIT_INTERRUPTED", 130), getattr(c, "EXIT_RUNS_FAILED", 5)}
