@@ -22,7 +22,7 @@
 //!
 //! | step | equations | where |
 //! |---|---|---|
-//! | filter the wrist reading `F_E` | first-order low-pass | [`AgentController::control_with_terms`] |
+//! | filter the wrist reading `F_E` | first-order low-pass | `AgentController::law_inputs` |
 //! | end-effector command `u` | eq. (15) | [`hybrid_impedance`] |
 //! | look-ahead command `xdd_a*` | eq. (19) | [`lookahead_acceleration`] |
 //! | torques, strictly prioritized | eqs. (14), (19) through `J_a N` | [`prioritized_torques`] |
@@ -198,7 +198,8 @@ impl AgentController {
         self.filtered_force = None;
     }
 
-    /// One control period: sensors and command in, torques out. Errors only on a non-finite state.
+    /// One control period: sensors and command in, torques out. Errors on a non-finite state, and
+    /// on the paper's null-space forms (eqs. 16-17) when `Phi` is singular.
     pub fn control(&mut self, s: &Sensors, c: &AgentCommand) -> Result<ControlOutput> {
         let t = reduced_terms(&self.model, &s.q, &s.nu);
         self.control_with_terms(s, &t, c)

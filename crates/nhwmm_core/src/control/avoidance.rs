@@ -40,7 +40,8 @@
 //!
 //! The commanded acceleration is the one nearest `xdd_a*` in all half-planes, a quadratic
 //! program in two unknowns solved exactly by enumerating its active sets (none, one, two
-//! constraints: at most `1 + K + K (K - 1) / 2` candidates for `K <= MAX_SENSED`, no
+//! constraints: at most `1 + K + K (K - 1) / 2` candidates for `K <= MAX_SENSED + 2` half-planes,
+//! the sensed ones and the two of the arm's reach, no
 //! allocation). If no point satisfies every condition the period is reported infeasible and the
 //! conditions are given up in order, the other bases' first, then the obstacles', keeping the
 //! reach (the payload is held whatever happens).

@@ -4,7 +4,7 @@
 /// The largest magnitude a controller gain may have (`AgentGains`, `PayloadGains`: k_p, k_v,
 /// k_f, k_ap, k_av, K_op, K_ov), the same bound as the model parameters'
 /// ([`crate::model::params::MAX_PARAM_MAGNITUDE`]). The defaults are at most 100; a gain of 1e12
-/// times a 1 mm error already commands 1e9 m/s^2, a million times the default divergence limit,
+/// times a 1 mm error already commands 1e9 m/s^2, a thousand times the default divergence limit (1e6),
 /// so a larger gain can only be a typo or an overflow, refused by name instead of reported as a
 /// divergence of the state at t = 0.
 pub const MAX_GAIN_MAGNITUDE: f64 = crate::model::params::MAX_PARAM_MAGNITUDE;

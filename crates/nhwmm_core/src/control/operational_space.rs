@@ -24,7 +24,8 @@ pub const MAX_CONDITION: f64 = 1e16;
 /// With eigenvalues `c_i` and `eps = threshold`: exact inverse while `c_min >= eps c_max`;
 /// below that each eigenvalue is inverted as `c / (c^2 + mu^2)` with the variable damping
 /// `mu^2 = (eps c_max)^2 - c_min^2` (zero at the threshold, `eps c_max` at the singularity), so the
-/// inverse is continuous and bounded by `1 / (2 eps c_max)`.
+/// inverse is continuous and bounded by `1 / (eps c_max)` (the small eigenvalue inverts to
+/// `c_min / (eps c_max)^2`, which is the exact `1 / c_min` at the threshold).
 ///
 /// Written once over [`Real`]: one task (`f64`) or four agents' tasks side by side, each lane
 /// bitwise what `f64` gives it (the branches are [`choose`]s over lanes).

@@ -41,7 +41,7 @@ pub enum AdaptationLaw {
 }
 
 impl AdaptationLaw {
-    /// The TOML name: "off" or "slotine_li".
+    /// The TOML name: "off", "slotine_li" or "desired_compensation".
     pub fn name(self) -> &'static str {
         match self {
             AdaptationLaw::Off => "off",

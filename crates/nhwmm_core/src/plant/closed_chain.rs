@@ -60,13 +60,13 @@ impl ClosedChain {
         })
     }
 
-    /// The forward dynamics' workspace of the last evaluation.
     /// Splits the agents over `workers`' threads within each step (`None`: the calling thread
     /// only); the results do not depend on it.
     pub fn set_workers(&mut self, workers: Option<std::sync::Arc<crate::parallel::Workers>>) {
         self.ws.set_workers(workers);
     }
 
+    /// The forward dynamics' workspace of the last evaluation.
     pub fn workspace(&self) -> &Workspace {
         &self.ws
     }

@@ -1,7 +1,7 @@
 //! The interface every plant implements: what the simulation loop ([`crate::sim::Simulation`])
-//! asks of the physics, and nothing else. The analytic closed chain ([`super::ClosedChain`]) and
-//! the free single agent ([`super::FreeAgent`]) implement it; a new plant (a rapier one, say)
-//! implements the same methods and runs under the same loop, controllers and record
+//! asks of the physics, and nothing else. The analytic closed chain ([`super::ClosedChain`]),
+//! the free single agent ([`super::FreeAgent`]) and the rapier plant (`plant::rapier`, feature
+//! `rapier`) implement it; a new plant implements the same methods and runs under the same loop, controllers and record
 //! (`docs/architecture.md` has the checklist).
 //!
 //! One control period `[t_k, t_k + dt]`, as the loop calls it:
@@ -116,7 +116,8 @@ pub trait PlantView {
 
 /// A simulated plant of N agents (and maybe a payload), advanced one control period at a time
 /// with zero-order-hold torques. Static dispatch: the loop is generic over it, and none of these
-/// methods may allocate (the loop's no-allocation test runs through them).
+/// methods may allocate (`tests/no_allocation.rs` runs the analytic plants through them; the
+/// rapier plant's world step is rapier's and is not counted).
 pub trait Plant: PlantView {
     /// Evaluates the plant at `x_k` with the torques `tau` (one per agent) about to be held over
     /// `[t, t + dt]`: afterwards [`truth`](PlantView::truth),

@@ -74,7 +74,8 @@ pub enum BasePathSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     pub name: String,
-    /// `dt`, `duration`, `record_every`, `divergence_limit`, `closure_limit`, `record_limit`.
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `closure_limit`, `record_limit`,
+    /// `kernel`, `threads`.
     pub run: RunSettings,
     /// The true payload.
     pub payload: PayloadInertia,

@@ -112,8 +112,8 @@ fn blocked(
 impl Scenario {
     /// With a `formation_scale`, checks that every arm stays within its reach along the run:
     /// `sigma |b_i - g_i|` (the scaled arm vector from the desired grasp point to the desired
-    /// base point) inside the reach annulus shrunk by the margin, sampled ten times a second and
-    /// at every knot.
+    /// base point) inside the reach annulus shrunk by the margin, sampled ten times a second (at
+    /// most 4000 times in all) and at every knot.
     pub(crate) fn check_formation_reach(
         &self,
         agents: &[crate::control::CooperativeAgent],

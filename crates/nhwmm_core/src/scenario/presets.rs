@@ -99,7 +99,9 @@ impl Scenario {
 
     /// `n` agents spread evenly around a disc payload (1 kg per agent), bases `reach` m outside
     /// the grasp circle, all following the paper's reference. The disc grows with `n` so that
-    /// neighbouring bases stay at least 0.6 m apart. `n` is 2 ([`Error::TooFewAgents`]) to
+    /// neighbouring bases are at least 0.6 m apart along their circle (radius
+    /// `max(0.6 n / 2 pi, 0.85)` m); the straight distance between neighbours is at least
+    /// 0.588 m (at n = 9). `n` is 2 ([`Error::TooFewAgents`]) to
     /// [`MAX_FORMATION_AGENTS`] ([`Error::Config`] naming `agents`, before anything is built).
     pub fn formation(n: usize) -> Result<Self> {
         if n < 2 {

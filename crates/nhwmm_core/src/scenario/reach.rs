@@ -3,7 +3,7 @@
 //! around its desired base path, and a derived base path must not reverse (a cusp).
 //!
 //! The reference is sampled every [`REACH_CHECK_STEP`] from 0 to `duration` (and at
-//! `duration`). At each sample the desired base pose is the look-ahead point `P_i(t)` with the
+//! `duration`), at most [`REACH_CHECK_MAX_SAMPLES`] times (a longer run: `duration / samples`). At each sample the desired base pose is the look-ahead point `P_i(t)` with the
 //! heading of `P_i'(t)` (kept while the path rests; at t = 0 the run's initial heading), the
 //! shoulder follows from the model's kinematics (`model::arm_joints` on the base CM
 //! `P_i - L u(phi)`), and
@@ -17,8 +17,8 @@
 //! along the path: the arm's own operational-space inertia `(J_arm M^-1 J_arm^T)^-1` is
 //! singular at `sin theta_2 = 0` (arm straight or folded). The Python layer turns
 //! `|sin theta_2| <` [`ARM_SINE_WARNING`] into `ReachWarning`. (The whole task's
-//! `J M~^-1 J^T`, with the base's columns, stays well conditioned inside the margin: below 22
-//! on the default arm, `reach::tests::the_whole_task_stays_well_conditioned_inside_the_margin`.)
+//! `J M~^-1 J^T`, with the base's columns, stays well conditioned inside the margin: 22.0 at
+//! most on the default arm, asserted below 100 in `reach::tests::the_whole_task_stays_well_conditioned_inside_the_margin`.)
 
 use super::Scenario;
 use crate::base_path::{BasePath, REST_SPEED};

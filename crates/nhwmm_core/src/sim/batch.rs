@@ -113,7 +113,9 @@ impl Seat {
 /// [`simulate_many`](super::simulate_many) does with each batch it forms); returns each one's index in `scenarios`
 /// and its outcome, in the order the runs ended, and counts the ended runs in `finished`. The
 /// scenarios must be of one shape: the analytic plant, the same number of agents, time step
-/// and duration (a scenario that is not runs alone). Setting `stop` ends every run with
+/// and duration; a scenario that is not fails the whole call with [`Error::Config`] naming
+/// `scenarios[k]` (only [`simulate_many`](super::simulate_many)'s own batching runs such a
+/// scenario alone). Setting `stop` ends every run with
 /// [`Error::Interrupted`] and its record so far.
 pub fn simulate_batch(
     scenarios: &[&Scenario],

@@ -45,7 +45,8 @@ pub struct Outcome {
     pub kernel: Option<crate::lanes::Kernel>,
 }
 
-/// Finds the first non-finite or huge entry of a state; names it via `name(index)`.
+/// The index of the first non-finite entry of a state or the first above `limit` in magnitude
+/// (the caller names it: `StateLayout::name`).
 pub(crate) fn check_state(x: &[f64], limit: f64) -> Option<usize> {
     x.iter().position(|v| !(v.abs() <= limit))
 }

@@ -5,7 +5,7 @@
 //! `base_desired` (2 each), `kinetic_energy`, `ee_condition`, `base_condition`. A run whose
 //! agents carry a payload gives the per-agent signals an agent axis (`q`: (N, 7)) and records
 //! the payload and force signals too (`payload_pose`, `grasp_force`, `internal_force`, ...:
-//! `docs/scenarios.md`); a single agent's signals have no agent axis.
+//! `docs/results.md`); a single agent's signals have no agent axis.
 
 use super::controllers::{AgentOutput, Controllers};
 use super::surroundings::Surroundings;
@@ -116,7 +116,7 @@ struct AvoidanceSignals {
     avoidance_infeasible: SignalId,
 }
 
-/// The wheel-contact signals of a plant that models them ([`Plant::reports_wheel_contacts`]):
+/// The wheel-contact signals of a plant that models them ([`PlantView::reports_wheel_contacts`]):
 /// `wheel_slip` (N, 2, 2), m/s, per wheel (right, left) its rolling and lateral slip velocity,
 /// and `wheel_normal_force` (N, 2), N.
 pub(crate) struct WheelSignals {

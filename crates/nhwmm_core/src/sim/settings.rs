@@ -42,8 +42,8 @@ pub struct RunSettings {
     /// [`crate::lanes::AUTO_MIN_AGENTS`]). The runs without the closed chain's kernels (the
     /// single agent, rapier) ignore it. Default `"auto"`.
     pub kernel: KernelChoice,
-    /// `threads`: threads the closed-chain plant splits its agents over within each step (1: the
-    /// calling thread only), from 1 to 1024. Results do not depend on it. Default 1.
+    /// `threads`: threads the closed-chain plant and the agents' controllers split the agents over
+    /// within each step (1: the calling thread only), from 1 to 1024. Results do not depend on it. Default 1.
     pub threads: usize,
 }
 

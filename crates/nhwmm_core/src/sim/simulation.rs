@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! sense        s_i = sensing.read(plant.sensors(i))   each agent's own reading (noise, hold)
-//! control      out_i = controllers.control(i, t_k, s_i)   payload law + agent law -> tau_i
+//! control      controllers.control_all(t_k, s, out)   each agent: payload law + agent law -> tau_i
 //! motors       tau_i = sensing.saturate(tau_i)        torque limits
 //! evaluate     plant.begin(t_k, dt, tau)              truth at x_k (RK4's first stage)
 //! check        plant.closure_violation(closure_limit)

@@ -37,8 +37,8 @@ pub struct SingleScenario {
     pub initial_heading: f64,
     /// Arm branch, +1 or -1. Default -1 (elbow away from the payload side).
     pub elbow: f64,
-    /// `dt`, `duration`, `record_every`, `divergence_limit`, `record_limit` (no
-    /// `closure_limit`: nothing closes).
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `record_limit`, `kernel`, `threads`
+    /// (no `closure_limit`: nothing closes).
     pub run: RunSettings,
 }
 
@@ -63,7 +63,8 @@ impl Default for SingleScenario {
 impl SingleScenario {
     /// Reads a single-agent scenario (keys: `params`, `model`, `control`, `ee_reference`,
     /// `base_reference`, `initial_ee_offset`, `initial_base_offset`, `initial_heading`, `elbow`,
-    /// `dt`, `duration`, `record_every`, `divergence_limit`, `record_limit`) over the defaults;
+    /// `dt`, `duration`, `record_every`, `divergence_limit`, `record_limit`, `kernel`, `threads`)
+    /// over the defaults;
     /// unknown keys are errors.
     pub fn from_value(v: &Value) -> Result<Self> {
         let mut r = TableReader::new("", v)?;
