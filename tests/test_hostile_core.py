@@ -445,3 +445,42 @@ def test_reference_values_beyond_1e12_are_a_parameter_error_naming_the_key() -> 
         nhwmm.simulate({"reference": {"omega": 1e300}})
     with pytest.raises(nhwmm.errors.ParameterError, match=r"`ee_reference.amplitude`"):
         nhwmm.simulate_single(ee_reference={"amplitude": [0.0, 1e300]})
+
+
+EXECUTOR_SIGINT_CHILD = """
+import json, os, signal, threading, time
+from concurrent.futures import ThreadPoolExecutor
+import nhwmm
+long = {"duration": 3600.0, "record_every": 1000}
+with ThreadPoolExecutor(2) as pool:
+    threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()
+    start = time.perf_counter()
+    try:
+        nhwmm.simulate_many([long, long, long], executor=pool)
+        print(json.dumps({"outcome": "finished"}))
+    except nhwmm.RunInterrupted as e:
+        print(json.dumps({
+            "outcome": "RunInterrupted",
+            "kinds": [type(r).__name__ for r in e.result],
+            "t_last": [float(r.t[-1]) for r in e.result if r is not None],
+            "quantity": [r.error["quantity"] for r in e.result if r is not None],
+            "left": time.perf_counter() - start,
+        }))
+print(json.dumps({"after": nhwmm.simulate({"duration": 0.05}).n_samples}))
+"""
+
+
+def test_ctrl_c_in_simulate_many_on_a_thread_pool_keeps_the_partial_results() -> None:
+    # three hour-long runs on two threads: the two running ones stop soon after the Ctrl-C and
+    # give their records so far; the third, not started, is cancelled (None). Before, a bare
+    # KeyboardInterrupt came out with nothing, and the pool's runs went on to their ends
+    p = _child(EXECUTOR_SIGINT_CHILD)
+    assert "PanicException" not in p.stderr, p.stderr
+    assert p.returncode == 0, p.stderr
+    out, after = (json.loads(x) for x in p.stdout.splitlines())
+    assert after == {"after": 51}
+    assert out["outcome"] == "RunInterrupted", out
+    assert out["kinds"] == ["Result", "Result", "NoneType"], out
+    assert all(0 < t < 3600.0 for t in out["t_last"]), out
+    assert out["quantity"] == ["interrupted", "interrupted"], out
+    print("left simulate_many after (s):", round(out["left"], 3))

@@ -6,9 +6,12 @@ the inputs into scenario dicts and the outputs into :class:`~nhwmm.results.Resul
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import functools
 import math
 import operator
 import os
+import threading
 import time
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -145,7 +148,11 @@ def simulate_many(
         ``threads`` is not an integer of 1 to :data:`MAX_THREADS`; ``scenarios`` is one scenario
         (not a list of them); ``executor`` has no ``map``; or as for :func:`simulate`.
     RunInterrupted
-        Ctrl-C stopped every run; its ``result`` is the list of (partial) results.
+        Ctrl-C stopped every run; its ``result`` is the list of (partial) results. With an
+        ``executor`` that has ``submit``: the runs not started are cancelled (``None`` in the
+        list); on a ``ThreadPoolExecutor`` the running ones stop within about 50 ms and give
+        their partial results; on other executors (a process pool, a cluster) the runs still
+        going are not waited for (``None``; the executor is the caller's and is left running).
     MemoryLimitError
         The records of all runs together would not fit in memory.
     """
@@ -161,6 +168,8 @@ def simulate_many(
                           f"(with .map), got {type(executor).__name__}")
     configs = [Scenario(scenario_config(s)).to_dict() for s in scenarios]
     if executor is not None:
+        if callable(getattr(executor, "submit", None)):
+            return _simulate_on(executor, configs, progress)
         results = []
         with _bar(progress, "runs", "run") as bar:
             for r in executor.map(_simulate_captured, configs):
@@ -308,12 +317,55 @@ def _exists(name: str) -> bool:
         return False
 
 
-def _simulate_captured(config: dict[str, Any]) -> Result:
-    """:func:`simulate`, with a divergence returned as the partial result instead of raised."""
+def _simulate_captured(config: dict[str, Any], stop: threading.Event | None = None) -> Result:
+    """:func:`simulate`, with a divergence returned as the partial result instead of raised;
+    with ``stop``, the run ends (its partial result returned) soon after ``stop`` is set."""
     try:
-        return simulate(config)
+        if stop is None:
+            return simulate(config)
+        return _timed(_core.simulate, scenario_config(config), stop=stop)
     except DivergenceError as e:
         return e.result
+    except RunInterrupted as e:
+        if stop is None or not stop.is_set() or not isinstance(e.result, Result):
+            raise
+        return e.result
+
+
+def _simulate_on(executor: Executor, configs: list[dict[str, Any]],
+                 progress: bool | None) -> list[Result]:
+    """:func:`simulate_many` on ``executor`` (with ``submit``), in the order of ``configs``; on
+    Ctrl-C, :class:`RunInterrupted` with what was computed (see :func:`simulate_many`)."""
+    threads = isinstance(executor, cf.ThreadPoolExecutor)
+    stop = threading.Event()
+    task = functools.partial(_simulate_captured, stop=stop) if threads else _simulate_captured
+    futures: list[cf.Future[Result]] = []
+    try:
+        with _bar(progress, "runs", "run") as bar:
+            futures = [executor.submit(task, c) for c in configs]
+            done = 0
+            for _ in cf.as_completed(futures):
+                done += 1
+                bar(done, len(configs))
+        return [f.result() for f in futures]
+    except KeyboardInterrupt as e:
+        stop.set()
+        for f in futures:
+            f.cancel()
+        if threads:  # the running runs see `stop` within about 50 ms
+            try:
+                cf.wait(futures)
+            except KeyboardInterrupt:  # a second Ctrl-C: do not wait
+                pass
+        results: list[Any] = []
+        for f in futures:
+            ok = f.done() and not f.cancelled() and f.exception() is None
+            results.append(f.result() if ok else None)
+        got = sum(r is not None for r in results)
+        raise RunInterrupted(
+            f"simulate_many interrupted: {got} of {len(configs)} runs gave a (partial) result",
+            result=results,
+        ) from e
 
 
 def _show(result: Result, viewer: bool | str | os.PathLike[str] | None) -> None:
@@ -329,15 +381,22 @@ def _bar(progress: bool | None, desc: str, unit: str) -> ProgressBar:
     return ProgressBar(desc, unit, delay=None if progress_enabled(progress) else math.inf)
 
 
-def _timed(run: Any, config: dict[str, Any], progress: bool | None = None) -> Result:
+def _timed(run: Any, config: dict[str, Any], progress: bool | None = None,
+           stop: threading.Event | None = None) -> Result:
     """Calls a ``_core`` run function, timing it, with a progress bar if enabled; a divergence's
-    partial result becomes a :class:`Result` too."""
+    partial result becomes a :class:`Result` too. With ``stop``, the run is interrupted
+    (:class:`RunInterrupted`) at its next progress poll after ``stop`` is set."""
     start = time.perf_counter()
     try:
         if progress_enabled(progress):
             name = str(config.get("name") or config.get("preset") or "run")
             with ProgressBar(name, "step") as bar:
                 out = run(config, bar)
+        elif stop is not None:
+            def check(step: int, steps: int) -> None:
+                if stop.is_set():
+                    raise KeyboardInterrupt
+            out = run(config, check)
         else:
             out = run(config)
     except DivergenceError as e:
