@@ -1,7 +1,7 @@
 //! A small typed tree for configuration (what TOML files and Python dicts hold), and a reader
 //! that rejects unknown keys and wrong types, naming the key by its full path.
 
-use crate::error::{Error, Result};
+use crate::error::{float, Error, Result};
 
 /// A configuration value.
 #[derive(Debug, Clone, PartialEq)]
@@ -174,9 +174,9 @@ impl<'a> TableReader<'a> {
             Some(Value::Number(v)) => Err(Error::Config {
                 key: self.path(key),
                 message: if *v >= 1e15 {
-                    format!("expected {expected} below 1e15, got {v}")
+                    format!("expected {expected} below 1e15, got {}", float(*v))
                 } else {
-                    format!("expected {expected}, got {v}")
+                    format!("expected {expected}, got {}", float(*v))
                 },
             }),
             Some(other) => Err(wrong(self.path(key), expected, other)),

@@ -306,7 +306,10 @@ pub fn check_samples(key: &str, t: &[f64], columns: &[(&str, &[f64])]) -> Result
         {
             return Err(Error::Config {
                 key: format!("{key}.{name}[{i}]"),
-                message: format!("expected a finite number at most 1e12 in magnitude, got {x}"),
+                message: format!(
+                    "expected a finite number at most 1e12 in magnitude, got {}",
+                    crate::error::float(*x)
+                ),
             });
         }
     }

@@ -3,7 +3,7 @@
 //! names by [`RunSettings::read`], checked once by [`RunSettings::validate`].
 
 use crate::config::{TableReader, Value};
-use crate::error::{Error, Result};
+use crate::error::{float, Error, Result};
 use crate::lanes::KernelChoice;
 
 use crate::parallel::MAX_THREADS;
@@ -119,7 +119,8 @@ impl RunSettings {
                 key: "duration".into(),
                 message: format!(
                     "`duration` = {} s is less than half of `dt` = {} s: the run would take 0 steps",
-                    self.duration, self.dt
+                    float(self.duration),
+                    float(self.dt)
                 ),
             });
         }
@@ -176,7 +177,10 @@ impl RunSettings {
             Some(v) if v.is_finite() && v.fract() != 0.0 => {
                 return Err(Error::Config {
                     key: r.path("record_limit"),
-                    message: format!("expected an integer number of bytes (1 to 1.8e19), got {v}"),
+                    message: format!(
+                        "expected an integer number of bytes (1 to 1.8e19), got {}",
+                        float(v)
+                    ),
                 })
             }
             Some(v) if (1.0..1.8e19).contains(&v) => Some(v as u64),
@@ -337,7 +341,10 @@ impl SensorSettings {
         if !(seed.is_finite() && seed >= 0.0 && seed.fract() == 0.0 && seed <= 9.0e15) {
             return Err(Error::Config {
                 key: t.path("seed"),
-                message: format!("expected a whole number from 0 to 9e15, got {seed}"),
+                message: format!(
+                    "expected a whole number from 0 to 9e15, got {}",
+                    float(seed)
+                ),
             });
         }
         s.seed = seed as u64;
@@ -465,10 +472,19 @@ mod tests {
                 "`threads`: expected an integer from 1 to 1024, got -3",
             ),
             ("dt", Value::Text("fast".into()), "dt"),
+            // extreme values print in exponent form, not as a 300-digit decimal
+            ("duration", Value::Number(1e-300), "`duration` = 1e-300 s"),
+            ("record_every", Value::Number(-1e300), "got -1e300"),
+            ("record_limit", Value::Number(1e-300), "record_limit"),
         ] {
             let v = Value::table().with(key, value);
             let m = read(&v, SettingsKeys::All).unwrap_err().to_string();
             assert!(m.contains(expect), "{key}: {m}");
+            assert!(
+                m.len() < 200,
+                "{key}: a message of {} characters: {m}",
+                m.len()
+            );
         }
     }
 

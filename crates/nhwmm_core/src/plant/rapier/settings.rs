@@ -45,7 +45,7 @@ impl RapierSettings {
                 key: "rapier.friction".into(),
                 message: format!(
                     "must be finite, > 0 and at most {MAX_FRICTION}, got {}",
-                    self.friction
+                    crate::error::float(self.friction)
                 ),
             });
         }
@@ -108,6 +108,12 @@ mod tests {
     #[test]
     fn every_setting_out_of_range_is_named() {
         assert!(RapierSettings::default().validate().is_ok());
+        let huge = RapierSettings {
+            friction: 1e300,
+            ..Default::default()
+        };
+        let m = huge.validate().unwrap_err().to_string();
+        assert!(m.ends_with("got 1e300"), "{m}");
         let bad = [
             (
                 RapierSettings {
