@@ -200,6 +200,12 @@ def test_a_string_that_is_neither_preset_nor_file_is_named() -> None:
         nhwmm.simulate("case3")
     with pytest.raises(nhwmm.ConfigError, match="neither a preset name"):
         nhwmm.simulate("x" * 10_000)  # too long for a file name
+    # "" and blanks: not the current folder (Path("") is "."), which read as ".: not a regular file"
+    for blank in ("", "  "):
+        with pytest.raises(nhwmm.ConfigError, match="neither a preset name"):
+            nhwmm.simulate(blank)
+        with pytest.raises(nhwmm.ConfigError, match="neither a preset name"):
+            nhwmm.Simulation(blank)
 
 
 @pytest.mark.parametrize("run", [

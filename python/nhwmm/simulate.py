@@ -310,7 +310,10 @@ def _thread_count(threads: Any) -> int:
 
 
 def _exists(name: str) -> bool:
-    """Whether the path ``name`` exists (False for names no file can have)."""
+    """Whether the path ``name`` exists (False for names no file can have, and for ``""``,
+    which ``Path`` would read as the current folder)."""
+    if not name.strip():
+        return False
     try:
         return Path(name).exists()
     except (OSError, ValueError):
