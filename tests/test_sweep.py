@@ -290,3 +290,22 @@ def test_the_command_exits_5_when_runs_failed_and_0_when_none_did(tmp_path: Path
     assert main(["sweep", str(f), "--out", str(tmp_path / "good"), "--workers", "1"]) == EXIT_OK
     assert "failed" not in capsys.readouterr().err
     assert pd.read_csv(tmp_path / "good" / "sweep.csv")["error"].isna().all()
+
+
+def test_a_grid_of_mixed_types_writes_every_file(tmp_path: Path, capsys):
+    """A grid value of another type ("x" among numbers) once stopped `nhwmm sweep` with a raw
+    pyarrow message after only sweep.csv; the parquet file now holds such a column as text."""
+    from nhwmm.cli import EXIT_RUNS_FAILED, main
+
+    pytest.importorskip("pyarrow")
+    f = tmp_path / "mixed.toml"
+    f.write_text('preset = "case1"\nduration = 0.05\n[sweep]\n'
+                 'grid = { "payload.mass" = [1.0, "x"] }\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(f), "--out", str(out), "--workers", "1"]) == EXIT_RUNS_FAILED
+    assert "1 of 2 runs failed" in capsys.readouterr().err
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert list(table["payload.mass"]) == ["1.0", "x"]
+    assert table["error"].isna().tolist() == [True, False]
+    assert "ConfigError" in table["error"][1] and "payload.mass" in table["error"][1]
+    assert (out / "sweep.json").exists() and list(out.glob("sweep_*.png"))

@@ -521,7 +521,14 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         import pyarrow  # type: ignore[import-untyped]  # noqa: F401
 
-        df.to_parquet(out / "sweep.parquet", index=False)
+        try:
+            df.to_parquet(out / "sweep.parquet", index=False)
+        except (pyarrow.lib.ArrowException, TypeError, ValueError):
+            # a column of values of several types (a grid of [1.0, "x"]): parquet columns have
+            # one type, so such columns go in as text (sweep.csv has them as they are)
+            mixed = [c for c in df.columns if df[c].dtype == object]
+            text = df.astype({c: "string" for c in mixed})
+            text.to_parquet(out / "sweep.parquet", index=False)
         paths.append(out / "sweep.parquet")
     except ImportError:
         pass
