@@ -501,6 +501,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ConfigError(f"{path}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+    if _deepest_key(text) > MAX_NESTING:
+        raise ConfigError(f"{path}: nested more than {MAX_NESTING} levels deep")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -511,6 +513,34 @@ def _read_toml(path: Path) -> dict[str, Any]:
         return _plain(data)
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
+
+
+_KEY_PART = r"""(?:[A-Za-z0-9_-]++|"(?:[^"\\\n]++|\\.)*+"|'[^'\n]*+')"""
+_TOML_TOKENS = re.compile(
+    # a dotted key or header (outside strings and comments a dotted run is a key, or in a
+    # value a number or a date, with one dot), then the strings and comments to step over
+    r"(?P<dotted>(?<![A-Za-z0-9_-])" + _KEY_PART + r"(?:[ \t]*+\.[ \t]*+" + _KEY_PART + r")++)"
+    + r'''|"""(?:[^"\\]++|\\.|"(?!""))*+(?:"""(?:""?)?)?'''
+    + r"""|'''(?:[^']++|'(?!''))*+(?:'''(?:''?)?)?"""
+    + r'''|"(?:[^"\\\n]++|\\.)*+"?'''
+    + r"""|'[^'\n]*+'?"""
+    + r"|#[^\n]*+",
+    re.DOTALL,
+)
+_KEY_PARTS = re.compile(_KEY_PART)
+
+
+def _deepest_key(text: str) -> int:
+    """The most parts of a dotted key or table header of the TOML ``text``, found in one
+    linear pass before parsing (``tomllib`` takes time quadratic in a key's parts: a 200 KB
+    key of 100,000 parts ran for minutes). Dots inside strings, comments and quoted key parts
+    do not count."""
+    deepest = 1
+    for m in _TOML_TOKENS.finditer(text):
+        dotted = m.group("dotted")
+        if dotted is not None and dotted.count(".") >= deepest:
+            deepest = max(deepest, len(_KEY_PARTS.findall(dotted)))
+    return deepest
 
 
 def _open_nonblocking(file: str, flags: int) -> int:

@@ -1,0 +1,34 @@
+"""Hostile inputs to the Python layer: each is refused quickly with a documented error."""
+
+import time
+
+import pytest
+
+import nhwmm
+from nhwmm.errors import ConfigError
+
+
+def test_a_deeply_dotted_key_is_refused_before_parsing(tmp_path):
+    # tomllib takes time quadratic in a key's parts: 100,000 parts ran for minutes, 20,000
+    # for 4 s
+    path = tmp_path / "d.toml"
+    path.write_text("a" + ".a" * 20000 + " = 1\n")
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match="nested more than 64 levels deep"):
+        nhwmm.Scenario.from_toml(path)
+    assert time.monotonic() - start < 1.0
+    header = tmp_path / "h.toml"
+    header.write_text("[" + "a." * 60000 + "a]\nx = 1\n")
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match="nested more than 64 levels deep"):
+        nhwmm.Scenario.from_toml(header)
+    assert time.monotonic() - start < 1.0
+
+
+def test_dots_in_strings_and_comments_are_not_keys(tmp_path):
+    dots = ".".join(["a"] * 100)
+    path = tmp_path / "s.toml"
+    path.write_text(f'preset = "case1"\nname = "{dots}"  # {dots}\n'
+                    f"# {dots} = 1\n")
+    assert nhwmm.Scenario.from_toml(path).name == dots
+
