@@ -32,3 +32,19 @@ def test_dots_in_strings_and_comments_are_not_keys(tmp_path):
                     f"# {dots} = 1\n")
     assert nhwmm.Scenario.from_toml(path).name == dots
 
+
+def test_a_deeply_dotted_replace_is_refused_before_walking_it():
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match="nested more than 64 levels deep"):
+        nhwmm.paper_case1().replace({"a" + ".a" * 100000: 1})
+    assert time.monotonic() - start < 1.0
+
+
+def test_a_deeply_dotted_set_option_is_refused_before_walking_it():
+    from nhwmm.cli import _nested
+
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match="--set a.a.*nested more than 64 levels deep"):
+        _nested({"a" + ".a" * 100000: 1})
+    assert time.monotonic() - start < 1.0
+

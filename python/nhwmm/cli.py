@@ -56,7 +56,7 @@ from .plotting import (
     save_paper_figures,
 )
 from .results import Result
-from .scenarios import PRESETS, Scenario, _read_toml, _set_path
+from .scenarios import PRESETS, Scenario, _cut, _read_toml, _set_path
 from .simulate import _preset_or_file, simulate, simulate_many, simulate_single
 from .simulate import simulate as _probe
 
@@ -653,7 +653,7 @@ def _nested(changes: dict[str, Any]) -> dict[str, Any]:
     (by the scenarios' dotted-path helper; errors name the ``--set`` key)."""
     out: dict[str, Any] = {}
     for key, value in changes.items():
-        _set_path(out, key, value, label=f"--set {key}")
+        _set_path(out, key, value, label=f"--set {_cut(key)}")
     return out
 
 

@@ -600,6 +600,11 @@ def _short(value: Any, width: int = 40) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
+def _cut(text: str, width: int = 60) -> str:
+    """``text`` cut to ``width`` characters with "..." (a key path in a message)."""
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 def _set_path(
     config: dict[str, Any], path: str, value: Any, label: str | None = None
 ) -> None:
@@ -616,7 +621,11 @@ def _set_path(
         return label if label is not None else f"config key `{where}`"
 
     if not all(parts):
-        raise ConfigError(f"{name(path)}: empty path component")
+        raise ConfigError(f"{name(_cut(path))}: empty path component")
+    if len(parts) > MAX_NESTING:
+        # before the walk below, which joins the path so far at every level
+        raise ConfigError(f"{name(_cut(path))}: nested more than {MAX_NESTING} levels deep "
+                          f"({len(parts)} dotted parts)")
     node: Any = config
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
