@@ -48,3 +48,29 @@ def test_a_deeply_dotted_set_option_is_refused_before_walking_it():
         _nested({"a" + ".a" * 100000: 1})
     assert time.monotonic() - start < 1.0
 
+
+def test_samples_refuse_a_fifo_without_blocking(tmp_path):
+    import os
+    import threading
+
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    raised: list[BaseException] = []
+
+    def read() -> None:
+        try:
+            nhwmm.trajectories.samples(str(fifo))
+        except BaseException as e:  # noqa: BLE001 - handed to the test's thread
+            raised.append(e)
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(10.0)
+    if reader.is_alive():
+        os.close(os.open(fifo, os.O_WRONLY | os.O_NONBLOCK))  # lets the reader go
+        reader.join(10.0)
+        pytest.fail("samples() blocked on a FIFO without a writer")
+    assert len(raised) == 1 and isinstance(raised[0], ConfigError)
+    assert "not a regular file" in str(raised[0])
+    with pytest.raises(ConfigError, match="not a regular file"):
+        nhwmm.trajectories.samples(tmp_path)

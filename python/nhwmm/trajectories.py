@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import os
+import stat
 from typing import Any
 
 import numpy as np
@@ -124,9 +125,17 @@ def samples(t: ArrayLike | str | os.PathLike[str], x: ArrayLike | None = None,
 
 
 def _read_csv(path: str) -> dict[str, list[float]]:
+    from .scenarios import _open_nonblocking
+
     try:
-        with open(path, newline="", encoding="utf-8") as f:
+        # opened without blocking (a FIFO without a writer would wait forever), then only a
+        # regular file is read, as for scenario files
+        with open(path, newline="", encoding="utf-8", opener=_open_nonblocking) as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise ConfigError(f"{path}: not a regular file (the samples are a CSV file)")
             rows = list(csv.reader(f))
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: not a regular file (the samples are a CSV file)") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read the samples: {e}") from None
     if not rows:
