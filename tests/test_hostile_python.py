@@ -74,3 +74,80 @@ def test_samples_refuse_a_fifo_without_blocking(tmp_path):
     assert "not a regular file" in str(raised[0])
     with pytest.raises(ConfigError, match="not a regular file"):
         nhwmm.trajectories.samples(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def short_result():
+    return nhwmm.simulate(nhwmm.paper_case1().replace(duration=0.05))
+
+
+def _members(path):
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        return {i.filename: z.read(i.filename) for i in z.infolist()}
+
+
+def test_load_npz_refuses_damaged_compressed_data(tmp_path, short_result):
+    import zipfile
+
+    good = short_result.save_npz(tmp_path / "good.npz")
+    raw = bytearray(good.read_bytes())
+    with zipfile.ZipFile(good) as z:
+        info = z.getinfo("q.npy")
+    start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    for k in range(start + 10, start + min(info.compress_size, 400), 7):
+        raw[k] ^= 0xFF
+    flipped = tmp_path / "flipped.npz"
+    flipped.write_bytes(bytes(raw))
+    with pytest.raises(ConfigError, match="flipped.npz"):
+        nhwmm.Result.load_npz(flipped)
+    cut = tmp_path / "cut.npz"
+    with zipfile.ZipFile(cut, "w") as out:
+        for name, data in _members(good).items():
+            out.writestr(name, data, compress_type=zipfile.ZIP_DEFLATED)
+    raw = bytearray(cut.read_bytes())
+    with zipfile.ZipFile(cut) as z:
+        info = z.getinfo("q.npy")
+    start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    raw[start + info.compress_size // 2: start + info.compress_size] = b"\0" * (
+        info.compress_size - info.compress_size // 2)
+    cut.write_bytes(bytes(raw))
+    with pytest.raises(ConfigError, match="cut.npz"):
+        nhwmm.Result.load_npz(cut)
+
+
+def test_load_npz_refuses_a_deeply_nested_header(tmp_path):
+    import numpy as np
+
+    path = tmp_path / "deep.npz"
+    text = '{"meta": ' + "[" * 100000 + "]" * 100000 + ', "error": null, "wall_time": null}'
+    np.savez(path, __meta__=np.array(text), t=np.zeros(3))
+    with pytest.raises(ConfigError, match="deep.npz.*nests too deep"):
+        nhwmm.Result.load_npz(path)
+
+
+def test_load_npz_refuses_missing_or_misshapen_signals(tmp_path, short_result):
+    import numpy as np
+
+    good = short_result.save_npz(tmp_path / "good.npz")
+    with np.load(good) as data:
+        meta = data["__meta__"]
+        signals = {k: data[k] for k in data.files if k != "__meta__"}
+    nhwmm.Result.load_npz(good).to_pandas()
+    none = tmp_path / "none.npz"
+    np.savez(none, __meta__=meta)
+    with pytest.raises(ConfigError, match="none.npz.*no signal `t`"):
+        nhwmm.Result.load_npz(none)
+    short = tmp_path / "short.npz"
+    np.savez(short, __meta__=meta, **{**signals, "q": signals["q"][:-1]})
+    with pytest.raises(ConfigError, match="short.npz.*signal `q`"):
+        nhwmm.Result.load_npz(short)
+    agents = tmp_path / "agents.npz"
+    np.savez(agents, __meta__=meta, **{**signals, "ee": signals["ee"][:, :1]})
+    with pytest.raises(ConfigError, match="agents.npz.*signal `ee`"):
+        nhwmm.Result.load_npz(agents)
+    text = tmp_path / "text.npz"
+    np.savez(text, __meta__=meta, **{**signals, "t": signals["t"].astype(str)})
+    with pytest.raises(ConfigError, match="text.npz.*not numeric"):
+        nhwmm.Result.load_npz(text)

@@ -10,6 +10,7 @@ import json
 import operator
 import os
 import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -373,8 +374,9 @@ class Result:
         Raises
         ------
         ConfigError
-            ``path`` is no ``.npz`` file that :meth:`save_npz` wrote (not an npz archive, or
-            without nhwmm's header). A missing file is ``FileNotFoundError``.
+            ``path`` is no ``.npz`` file that :meth:`save_npz` wrote (not an npz archive,
+            damaged or truncated compressed data, without nhwmm's header, or signals missing,
+            of inconsistent shapes or not numeric). A missing file is ``FileNotFoundError``.
         """
         path = Path(path)
         try:
@@ -384,14 +386,23 @@ class Result:
                                       "entry); Result.save_npz writes them")
                 header = json.loads(str(data[_META_KEY]), object_hook=_decode_json)
                 signals = {k: data[k] for k in data.files if k != _META_KEY}
-            return cls(signals, header["meta"], header["error"], header["wall_time"])
+            if not isinstance(header, dict) or not isinstance(header.get("meta"), dict):
+                raise ValueError(f"`{_META_KEY}` is not the header save_npz writes")
+            result = cls(signals, header["meta"], header["error"], header["wall_time"])
+            _check_signals(result)
+            return result
         except (FileNotFoundError, IsADirectoryError, PermissionError):
             raise
-        except ConfigError:
-            raise
-        except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile) as e:
+        except ConfigError as e:
+            raise ConfigError(f"{path}: not a result nhwmm saved: {e}") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: not a result nhwmm saved (its `{_META_KEY}` nests too "
+                              "deep)") from None
+        except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile,
+                zlib.error, NotImplementedError) as e:
+            # zlib.error, EOFError, BadZipFile: damaged or truncated compressed data
             raise ConfigError(f"{path}: not a result nhwmm saved ({type(e).__name__}: "
-                              f"{e})") from None
+                              f"{str(e)[:200]})") from None
 
     def to_pandas(self, signals: str | Sequence[str] | None = None) -> pd.DataFrame:
         """The signals as a long-form DataFrame with named columns (see :mod:`nhwmm.tables`).
@@ -490,3 +501,37 @@ def _decode_json(obj: dict[str, Any]) -> Any:
         return np.array(obj[_NDARRAY_TAG], dtype=np.dtype(obj["dtype"])).reshape(obj["shape"])
     return obj
 
+
+def _check_signals(result: Result) -> None:
+    """Refuses (ConfigError) a loaded result whose signals are not what a run records: ``t``
+    missing or not 1-D, a signal that is not numeric or has another number of samples, an
+    agent signal of another number of agents or components, a member signal of another number
+    of members (what :meth:`Result.to_pandas` and the plots rely on)."""
+    from .tables import SIGNALS
+
+    signals = result.signals
+    if "t" not in signals:
+        raise ConfigError("no signal `t` (the sample times)")
+    n_t = signals["t"].shape[0] if signals["t"].ndim == 1 else None
+    if n_t is None:
+        raise ConfigError(f"signal `t` has shape {signals['t'].shape}, expected (T,)")
+    collective = result.is_collective
+    for name, data in signals.items():
+        if not (np.issubdtype(data.dtype, np.number) or data.dtype == np.bool_):
+            raise ConfigError(f"signal `{name}` is not numeric (dtype {data.dtype})")
+        if data.ndim == 0 or data.shape[0] != n_t:
+            raise ConfigError(f"signal `{name}` has shape {data.shape}; expected {n_t} samples "
+                              "(the length of `t`) first")
+        info = SIGNALS.get(name)
+        if info is None:
+            continue
+        width = len(info.components)
+        if info.kind == "agent" and collective:
+            lead: tuple[int, ...] = (n_t, result.n_agents)
+        elif info.kind == "member":
+            lead = (n_t, int(result.meta.get("n_internal", data.shape[1] if data.ndim > 1 else 0)))
+        else:
+            lead = (n_t,)
+        if data.shape[: len(lead)] != lead or int(np.prod(data.shape[len(lead):])) != width:
+            raise ConfigError(f"signal `{name}` has shape {data.shape}; expected {lead} and "
+                              f"{width} component(s)")
