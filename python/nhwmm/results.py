@@ -529,7 +529,10 @@ def _check_signals(result: Result) -> None:
         if info.kind == "agent" and collective:
             lead: tuple[int, ...] = (n_t, result.n_agents)
         elif info.kind == "member":
-            lead = (n_t, int(result.meta.get("n_internal", data.shape[1] if data.ndim > 1 else 0)))
+            members = np.asarray(result.meta.get("members", np.zeros((0, 2))))
+            if members.ndim != 2 or members.shape[1] != 2:
+                raise ConfigError(f"meta `members` has shape {members.shape}, expected (M, 2)")
+            lead = (n_t, members.shape[0])
         else:
             lead = (n_t,)
         if data.shape[: len(lead)] != lead or int(np.prod(data.shape[len(lead):])) != width:
