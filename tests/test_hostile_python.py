@@ -151,3 +151,22 @@ def test_load_npz_refuses_missing_or_misshapen_signals(tmp_path, short_result):
     np.savez(text, __meta__=meta, **{**signals, "t": signals["t"].astype(str)})
     with pytest.raises(ConfigError, match="text.npz.*not numeric"):
         nhwmm.Result.load_npz(text)
+
+
+def test_an_empty_result_tabulates_as_empty_tables(tmp_path):
+    collective = nhwmm.Simulation(nhwmm.paper_case1()).result()
+    df = collective.to_pandas()
+    assert len(df) == 0 and list(df.columns[:3]) == ["t", "agent", "payload_pose_estimate.x"]
+    assert list(collective.to_pandas("payload_pose").columns) == ["t", "x", "y", "psi"]
+    assert list(collective.to_pandas("internal_force").columns) == [
+        "t", "member", "a", "b", "internal_force"]
+    paths = collective.to_csv(tmp_path / "c")
+    q = (tmp_path / "c" / "q.csv").read_text().splitlines()
+    assert q == ["t [s],agent,x [m],y [m],phi [rad],theta_r [rad],theta_l [rad],theta_1 [rad],"
+                 "theta_2 [rad]"]
+    assert len(paths) == len(collective.signal_names) + 1
+    single = nhwmm.Simulation.single().result()
+    assert list(single.to_pandas("q").columns) == [
+        "t", "agent", "x", "y", "phi", "theta_r", "theta_l", "theta_1", "theta_2"]
+    assert len(single.to_pandas()) == 0
+    single.to_csv(tmp_path / "s")

@@ -145,7 +145,7 @@ def _as_agents(result: Result, name: str) -> np.ndarray:
     data = result[name]
     if not result.is_collective:
         data = data[:, None]
-    return data.reshape(data.shape[0], data.shape[1], -1)
+    return data.reshape(data.shape[0], data.shape[1], int(np.prod(data.shape[2:], dtype=np.int64)))
 
 
 def to_pandas(result: Result, signals: str | Sequence[str] | None = None) -> pd.DataFrame:
@@ -200,7 +200,7 @@ def to_pandas(result: Result, signals: str | Sequence[str] | None = None) -> pd.
         columns["agent"] = np.tile(np.arange(n), n_t)
         units["agent"] = ""
         for name, info in infos.items():
-            flat = _as_agents(result, name).reshape(n_t * n, -1)
+            flat = _as_agents(result, name).reshape(n_t * n, len(info.components))
             _put(columns, units, name, info, flat, prefix)
     elif kind == "member":
         members = np.asarray(result.meta.get("members", np.zeros((0, 2))), dtype=np.int64)
@@ -211,12 +211,12 @@ def to_pandas(result: Result, signals: str | Sequence[str] | None = None) -> pd.
         columns["b"] = np.tile(members[:, 1], n_t)
         units.update(member="", a="", b="")
         for name, info in infos.items():
-            _put(columns, units, name, info, result[name].reshape(n_t * m, -1), prefix)
+            _put(columns, units, name, info, result[name].reshape(n_t * m, len(info.components)), prefix)
     else:
         columns["t"] = t
         for name, info in infos.items():
             if name != "t":
-                _put(columns, units, name, info, result[name].reshape(n_t, -1), prefix)
+                _put(columns, units, name, info, result[name].reshape(n_t, len(info.components)), prefix)
     df = pd.DataFrame(columns)
     df.attrs["units"] = units
     return df
