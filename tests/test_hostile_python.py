@@ -170,3 +170,19 @@ def test_an_empty_result_tabulates_as_empty_tables(tmp_path):
         "t", "agent", "x", "y", "phi", "theta_r", "theta_l", "theta_1", "theta_2"]
     assert len(single.to_pandas()) == 0
     single.to_csv(tmp_path / "s")
+
+
+@pytest.mark.parametrize("name", ["\U0001F600", 'a"b\\c\n\t\x01\x7f \u00e9 \u4e2d'])
+def test_to_toml_round_trips_any_unicode_name(tmp_path, name):
+    path = tmp_path / "s.toml"
+    nhwmm.paper_case1().replace(name=name).to_toml(path)
+    assert nhwmm.Scenario.from_toml(path).name == name
+
+
+def test_a_lone_surrogate_is_refused_naming_its_key():
+    with pytest.raises(ConfigError, match="config key `name`: not Unicode text"):
+        nhwmm.paper_case1().replace(name="\ud800")
+    from nhwmm.cli import _nested
+
+    with pytest.raises(ConfigError, match="config key `name`: not Unicode text"):
+        _nested({"name": "\ud800"})

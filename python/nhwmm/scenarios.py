@@ -19,7 +19,6 @@ Examples
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import re
@@ -454,7 +453,22 @@ def _is_table_list(v: Any) -> bool:
 
 
 def _toml_key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_string(k)
+
+
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
+                 "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(text: str) -> str:
+    """``text`` as a TOML basic string: backslash, quote and control characters escaped (as
+    TOML requires), every other character as is (``json.dumps`` would write characters beyond
+    U+FFFF as surrogate pairs, which TOML refuses)."""
+    return '"' + re.sub(
+        r'[\\"\x00-\x1f\x7f]',
+        lambda m: _TOML_ESCAPES.get(m.group(), f"\\u{ord(m.group()):04X}"),
+        text,
+    ) + '"'
 
 
 def _toml_value(v: Any) -> str:
@@ -470,7 +484,7 @@ def _toml_value(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v)
+        return _toml_string(v)
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
@@ -555,15 +569,18 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
     Raises ConfigError naming the key path (``where``) for nesting deeper than
     :data:`MAX_NESTING` and for integers beyond the range of a float."""
     if depth > MAX_NESTING:
-        shown = where if len(where) <= 60 else where[:57] + "..."
+        shown = _cut(where)
         raise ConfigError(f"config key `{shown}`: nested more than {MAX_NESTING} levels deep")
     if isinstance(value, np.ndarray):
         return _plain(value.tolist(), where, depth)
     if isinstance(value, np.generic):
         return _plain(_python_scalar(value), where, depth)
     if isinstance(value, Mapping):
-        return {str(k): _plain(v, f"{where}.{k}" if where else str(k), depth + 1)
+        return {_utf8(str(k), f"{where}.{k}" if where else str(k)):
+                _plain(v, f"{where}.{k}" if where else str(k), depth + 1)
                 for k, v in value.items()}
+    if isinstance(value, str):
+        return _utf8(value, where)
     if isinstance(value, (list, tuple)):
         return [_plain(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
     if isinstance(value, int) and not isinstance(value, bool):
@@ -575,6 +592,20 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
                 "float"
             ) from None
     return value
+
+
+def _utf8(text: str, where: str) -> str:
+    """``text`` if it is Unicode text (no lone surrogate, which has no UTF-8 form and no TOML
+    one); else ConfigError naming the key path ``where``."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as e:
+        shown = where.encode("utf-8", "backslashreplace").decode("utf-8")
+        raise ConfigError(
+            f"config key `{_cut(shown)}`: not Unicode text (a lone surrogate "
+            f"U+{ord(text[e.start]):04X} at character {e.start})"
+        ) from None
+    return text
 
 
 def _python_scalar(value: np.generic) -> Any:
