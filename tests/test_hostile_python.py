@@ -186,3 +186,29 @@ def test_a_lone_surrogate_is_refused_naming_its_key():
 
     with pytest.raises(ConfigError, match="config key `name`: not Unicode text"):
         _nested({"name": "\ud800"})
+
+
+def test_trajectory_builders_refuse_non_numbers_naming_the_key(tmp_path):
+    T = nhwmm.trajectories
+    cases = [
+        (lambda: T.arc("ab", 1), "reference.center"),
+        (lambda: T.arc((0, 0), "x"), "reference.radius"),
+        (lambda: T.waypoints([[0, 0], [1]]), "reference.points"),
+        (lambda: T.line_sine(heading=[1]), "reference.heading"),
+        (lambda: T.line_sine(phase="x"), "reference.phase"),
+        (lambda: T.samples([0, 1], ["a", "b"], [0, 1]), "reference.x"),
+    ]
+    for build, key in cases:
+        with pytest.raises(ConfigError, match=key):
+            build()
+
+
+def test_samples_csv_with_a_huge_field_or_a_repeated_column_is_refused(tmp_path):
+    big = tmp_path / "big.csv"
+    big.write_text("t,x,y\n" + "1" * 200_000 + ",1,1\n")
+    with pytest.raises(ConfigError, match="big.csv"):
+        nhwmm.trajectories.samples(str(big))
+    twice = tmp_path / "twice.csv"
+    twice.write_text("t,x,y,t\n0,0,0,5\n1,1,1,6\n")
+    with pytest.raises(ConfigError, match="twice.csv: the header names the column t more"):
+        nhwmm.trajectories.samples(str(twice))

@@ -25,8 +25,33 @@ __all__ = ["arc", "line_sine", "samples", "waypoints"]
 Heading = float | str
 
 
+def _floats(value: Any, name: str, what: str) -> np.ndarray:
+    """``value`` as a float array; ConfigError naming ``reference.<name>`` if it is not
+    numbers (``what`` says what was expected)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as e:
+        raise ConfigError(f"reference.{name}: expected {what}, got {_shown(value)} ({e})") \
+            from None
+
+
+def _number(value: Any, name: str) -> float:
+    """``float(value)``; ConfigError naming ``reference.<name>`` if it is not a number."""
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"reference.{name}: expected a number, got {_shown(value)}") \
+            from None
+
+
+def _shown(value: Any) -> str:
+    import reprlib
+
+    return reprlib.repr(value)
+
+
 def _pair(value: ArrayLike, name: str) -> list[float]:
-    a = np.asarray(value, dtype=float)
+    a = _floats(value, name, "2 numbers")
     if a.shape != (2,):
         raise ConfigError(f"reference.{name}: expected 2 numbers, got shape {a.shape}")
     return [float(a[0]), float(a[1])]
@@ -34,11 +59,11 @@ def _pair(value: ArrayLike, name: str) -> list[float]:
 
 def _heading(table: dict[str, Any], heading: Heading, heading_rate: float | None,
              heading_offset: float | None) -> dict[str, Any]:
-    table["heading"] = heading if isinstance(heading, str) else float(heading)
+    table["heading"] = heading if isinstance(heading, str) else _number(heading, "heading")
     if heading_rate is not None:
-        table["heading_rate"] = float(heading_rate)
+        table["heading_rate"] = _number(heading_rate, "heading_rate")
     if heading_offset is not None:
-        table["heading_offset"] = float(heading_offset)
+        table["heading_offset"] = _number(heading_offset, "heading_offset")
     return table
 
 
@@ -50,13 +75,13 @@ def line_sine(origin: ArrayLike = (0.5, 0.0), velocity: ArrayLike = (0.1, 0.0),
     """``origin + velocity t + amplitude sin(omega t + phase)`` (m, m/s, m, rad/s, rad); ``phase``
     one number or ``[p_x, p_y]``. The defaults are the paper's reference. ``heading`` is a
     number (rad, with ``heading_rate`` rad/s) or ``"tangent"`` (with ``heading_offset`` rad)."""
-    ph = np.asarray(phase, dtype=float)
+    ph = _floats(phase, "phase", "a number or 2 numbers")
     table: dict[str, Any] = {
         "kind": "line_sine",
         "origin": _pair(origin, "origin"),
         "velocity": _pair(velocity, "velocity"),
         "amplitude": _pair(amplitude, "amplitude"),
-        "omega": float(omega),
+        "omega": _number(omega, "omega"),
         "phase": float(ph) if ph.ndim == 0 else _pair(ph, "phase"),
     }
     return _heading(table, heading, heading_rate, heading_offset)
@@ -70,11 +95,12 @@ def arc(center: ArrayLike, radius: float, *, start_angle: float = 0.0,
     angular_speed t`` (m, m, rad, rad/s); give ``angular_speed`` or ``speed`` (m/s), not both
     (the core refuses both)."""
     table: dict[str, Any] = {"kind": "arc", "center": _pair(center, "center"),
-                             "radius": float(radius), "start_angle": float(start_angle)}
+                             "radius": _number(radius, "radius"),
+                             "start_angle": _number(start_angle, "start_angle")}
     if angular_speed is not None:
-        table["angular_speed"] = float(angular_speed)
+        table["angular_speed"] = _number(angular_speed, "angular_speed")
     if speed is not None:
-        table["speed"] = float(speed)
+        table["speed"] = _number(speed, "speed")
     return _heading(table, heading, heading_rate, heading_offset)
 
 
@@ -83,17 +109,17 @@ def waypoints(points: ArrayLike, speed: float = 0.1, accel: float = 0.1, *,
               heading_offset: float | None = None) -> dict[str, Any]:
     """A C2 path through ``points`` ((n, 2), m), at rest at the first and the last, with
     ``|v| <= speed`` (m/s) and ``|a| <= accel`` (m/s^2)."""
-    p = np.asarray(points, dtype=float)
+    p = _floats(points, "points", "an (n, 2) array of [x, y]")
     if p.ndim != 2 or p.shape[1] != 2:
         raise ConfigError(f"reference.points: expected an (n, 2) array of [x, y], got shape "
                           f"{p.shape}")
-    table: dict[str, Any] = {"kind": "waypoints", "points": p.tolist(), "speed": float(speed),
-                             "accel": float(accel)}
+    table: dict[str, Any] = {"kind": "waypoints", "points": p.tolist(), "speed": _number(speed, "speed"),
+                             "accel": _number(accel, "accel")}
     return _heading(table, heading, heading_rate, heading_offset)
 
 
 def _column(values: ArrayLike, name: str) -> list[float]:
-    a = np.asarray(values, dtype=float)
+    a = _floats(values, name, "a 1-D array of numbers")
     if a.ndim != 1:
         raise ConfigError(f"reference.{name}: expected a 1-D array, got shape {a.shape}")
     return [float(v) for v in a]
@@ -138,9 +164,16 @@ def _read_csv(path: str) -> dict[str, list[float]]:
         raise ConfigError(f"{path}: not a regular file (the samples are a CSV file)") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read the samples: {e}") from None
+    except csv.Error as e:
+        # a field over the csv module's limit (128 KiB), a NUL byte ...
+        raise ConfigError(f"{path}: not a CSV file of samples: {e}") from None
     if not rows:
         raise ConfigError(f"{path}: empty (expected a header t, x, y[, psi] and rows)")
     names = [c.strip() for c in rows[0]]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(f"{path}: the header names the column {', '.join(twice)} more than "
+                          "once")
     missing = {"t", "x", "y"} - set(names)
     unknown = set(names) - {"t", "x", "y", "psi"}
     if missing or unknown:
