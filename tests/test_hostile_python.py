@@ -212,3 +212,39 @@ def test_samples_csv_with_a_huge_field_or_a_repeated_column_is_refused(tmp_path)
     twice.write_text("t,x,y,t\n0,0,0,5\n1,1,1,6\n")
     with pytest.raises(ConfigError, match="twice.csv: the header names the column t more"):
         nhwmm.trajectories.samples(str(twice))
+
+
+def test_sweep_axes_that_are_not_mappings_and_huge_counts_are_named():
+    from nhwmm.sweep import run_count
+
+    with pytest.raises(ConfigError, match="sweep.samples: expected a mapping"):
+        nhwmm.sweep(nhwmm.paper_case1(), samples=["x"], n=1)
+    with pytest.raises(ConfigError, match="sweep.grid: expected a mapping"):
+        nhwmm.sweep(nhwmm.paper_case1(), grid=[("payload.mass", [1.0])])
+    with pytest.raises(ConfigError, match=r"sweep: 1001000 runs .*at most 1000000$"):
+        run_count({"a": [1] * 1001, "b": [1] * 1000}, None, None)
+
+
+def test_a_sweep_file_naming_an_unknown_metric_is_refused_before_running(tmp_path, capsys):
+    from nhwmm.cli import main
+
+    f = tmp_path / "s.toml"
+    f.write_text('preset = "case1"\nduration = 0.01\n[sweep]\n'
+                 'grid = {"payload.estimated_mass" = [1.0]}\nmetrics = ["nope"]\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "sweep.metrics: unknown metric 'nope'; known:" in err
+    assert "payload_rms_error_after_4s" in err and not (tmp_path / "out").exists()
+    f.write_text('preset = "case1"\nduration = 0.01\n[sweep]\n'
+                 'grid = {"payload.estimated_mass" = [1.0]}\n'
+                 'metrics = ["payload_rms_error_after_4s", "initial_ee_error[1]", "wall_time"]\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "ok")]) == 0
+
+
+def test_the_avoidance_metric_names_are_those_of_a_run_with_obstacles():
+    from nhwmm.results import AVOIDANCE_METRICS
+
+    scenario = nhwmm.paper_case1().replace(
+        duration=0.01, obstacles=[nhwmm.obstacles.circle((5.0, 5.0), 0.1)])
+    metrics = nhwmm.simulate(scenario).metrics()
+    assert set(AVOIDANCE_METRICS) <= set(metrics)

@@ -493,6 +493,7 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"sweep.{unknown[0]}: unknown key; known: {', '.join(SWEEP_KEYS)}")
     base = Scenario(config)
     runs = run_count(table.get("grid"), table.get("samples"), table.get("n"))
+    _check_sweep_metrics(table.get("metrics"))
     if args.workers is not None and args.workers > MAX_WORKERS:
         raise ConfigError(f"--workers {args.workers}: at most {MAX_WORKERS}")
     out = _output_folder(args.out or Path(f"nhwmm-sweep-{_folder_name(args.file.stem)}"),
@@ -646,6 +647,32 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
             raise ValueError(f"--set {key}: unreadable value ({type(e).__name__}: "
                              f"{str(e)[:80]})") from None
     return changes
+
+
+def _check_sweep_metrics(metrics: Any) -> None:
+    """Refuses (ConfigError naming ``sweep.metrics``) what is not a list of metric names a
+    sweep's table has (``Result.metrics()`` keys, a per-agent one also as ``name[i]``, and the
+    timing columns), before any run: an unknown name used to draw nothing, silently."""
+    if metrics is None:
+        return
+    from .sweep import TIMING_COLUMNS
+
+    if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
+        raise ConfigError(f"sweep.metrics: expected a list of metric names, got {metrics!r}")
+    known = (set(_metric_names()) | set(TIMING_COLUMNS)) - {"name"}
+    unknown = [m for m in metrics if re.sub(r"\[\d+\]$", "", m) not in known]
+    if unknown:
+        raise ConfigError(f"sweep.metrics: unknown metric {unknown[0]!r}; known: "
+                          f"{', '.join(sorted(known))}")
+
+
+def _metric_names() -> list[str]:
+    """The names of ``Result.metrics()`` of a run of the collective (with the avoidance ones)."""
+    from . import scenarios
+    from .results import AVOIDANCE_METRICS
+    from .simulation import Simulation
+
+    return [*Simulation(scenarios.paper_case1()).result().metrics(), *AVOIDANCE_METRICS]
 
 
 def _nested(changes: dict[str, Any]) -> dict[str, Any]:

@@ -223,6 +223,11 @@ def run_count(grid: Mapping[str, Sequence[Any]] | None,
         No axis, a grid axis that is no non-empty list, ``n`` missing or not a positive integer
         with ``samples``, or more than :data:`MAX_RUNS` runs.
     """
+    for what, axes in (("grid", grid), ("samples", samples)):
+        if axes is not None and not isinstance(axes, Mapping):
+            raise ConfigError(f"sweep.{what}: expected a mapping of dotted scenario keys to "
+                              f"{'lists of values' if what == 'grid' else 'distributions'}, "
+                              f"got {type(axes).__name__}")
     grid = dict(grid or {})
     if not grid and not samples:
         raise ConfigError("sweep: give a `grid` and/or `samples` (no axis to vary)")
@@ -238,7 +243,7 @@ def run_count(grid: Mapping[str, Sequence[Any]] | None,
             raise ConfigError(f"sweep.n: expected a positive integer of draws, got {n!r}")
         count *= int(n)
     if count > MAX_RUNS:
-        shown = f"{count:.3g}" if count < 10**300 else f"about 10^{len(str(count)) - 1}"
+        shown = str(count) if count < 10**30 else f"about 10^{len(str(count)) - 1}"
         raise ConfigError(f"sweep: {shown} runs (grid points times sweep.n); at most "
                           f"{MAX_RUNS}")
     return count
