@@ -248,3 +248,15 @@ def test_the_avoidance_metric_names_are_those_of_a_run_with_obstacles():
         duration=0.01, obstacles=[nhwmm.obstacles.circle((5.0, 5.0), 0.1)])
     metrics = nhwmm.simulate(scenario).metrics()
     assert set(AVOIDANCE_METRICS) <= set(metrics)
+
+
+def test_advance_to_refuses_a_huge_every_and_a_non_callable_before_stepping():
+    from nhwmm.errors import ParameterError
+
+    sim = nhwmm.Simulation(nhwmm.paper_case1())
+    with pytest.raises(ParameterError, match="every = 1180591620717411303424: at most"):
+        sim.advance_to(0.01, every=2**70)
+    with pytest.raises(TypeError, match="callback must be callable"):
+        sim.advance_to(0.01, callback=5)
+    assert sim.result().n_samples == 0
+    assert sim.advance_to(0.01, callback=lambda s: None, every=2**63 - 1)

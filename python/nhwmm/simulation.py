@@ -15,12 +15,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from .errors import DivergenceError, RunInterrupted
+from .errors import DivergenceError, ParameterError, RunInterrupted
 from .results import Result
-from .scenarios import _plain
+from .scenarios import _plain, _short
 from .simulate import ScenarioLike, _warn_linkage, _wrap_divergence, scenario_config
 
 __all__ = ["Simulation"]
+
+_MAX_EVERY = 2**63 - 1
+"""The most steps between callbacks of :meth:`Simulation.advance_to` (a 64-bit count)."""
 
 
 class Simulation:
@@ -112,10 +115,21 @@ class Simulation:
             Ctrl-C; its ``result`` holds everything recorded so far. The simulation stays at
             the step it reached and can go on.
         ParameterError
-            ``t`` more than ``dt/2`` before the current time, ``every`` below 1.
+            ``t`` more than ``dt/2`` before the current time, ``every`` below 1 or above
+            2**63 - 1.
+        TypeError
+            ``callback`` is not callable (refused before any step)
         NonFiniteError
             ``t`` is NaN.
         """
+        if callback is not None and not callable(callback):
+            # before any step (the core would take one, then fail calling it)
+            raise TypeError(f"advance_to: callback must be callable, got "
+                            f"{type(callback).__name__}")
+        if (isinstance(every, (int, np.integer)) and not isinstance(every, bool)
+                and int(every) > _MAX_EVERY):
+            raise ParameterError(f"advance_to: every = {_short(int(every))}: at most "
+                                 f"{_MAX_EVERY} steps between callbacks")
         wrapped = None if callback is None else (lambda: callback(self))
         start = time.perf_counter()
         try:
