@@ -260,3 +260,13 @@ def test_advance_to_refuses_a_huge_every_and_a_non_callable_before_stepping():
         sim.advance_to(0.01, callback=5)
     assert sim.result().n_samples == 0
     assert sim.advance_to(0.01, callback=lambda s: None, every=2**63 - 1)
+
+
+def test_plan_path_names_an_obstacle_that_is_not_a_table():
+    from nhwmm.obstacles import circle, plan_path
+
+    for bad in ([5], ["ab"], [circle((1.0, 1.0), 0.2), None]):
+        with pytest.raises(ConfigError, match=rf"obstacles\[{len(bad) - 1}\]: expected an "):
+            plan_path((0, 0), (2, 2), bad, 0.3)
+    with pytest.raises(ConfigError, match="obstacles: expected a list"):
+        plan_path((0, 0), (2, 2), "ab", 0.3)

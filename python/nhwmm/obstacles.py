@@ -77,7 +77,17 @@ def plan_path(start: ArrayLike, goal: ArrayLike, obstacles: Sequence[Mapping[str
     ScenarioError
         The goal cannot be reached: the start or the goal lies within the footprint of an
         obstacle (named), or the obstacles close every way.
+    ConfigError
+        ``obstacles`` is not a list of obstacle tables (naming ``obstacles[k]``), or an
+        obstacle's keys are wrong.
     """
+    if isinstance(obstacles, (str, bytes, Mapping)) or not isinstance(obstacles, Sequence):
+        raise ConfigError(f"obstacles: expected a list of obstacle tables (obstacles.circle, "
+                          f"obstacles.polygon), got {type(obstacles).__name__}")
+    for k, o in enumerate(obstacles):
+        if not isinstance(o, Mapping):
+            raise ConfigError(f"obstacles[{k}]: expected an obstacle table (obstacles.circle, "
+                              f"obstacles.polygon), got {type(o).__name__}")
     config = {
         "obstacles": [dict(o) for o in obstacles],
         "start": _pair(start, "start"),
