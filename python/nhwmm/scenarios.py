@@ -19,7 +19,6 @@ Examples
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import re
@@ -454,7 +453,22 @@ def _is_table_list(v: Any) -> bool:
 
 
 def _toml_key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_string(k)
+
+
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n",
+                 "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(text: str) -> str:
+    """``text`` as a TOML basic string: backslash, quote and control characters escaped (as
+    TOML requires), every other character as is (``json.dumps`` would write characters beyond
+    U+FFFF as surrogate pairs, which TOML refuses)."""
+    return '"' + re.sub(
+        r'[\\"\x00-\x1f\x7f]',
+        lambda m: _TOML_ESCAPES.get(m.group(), f"\\u{ord(m.group()):04X}"),
+        text,
+    ) + '"'
 
 
 def _toml_value(v: Any) -> str:
@@ -470,7 +484,7 @@ def _toml_value(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v)
+        return _toml_string(v)
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
@@ -501,6 +515,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ConfigError(f"{path}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+    if _deepest_key(text) > MAX_NESTING:
+        raise ConfigError(f"{path}: nested more than {MAX_NESTING} levels deep")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -511,6 +527,34 @@ def _read_toml(path: Path) -> dict[str, Any]:
         return _plain(data)
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
+
+
+_KEY_PART = r"""(?:[A-Za-z0-9_-]++|"(?:[^"\\\n]++|\\.)*+"|'[^'\n]*+')"""
+_TOML_TOKENS = re.compile(
+    # a dotted key or header (outside strings and comments a dotted run is a key, or in a
+    # value a number or a date, with one dot), then the strings and comments to step over
+    r"(?P<dotted>(?<![A-Za-z0-9_-])" + _KEY_PART + r"(?:[ \t]*+\.[ \t]*+" + _KEY_PART + r")++)"
+    + r'''|"""(?:[^"\\]++|\\.|"(?!""))*+(?:"""(?:""?)?)?'''
+    + r"""|'''(?:[^']++|'(?!''))*+(?:'''(?:''?)?)?"""
+    + r'''|"(?:[^"\\\n]++|\\.)*+"?'''
+    + r"""|'[^'\n]*+'?"""
+    + r"|#[^\n]*+",
+    re.DOTALL,
+)
+_KEY_PARTS = re.compile(_KEY_PART)
+
+
+def _deepest_key(text: str) -> int:
+    """The most parts of a dotted key or table header of the TOML ``text``, found in one
+    linear pass before parsing (``tomllib`` takes time quadratic in a key's parts: a 200 KB
+    key of 100,000 parts ran for minutes). Dots inside strings, comments and quoted key parts
+    do not count."""
+    deepest = 1
+    for m in _TOML_TOKENS.finditer(text):
+        dotted = m.group("dotted")
+        if dotted is not None and dotted.count(".") >= deepest:
+            deepest = max(deepest, len(_KEY_PARTS.findall(dotted)))
+    return deepest
 
 
 def _open_nonblocking(file: str, flags: int) -> int:
@@ -525,15 +569,18 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
     Raises ConfigError naming the key path (``where``) for nesting deeper than
     :data:`MAX_NESTING` and for integers beyond the range of a float."""
     if depth > MAX_NESTING:
-        shown = where if len(where) <= 60 else where[:57] + "..."
+        shown = _cut(where)
         raise ConfigError(f"config key `{shown}`: nested more than {MAX_NESTING} levels deep")
     if isinstance(value, np.ndarray):
         return _plain(value.tolist(), where, depth)
     if isinstance(value, np.generic):
         return _plain(_python_scalar(value), where, depth)
     if isinstance(value, Mapping):
-        return {str(k): _plain(v, f"{where}.{k}" if where else str(k), depth + 1)
+        return {_utf8(str(k), f"{where}.{k}" if where else str(k)):
+                _plain(v, f"{where}.{k}" if where else str(k), depth + 1)
                 for k, v in value.items()}
+    if isinstance(value, str):
+        return _utf8(value, where)
     if isinstance(value, (list, tuple)):
         return [_plain(v, f"{where}[{i}]", depth + 1) for i, v in enumerate(value)]
     if isinstance(value, int) and not isinstance(value, bool):
@@ -545,6 +592,20 @@ def _plain(value: Any, where: str = "", depth: int = 0) -> Any:
                 "float"
             ) from None
     return value
+
+
+def _utf8(text: str, where: str) -> str:
+    """``text`` if it is Unicode text (no lone surrogate, which has no UTF-8 form and no TOML
+    one); else ConfigError naming the key path ``where``."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as e:
+        shown = where.encode("utf-8", "backslashreplace").decode("utf-8")
+        raise ConfigError(
+            f"config key `{_cut(shown)}`: not Unicode text (a lone surrogate "
+            f"U+{ord(text[e.start]):04X} at character {e.start})"
+        ) from None
+    return text
 
 
 def _python_scalar(value: np.generic) -> Any:
@@ -570,6 +631,11 @@ def _short(value: Any, width: int = 40) -> str:
     return text if len(text) <= width else text[: width - 3] + "..."
 
 
+def _cut(text: str, width: int = 60) -> str:
+    """``text`` cut to ``width`` characters with "..." (a key path in a message)."""
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 def _set_path(
     config: dict[str, Any], path: str, value: Any, label: str | None = None
 ) -> None:
@@ -586,7 +652,11 @@ def _set_path(
         return label if label is not None else f"config key `{where}`"
 
     if not all(parts):
-        raise ConfigError(f"{name(path)}: empty path component")
+        raise ConfigError(f"{name(_cut(path))}: empty path component")
+    if len(parts) > MAX_NESTING:
+        # before the walk below, which joins the path so far at every level
+        raise ConfigError(f"{name(_cut(path))}: nested more than {MAX_NESTING} levels deep "
+                          f"({len(parts)} dotted parts)")
     node: Any = config
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
