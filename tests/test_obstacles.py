@@ -6,6 +6,8 @@ stays on its path; without avoidance they collide."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -162,6 +164,31 @@ def test_the_planner_finds_a_clear_path_and_refuses_an_unreachable_goal():
     ring = [obstacles.circle((5 + np.cos(a), np.sin(a)), 0.3) for a in np.linspace(0, 6.0, 12)]
     with pytest.raises(nhwmm.ScenarioError, match="close every way"):
         nhwmm.plan_path((0.0, 0.0), (5.0, 0.0), ring, 0.2)
+
+
+def test_a_planned_path_of_too_many_waypoints_is_refused_naming_spacing(tmp_path):
+    # spacing=1e-8 used to abort the process (a failed allocation), 1e-6 to hang
+    field = [obstacles.circle((1.0, 0.0), 0.3)]
+    with pytest.raises(nhwmm.ConfigError, match=r"`spacing`.*at most 10000.*raise spacing"):
+        nhwmm.plan_path((0, 0), (2, 0), field, 0.2, spacing=1e-8)
+    with pytest.raises(nhwmm.ConfigError, match=r"`reference.spacing`"):
+        Scenario.from_preset("case1").replace(
+            obstacles=field, reference={"kind": "planned", "start": [0.0, 0.0],
+                                        "goal": [2.0, 0.0], "footprint_radius": 0.2,
+                                        "spacing": 1e-6})
+    with pytest.raises(nhwmm.ParameterError, match="footprint_radius"):
+        nhwmm.plan_path((0, 0), (2, 0), field, 1e300)
+    with pytest.raises(nhwmm.ConfigError, match=r"`resolution`.*one grid cell"):
+        nhwmm.plan_path((0, 0), (2, 0), field, 0.2, resolution=1e9)
+    # the command line refuses it as bad input, before running
+    toml = tmp_path / "planned.toml"
+    toml.write_text('preset = "case1"\n[[obstacles]]\nkind = "circle"\ncenter = [1.0, 0.0]\n'
+                    'radius = 0.3\n[reference]\nkind = "planned"\nstart = [0.0, 0.0]\n'
+                    'goal = [2.0, 0.0]\nfootprint_radius = 0.2\nspacing = 1e-8\n')
+    p = subprocess.run([sys.executable, "-m", "nhwmm", "run", str(toml), "--out",
+                        str(tmp_path / "out"), "--no-animation"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "reference.spacing" in p.stderr, (p.returncode, p.stderr)
 
 
 def test_obstacles_are_drawn_in_the_figures_and_the_animation(moving, tmp_path):

@@ -10,6 +10,7 @@
 use crate::error::{Error, Result};
 use crate::math::Vec2;
 use crate::obstacles::Obstacle;
+use crate::scenario::MAX_WAYPOINTS;
 use crate::trajectory::{Path, Waypoints};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -26,8 +27,12 @@ pub struct PlanRequest {
     pub radius: f64,
     /// Grid cell size, m. Default 0.05.
     pub resolution: f64,
-    /// Largest spacing of the waypoints handed to the spline, m. Default 0.25.
+    /// Largest spacing of the waypoints handed to the spline, m. Default 0.25. The resampled
+    /// path may have at most [`MAX_WAYPOINTS`] points.
     pub spacing: f64,
+    /// What the keys are prefixed with in error messages: `"reference."` (the default, a
+    /// scenario's `reference` table) or `""` (`nhwmm.plan_path`'s own arguments).
+    pub key_prefix: String,
 }
 
 impl PlanRequest {
@@ -39,6 +44,7 @@ impl PlanRequest {
             radius,
             resolution: 0.05,
             spacing: 0.25,
+            key_prefix: "reference.".into(),
         }
     }
 }
@@ -77,25 +83,29 @@ impl PartialOrd for Open {
 /// The planned polyline from `req.start` to `req.goal` (both included), resampled at most
 /// `req.spacing` apart. Errors ([`Error::Infeasible`]) name why the goal cannot be reached: the
 /// start or the goal is within the footprint of an obstacle (named by its index), or the
-/// obstacles close every way for a footprint of this radius.
+/// obstacles close every way for a footprint of this radius. A resampled path of more than
+/// [`MAX_WAYPOINTS`] points is refused before it is built ([`Error::Config`] naming `spacing`),
+/// as is a `resolution` so coarse that distinct start and goal share a grid cell with no clear
+/// line between them.
 pub fn plan_polyline(obstacles: &[Obstacle], req: &PlanRequest) -> Result<Vec<Vec2>> {
+    let key = |name: &str| format!("{}{name}", req.key_prefix);
     for (name, v) in [
-        ("radius", req.radius),
+        ("footprint_radius", req.radius),
         ("resolution", req.resolution),
         ("spacing", req.spacing),
     ] {
         if !(v.is_finite() && (0.0..=crate::model::params::MAX_PARAM_MAGNITUDE).contains(&v))
-            || (name != "radius" && v == 0.0)
+            || (name != "footprint_radius" && v == 0.0)
         {
             return Err(Error::InvalidParameter {
-                name: format!("reference.{name}"),
+                name: key(name),
                 value: v,
-                requirement: "finite, positive (radius: non-negative) and at most 1e12",
+                requirement: "finite, positive (footprint_radius: non-negative) and at most 1e12",
             });
         }
     }
-    crate::error::check_finite("reference.start", req.start.iter())?;
-    crate::error::check_finite("reference.goal", req.goal.iter())?;
+    crate::error::check_finite(&key("start"), req.start.iter())?;
+    crate::error::check_finite(&key("goal"), req.goal.iter())?;
     let r = req.radius;
     for (what, p) in [("start", req.start), ("goal", req.goal)] {
         let (c, i) = clearance(obstacles, &p, r);
@@ -124,7 +134,7 @@ pub fn plan_polyline(obstacles: &[Obstacle], req: &PlanRequest) -> Result<Vec<Ve
     let ny = ((hi.y - lo.y) / h).ceil() as usize + 1;
     if nx.saturating_mul(ny) > MAX_GRID_CELLS {
         return Err(Error::InvalidParameter {
-            name: "reference.resolution".into(),
+            name: key("resolution"),
             value: h,
             requirement: "coarse enough for at most 4e6 grid cells over the obstacles",
         });
@@ -141,6 +151,29 @@ pub fn plan_polyline(obstacles: &[Obstacle], req: &PlanRequest) -> Result<Vec<Ve
         .map(|c| clearance(obstacles, &point(c), r + margin).0 >= 0.0)
         .collect();
     let (s, g) = (cell_of(&req.start), cell_of(&req.goal));
+    // the shortcut's test: the straight line from a to b keeps the footprint and half a cell clear
+    let clear = |a: &Vec2, b: &Vec2| {
+        let n = (((b - a).norm() / (h / 4.0)).ceil() as usize).max(1);
+        (0..=n).all(|k| {
+            let p = a + (b - a) * (k as f64 / n as f64);
+            clearance(obstacles, &p, r + margin / 2.0).0 >= 0.0
+        })
+    };
+    let distance = (req.goal - req.start).norm();
+    if s == g && distance > 1e-9 {
+        // one cell holds both: the grid cannot tell a way, only the straight line can be tried
+        if !clear(&req.start, &req.goal) {
+            return Err(Error::Config {
+                key: key("resolution"),
+                message: format!(
+                    "{h} m puts the start and the goal ({distance:.3e} m apart) in one grid \
+                     cell, and the straight line between them is not clear; use a resolution \
+                     finer than their distance"
+                ),
+            });
+        }
+        return resample(&[req.start, req.goal], req, &key);
+    }
     let mut cost = vec![f64::INFINITY; nx * ny];
     let mut parent = vec![usize::MAX; nx * ny];
     let mut heap = BinaryHeap::new();
@@ -216,13 +249,6 @@ pub fn plan_polyline(obstacles: &[Obstacle], req: &PlanRequest) -> Result<Vec<Ve
     grid_path[0] = req.start;
     *grid_path.last_mut().expect("at least the goal") = req.goal;
     // shortcut: from each kept point, the farthest later point in clear line of sight
-    let clear = |a: &Vec2, b: &Vec2| {
-        let n = (((b - a).norm() / (h / 4.0)).ceil() as usize).max(1);
-        (0..=n).all(|k| {
-            let p = a + (b - a) * (k as f64 / n as f64);
-            clearance(obstacles, &p, r + margin / 2.0).0 >= 0.0
-        })
-    };
     let mut kept = vec![grid_path[0]];
     let mut i = 0;
     while i + 1 < grid_path.len() {
@@ -233,10 +259,40 @@ pub fn plan_polyline(obstacles: &[Obstacle], req: &PlanRequest) -> Result<Vec<Ve
         kept.push(grid_path[j]);
         i = j;
     }
-    // resample every segment at most `spacing` apart, so the spline hugs the polyline
-    let mut out = vec![kept[0]];
+    resample(&kept, req, &key)
+}
+
+/// The polyline `kept` with every segment resampled at most `req.spacing` apart, so the spline
+/// hugs it; refused ([`Error::Config`] naming `spacing`) before allocating if that takes more
+/// than [`MAX_WAYPOINTS`] points.
+fn resample(kept: &[Vec2], req: &PlanRequest, key: &dyn Fn(&str) -> String) -> Result<Vec<Vec2>> {
+    // counted in floating point: a tiny spacing makes a segment's count overflow a usize
+    let pieces = |w: &[Vec2]| ((w[1] - w[0]).norm() / req.spacing).ceil().max(1.0);
+    let total = 1.0 + kept.windows(2).map(pieces).sum::<f64>();
+    if total > MAX_WAYPOINTS as f64 {
+        let length: f64 = kept.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        let segments = kept.len() - 1;
+        let remedy = if segments + 1 < MAX_WAYPOINTS {
+            format!(
+                "raise spacing to at least {:.4} m or shorten the path",
+                length / (MAX_WAYPOINTS - 1 - segments) as f64
+            )
+        } else {
+            "shorten the path or use a coarser resolution".to_string()
+        };
+        return Err(Error::Config {
+            key: key("spacing"),
+            message: format!(
+                "{} m resamples the planned path ({length:.4e} m long, {segments} straight \
+                 pieces) into {total:.3e} waypoints; at most {MAX_WAYPOINTS}: {remedy}",
+                req.spacing
+            ),
+        });
+    }
+    let mut out = Vec::with_capacity(total as usize);
+    out.push(kept[0]);
     for w in kept.windows(2) {
-        let n = (((w[1] - w[0]).norm() / req.spacing).ceil() as usize).max(1);
+        let n = pieces(w) as usize;
         for k in 1..=n {
             out.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
         }

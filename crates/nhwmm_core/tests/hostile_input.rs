@@ -478,3 +478,136 @@ fn a_planned_path_names_its_footprint_radius() {
         }
     }
 }
+
+fn planned(start: [f64; 2], goal: [f64; 2], obstacle: ([f64; 2], f64)) -> Value {
+    planned_with_radius(start, goal, obstacle, 0.2)
+}
+
+fn planned_with_radius(
+    start: [f64; 2],
+    goal: [f64; 2],
+    obstacle: ([f64; 2], f64),
+    footprint_radius: f64,
+) -> Value {
+    Value::table()
+        .with("start", start)
+        .with("goal", goal)
+        .with("footprint_radius", footprint_radius)
+        .with(
+            "obstacles",
+            vec![Value::table()
+                .with("kind", "circle")
+                .with("center", obstacle.0)
+                .with("radius", obstacle.1)],
+        )
+}
+
+fn planned_scenario(v: &Value) -> Result<Scenario, Error> {
+    let Value::Table(entries) = v else {
+        unreachable!()
+    };
+    let obstacles = entries.iter().find(|(k, _)| k == "obstacles").unwrap();
+    let mut reference = Value::table().with("kind", "planned");
+    for (k, x) in entries.iter().filter(|(k, _)| k != "obstacles") {
+        reference = reference.with(k, x.clone());
+    }
+    Scenario::from_value(
+        &Value::table()
+            .with("obstacles", obstacles.1.clone())
+            .with("reference", reference),
+    )
+}
+
+/// A planned path resampled into more than MAX_WAYPOINTS points is refused before it is built,
+/// naming `spacing` (a spacing of 1e-8 m used to abort the process allocating, 1e-6 m to hang,
+/// and a 1e5 m path at the default spacing took 30 s for 400,003 waypoints).
+#[test]
+fn a_planned_path_of_too_many_waypoints_is_refused_naming_spacing() {
+    use nhwmm_core::scenario::{plan_from_value, MAX_WAYPOINTS};
+    let short = planned([0.0, 0.0], [2.0, 0.0], ([1.0, 0.0], 0.3));
+    for spacing in [1e-8, 1e-6, 1e-300, f64::MIN_POSITIVE] {
+        let v = short.clone().with("spacing", spacing);
+        let t0 = std::time::Instant::now();
+        match plan_from_value(&v) {
+            Err(Error::Config { key, message }) => {
+                assert_eq!(key, "spacing");
+                assert!(
+                    message.contains("raise spacing") && message.contains("shorten the path"),
+                    "{message}"
+                );
+                assert!(message.contains(&MAX_WAYPOINTS.to_string()), "{message}");
+            }
+            other => panic!("spacing {spacing}: {other:?}"),
+        }
+        assert!(t0.elapsed().as_secs_f64() < 2.0, "{:?}", t0.elapsed());
+        match planned_scenario(&v) {
+            Err(Error::Config { key, .. }) => assert_eq!(key, "reference.spacing"),
+            other => panic!("reference.spacing {spacing}: {other:?}"),
+        }
+    }
+    // the long path at the default spacing, and what its message advises
+    let long = planned([0.0, 0.0], [1e5, 0.0], ([5e4, 0.0], 30.0)).with("resolution", 50.0);
+    let t0 = std::time::Instant::now();
+    let message = match plan_from_value(&long) {
+        Err(Error::Config { key, message }) => {
+            assert_eq!(key, "spacing");
+            message
+        }
+        other => panic!("{other:?}"),
+    };
+    assert!(t0.elapsed().as_secs_f64() < 5.0, "{:?}", t0.elapsed());
+    let advised: f64 = message
+        .split("at least ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{message}"));
+    // the advised spacing plans it within the cap
+    let w = plan_from_value(&long.clone().with("spacing", advised)).unwrap();
+    assert!(w.points.len() <= MAX_WAYPOINTS, "{}", w.points.len());
+    // the short path at an ordinary spacing still plans
+    assert!(plan_from_value(&short).is_ok());
+}
+
+/// A footprint radius above 1e12 is named by its own key (it was named `reference.radius`).
+#[test]
+fn a_huge_planned_footprint_radius_is_named_by_its_key() {
+    let v = planned_with_radius([0.0, 0.0], [2.0, 0.0], ([1.0, 0.0], 0.3), 1e300);
+    match nhwmm_core::scenario::plan_from_value(&v) {
+        Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "footprint_radius"),
+        other => panic!("{other:?}"),
+    }
+    match planned_scenario(&v) {
+        Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "reference.footprint_radius"),
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Distinct start and goal in one grid cell of a coarse resolution: planned straight if the
+/// line is clear, otherwise refused naming `resolution` (both used to say that the start and the
+/// goal coincide).
+#[test]
+fn a_start_and_goal_in_one_grid_cell_do_not_coincide() {
+    use nhwmm_core::scenario::plan_from_value;
+    // blocked: the obstacle sits between them
+    let v = planned([0.0, 0.0], [2.0, 0.0], ([1.0, 0.0], 0.3)).with("resolution", 1e9);
+    match plan_from_value(&v) {
+        Err(Error::Config { key, message }) => {
+            assert_eq!(key, "resolution");
+            assert!(message.contains("one grid cell"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+    match planned_scenario(&v) {
+        Err(Error::Config { key, .. }) => assert_eq!(key, "reference.resolution"),
+        other => panic!("{other:?}"),
+    }
+    // clear: 1 cm apart, far from the obstacle, at the default resolution of 5 cm
+    let v = planned([-3.0, 0.0], [-3.01, 0.0], ([1.0, 0.0], 0.3));
+    let w = plan_from_value(&v).unwrap();
+    assert_eq!(w.points.len(), 2);
+    assert!((w.points[1] - Vec2::new(-3.01, 0.0)).norm() < 1e-12);
+    // the same point still coincides
+    let v = planned([-3.0, 0.0], [-3.0, 0.0], ([1.0, 0.0], 0.3));
+    assert!(message(plan_from_value(&v)).contains("coincide"));
+}

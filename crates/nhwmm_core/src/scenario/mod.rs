@@ -23,6 +23,7 @@ pub use reach::{
     ReachReport, ARM_SINE_WARNING, CUSP_MIN_SPEED, REACH_CHECK_MAX_SAMPLES, REACH_CHECK_STEP,
     REACH_MARGIN,
 };
+pub use reference_keys::MAX_WAYPOINTS;
 pub(crate) use validate::prefix;
 
 use crate::control::{

@@ -225,6 +225,7 @@ pub(crate) fn read_planned(
         });
     }
     let mut req = crate::planner::PlanRequest::new(start, goal, radius);
+    req.key_prefix = t.path("");
     req.resolution = t.f64_or("resolution", req.resolution)?;
     req.spacing = t.f64_or("spacing", req.spacing)?;
     let speed = t.f64_or("speed", PLANNED_SPEED)?;
