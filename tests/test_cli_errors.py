@@ -192,3 +192,23 @@ def test_a_write_error_after_the_run_exits_1_naming_the_path(tmp_path, monkeypat
     assert code == cli.EXIT_WRITE_FAILED == 1
     assert "could not be written" in err and str(tmp_path / "o" / "result.npz") in err
     assert "No space left on device" in err and "Traceback" not in err
+
+
+def test_a_ctrl_c_while_the_results_are_written_keeps_result_and_metrics(tmp_path):
+    # a Ctrl-C that arrived while result.npz was written used to leave it truncated and no
+    # metrics.json; the test-only hook sends SIGINT at that moment
+    import os
+
+    env = {**os.environ, cli._TEST_INTERRUPT_ENV: "1"}
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "nhwmm", "run", "case1", "--duration", "0.5",
+                        "--out", str(out)], cwd=tmp_path, capture_output=True, text=True,
+                       timeout=300, env=env)
+    assert p.returncode == EXIT_INTERRUPTED, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr, p.stderr
+    r = Result.load_npz(out / "result.npz")
+    assert r.n_samples >= 2
+    record = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    assert record["files"] == ["result.npz", "metrics.json"]
+    # nothing else: no temporary files, the figures and animation skipped
+    assert sorted(f.name for f in out.iterdir()) == ["metrics.json", "result.npz"]

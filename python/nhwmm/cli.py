@@ -34,10 +34,13 @@ import json
 import math
 import os
 import re
+import contextlib
 import shutil
+import signal
 import sys
 import tempfile
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -712,9 +715,54 @@ def _write_data(result: Result, out: Path) -> tuple[dict[str, Any], list[Path]]:
     :func:`_list_files` once the figures are written)."""
     out.mkdir(parents=True, exist_ok=True)
     metrics = result.metrics()
-    paths = [result.save_npz(out / "result.npz"), out / "metrics.json"]
-    _write_metrics(result, metrics, paths[-1], [p.name for p in paths])
+    paths = [out / "result.npz", out / "metrics.json"]
+    # each is written under a temporary name and renamed, with Ctrl-C held until both are in
+    # place: an interrupt then skips only the figures (exit 130), never leaving a torn file
+    with _sigint_deferred() as interrupted:
+        tmp = out / f".result.{os.getpid()}.tmp.npz"
+        try:
+            result.save_npz(tmp)
+            _test_hook_interrupt()
+            os.replace(tmp, paths[0])
+        finally:
+            tmp.unlink(missing_ok=True)
+        tmp = out / f".metrics.{os.getpid()}.tmp.json"
+        try:
+            _write_metrics(result, metrics, tmp, [p.name for p in paths])
+            os.replace(tmp, paths[1])
+        finally:
+            tmp.unlink(missing_ok=True)
+    if interrupted:
+        raise KeyboardInterrupt
     return metrics, paths
+
+
+_TEST_INTERRUPT_ENV = "NHWMM_TEST_SIGINT_WHILE_WRITING"
+"""Test-only: when this environment variable is ``1``, the command sends itself SIGINT while it
+writes ``result.npz`` (after the file's data, before its rename), so that a test can check that
+the files survive a Ctrl-C that arrives then (``tests/test_cli_errors.py``). Not for users."""
+
+
+def _test_hook_interrupt() -> None:
+    """See :data:`_TEST_INTERRUPT_ENV`."""
+    if os.environ.get(_TEST_INTERRUPT_ENV) == "1":
+        os.kill(os.getpid(), signal.SIGINT)
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[list[int]]:
+    """Holds SIGINT while the block runs (on the main thread; elsewhere signals cannot be
+    handled and nothing changes): a Ctrl-C is recorded in the yielded list instead of raising,
+    so the caller can raise ``KeyboardInterrupt`` once the block's files are complete."""
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield received
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _write_metrics(result: Result, metrics: dict[str, Any], path: Path,
