@@ -212,3 +212,18 @@ def test_a_ctrl_c_while_the_results_are_written_keeps_result_and_metrics(tmp_pat
     assert record["files"] == ["result.npz", "metrics.json"]
     # nothing else: no temporary files, the figures and animation skipped
     assert sorted(f.name for f in out.iterdir()) == ["metrics.json", "result.npz"]
+
+
+@pytest.mark.parametrize("bad", ["/nonexist/a.rrd", "{tmp}", "/dev/full"])
+def test_an_rrd_path_that_cannot_be_written_is_refused_before_the_run(tmp_path, bad):
+    # it used to fail after the run with rerun's RuntimeError traceback (exit 1), the result lost
+    bad = bad.format(tmp=tmp_path)
+    out = tmp_path / "out"
+    p = _cli("run", "case1", "--duration", "0.2", "--no-animation", "--out", str(out),
+             "--rrd", bad, cwd=tmp_path)
+    assert p.returncode == EXIT_BAD_INPUT and "--rrd" in p.stderr, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr and not out.exists()
+    p = _cli("view", str(tmp_path / "x.npz"), "--save", bad, cwd=tmp_path)
+    assert p.returncode == EXIT_BAD_INPUT and "--save" in p.stderr, (p.returncode, p.stderr)
+    with pytest.raises(errors.ConfigError, match=r"^viewer .*cannot write there"):
+        nhwmm.simulate(nhwmm.Scenario.from_preset("case1").replace(duration=0.2), viewer=bad)

@@ -62,6 +62,7 @@ from .results import Result
 from .scenarios import PRESETS, Scenario, _read_toml, _set_path
 from .simulate import _preset_or_file, simulate, simulate_many, simulate_single
 from .simulate import simulate as _probe
+from .viewer import check_save_path
 
 __all__ = [
     "main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OUT_OF_MEMORY", "EXIT_INTERRUPTED",
@@ -398,6 +399,8 @@ def _run(args: argparse.Namespace) -> int:
         return _run_paper(args)
     scenario, case = _scenario(args)
     out = _output_folder(args.out or Path(f"nhwmm-{_folder_name(scenario.name)}"), args.force)
+    if args.rrd is not None:
+        check_save_path(args.rrd, "--rrd")
     if args.record_every is None:
         scenario = _fit_record(scenario, args.max_record_mb)
     try:
@@ -552,6 +555,8 @@ def _sweep(args: argparse.Namespace) -> int:
 def _view(args: argparse.Namespace) -> int:
     from .viewer import view
 
+    if args.save is not None:
+        check_save_path(args.save, "--save")
     result = Result.load_npz(args.npz)
     if args.save is not None:
         print("wrote:")

@@ -93,6 +93,7 @@ def simulate(
     ConfigError, ScenarioError, ParameterError
         The scenario is invalid.
     """
+    _check_viewer(viewer)
     result = _timed(_core.simulate, scenario_config(scenario), progress)
     _show(result, viewer)
     return result
@@ -215,6 +216,7 @@ def simulate_single(
     ConfigError, ParameterError
         Unknown key, wrong type, non-physical value.
     """
+    _check_viewer(viewer)
     result = _timed(_core.simulate_single, _plain(config), progress)
     _show(result, viewer)
     return result
@@ -314,6 +316,15 @@ def _simulate_captured(config: dict[str, Any]) -> Result:
         return simulate(config)
     except DivergenceError as e:
         return e.result
+
+
+def _check_viewer(viewer: bool | str | os.PathLike[str] | None) -> None:
+    """Before a run: a ``viewer`` path must be writable (a ConfigError naming ``viewer``), so a
+    bad path does not lose the finished result."""
+    if viewer is not None and not isinstance(viewer, bool):
+        from .viewer import check_save_path
+
+        check_save_path(viewer, "viewer")
 
 
 def _show(result: Result, viewer: bool | str | os.PathLike[str] | None) -> None:

@@ -39,6 +39,32 @@ _LABELLED = 16
 """Up to this many agents, bases carry a label."""
 
 
+def check_save_path(save: str | os.PathLike[str], key: str) -> Path:
+    """Checks, before a run, that the ``.rrd`` file ``save`` can be written: not a folder nor a
+    device, in an existing folder where a file can be made, and writable if it exists. A
+    :class:`~nhwmm.errors.ConfigError` naming ``key`` (``viewer``, ``--rrd``, ``--save``)
+    otherwise. Needs no rerun-sdk; nothing is created."""
+    from .errors import ConfigError
+    import tempfile
+
+    path = Path(save)
+    try:
+        if path.is_dir():
+            raise IsADirectoryError(f"{path} is a folder; give the .rrd file to write")
+        if path.exists() and not path.is_file():
+            raise OSError(f"{path} is not a regular file")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise PermissionError(f"{path} is not writable")
+        folder = path.absolute().parent
+        if not folder.is_dir():
+            raise FileNotFoundError(f"no folder {folder}")
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as e:
+        raise ConfigError(f"{key} {save}: cannot write there ({e.strerror or e})") from None
+    return path
+
+
 def _rerun() -> Any:
     try:
         import rerun as rr
