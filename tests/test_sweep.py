@@ -77,6 +77,20 @@ def test_a_diverged_or_invalid_run_is_a_row_with_its_error():
     assert bad["error"].isna().tolist() == [False, True]
 
 
+def test_the_scenario_name_can_be_swept(tmp_path: Path):
+    # it raised KeyError "['name'] not in index" (the metrics' name was dropped with the axis)
+    from nhwmm.cli import main
+
+    df = sweep(_base().replace(duration=0.05), grid={"name": ["a", "b"]})
+    assert df["name"].tolist() == ["a", "b"] and df["error"].isna().all()
+    assert "name" not in sweep(_base().replace(duration=0.05),
+                               grid={"payload.estimated_mass": [1.0]}).columns
+    f = tmp_path / "names.toml"
+    f.write_text('preset = "case2"\nduration = 0.05\n[sweep]\ngrid = { name = ["a", "b"] }\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 0
+    assert pd.read_csv(tmp_path / "o" / "sweep.csv")["name"].tolist() == ["a", "b"]
+
+
 def test_a_partial_base_lets_the_number_of_agents_vary():
     df = sweep({"preset": "formation", "duration": 0.2}, grid={"agents": [2, 4]})
     assert df["error"].isna().all()

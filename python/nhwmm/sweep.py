@@ -170,8 +170,10 @@ def run_row(task: tuple[int, Mapping[str, Any], Mapping[str, Any]]) -> dict[str,
             result = e.result if isinstance(e.result, Result) else Result.from_core(e.result)
             error = str(e)
         result.wall_time = time.perf_counter() - start
-        row.update(_flat(result.metrics()))
-        row.pop("name", None)
+        metrics = _flat(result.metrics())
+        # the scenario's name is no metric; a swept `name` stays the row's parameter
+        metrics.pop("name", None)
+        row.update(metrics)
         row["error"] = error
     except (NhwmmError, ValueError) as e:
         row["error"] = f"{type(e).__name__}: {e}"
