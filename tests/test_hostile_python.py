@@ -1,28 +1,29 @@
 """Hostile inputs to the Python layer: each is refused quickly with a documented error."""
 
-import time
-
 import pytest
 
 import nhwmm
 from nhwmm.errors import ConfigError
 
 
-def test_a_deeply_dotted_key_is_refused_before_parsing(tmp_path):
-    # tomllib takes time quadratic in a key's parts: 100,000 parts ran for minutes, 20,000
-    # for 4 s
+def test_a_deeply_dotted_key_is_refused_before_parsing(tmp_path, monkeypatch):
+    # tomllib takes time quadratic in a key's parts (100,000 parts ran for minutes, 20,000 for
+    # 4 s), so the depth is found by a linear scan of the text before tomllib sees it: here
+    # tomllib must not be called at all
+    import nhwmm.scenarios
+
+    def parsed(*_: object) -> None:
+        raise AssertionError("tomllib parsed a file the scan should have refused")
+
+    monkeypatch.setattr(nhwmm.scenarios.tomllib, "loads", parsed)
     path = tmp_path / "d.toml"
     path.write_text("a" + ".a" * 20000 + " = 1\n")
-    start = time.monotonic()
     with pytest.raises(ConfigError, match="nested more than 64 levels deep"):
         nhwmm.Scenario.from_toml(path)
-    assert time.monotonic() - start < 1.0
     header = tmp_path / "h.toml"
     header.write_text("[" + "a." * 60000 + "a]\nx = 1\n")
-    start = time.monotonic()
     with pytest.raises(ConfigError, match="nested more than 64 levels deep"):
         nhwmm.Scenario.from_toml(header)
-    assert time.monotonic() - start < 1.0
 
 
 def test_dots_in_strings_and_comments_are_not_keys(tmp_path):
@@ -34,19 +35,17 @@ def test_dots_in_strings_and_comments_are_not_keys(tmp_path):
 
 
 def test_a_deeply_dotted_replace_is_refused_before_walking_it():
-    start = time.monotonic()
-    with pytest.raises(ConfigError, match="nested more than 64 levels deep"):
+    # refused by its count of parts before the walk (which took 70 s at 100,000 parts)
+    with pytest.raises(ConfigError, match=r"nested more than 64 levels deep \(100001 dotted parts\)"):
         nhwmm.paper_case1().replace({"a" + ".a" * 100000: 1})
-    assert time.monotonic() - start < 1.0
 
 
 def test_a_deeply_dotted_set_option_is_refused_before_walking_it():
     from nhwmm.cli import _nested
 
-    start = time.monotonic()
-    with pytest.raises(ConfigError, match="--set a.a.*nested more than 64 levels deep"):
+    with pytest.raises(ConfigError,
+                       match=r"--set a.a.*nested more than 64 levels deep \(100001 dotted parts\)"):
         _nested({"a" + ".a" * 100000: 1})
-    assert time.monotonic() - start < 1.0
 
 
 def test_samples_refuse_a_fifo_without_blocking(tmp_path):

@@ -253,7 +253,7 @@ pub fn float(x: f64) -> String {
 }
 
 /// As [`float`], with 4 decimals in the plain range (lengths in metres).
-fn float4(x: f64) -> String {
+pub fn float4(x: f64) -> String {
     if needs_exponent(x) {
         format!("{x:.4e}")
     } else {

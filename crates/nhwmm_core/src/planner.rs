@@ -283,9 +283,10 @@ fn resample(kept: &[Vec2], req: &PlanRequest, key: &dyn Fn(&str) -> String) -> R
         return Err(Error::Config {
             key: key("spacing"),
             message: format!(
-                "{} m resamples the planned path ({length:.4e} m long, {segments} straight \
-                 pieces) into {total:.3e} waypoints; at most {MAX_WAYPOINTS}: {remedy}",
-                req.spacing
+                "{} m resamples the planned path ({} m long, {segments} straight pieces) into \
+                 {total:.3e} waypoints; at most {MAX_WAYPOINTS}: {remedy}",
+                crate::error::float(req.spacing),
+                crate::error::float4(length)
             ),
         });
     }

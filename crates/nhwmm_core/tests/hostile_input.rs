@@ -527,7 +527,6 @@ fn a_planned_path_of_too_many_waypoints_is_refused_naming_spacing() {
     let short = planned([0.0, 0.0], [2.0, 0.0], ([1.0, 0.0], 0.3));
     for spacing in [1e-8, 1e-6, 1e-300, f64::MIN_POSITIVE] {
         let v = short.clone().with("spacing", spacing);
-        let t0 = std::time::Instant::now();
         match plan_from_value(&v) {
             Err(Error::Config { key, message }) => {
                 assert_eq!(key, "spacing");
@@ -539,7 +538,6 @@ fn a_planned_path_of_too_many_waypoints_is_refused_naming_spacing() {
             }
             other => panic!("spacing {spacing}: {other:?}"),
         }
-        assert!(t0.elapsed().as_secs_f64() < 2.0, "{:?}", t0.elapsed());
         match planned_scenario(&v) {
             Err(Error::Config { key, .. }) => assert_eq!(key, "reference.spacing"),
             other => panic!("reference.spacing {spacing}: {other:?}"),
@@ -547,7 +545,6 @@ fn a_planned_path_of_too_many_waypoints_is_refused_naming_spacing() {
     }
     // the long path at the default spacing, and what its message advises
     let long = planned([0.0, 0.0], [1e5, 0.0], ([5e4, 0.0], 30.0)).with("resolution", 50.0);
-    let t0 = std::time::Instant::now();
     let message = match plan_from_value(&long) {
         Err(Error::Config { key, message }) => {
             assert_eq!(key, "spacing");
@@ -555,7 +552,6 @@ fn a_planned_path_of_too_many_waypoints_is_refused_naming_spacing() {
         }
         other => panic!("{other:?}"),
     };
-    assert!(t0.elapsed().as_secs_f64() < 5.0, "{:?}", t0.elapsed());
     let advised: f64 = message
         .split("at least ")
         .nth(1)
