@@ -240,13 +240,16 @@ def test_a_sweep_file_naming_an_unknown_metric_is_refused_before_running(tmp_pat
     assert main(["sweep", str(f), "--out", str(tmp_path / "ok")]) == 0
 
 
-def test_the_avoidance_metric_names_are_those_of_a_run_with_obstacles():
-    from nhwmm.results import AVOIDANCE_METRICS
+def test_the_metric_units_table_names_every_metric_of_runs_with_and_without_obstacles():
+    # the sweep's metric check and the result displays read the metric names off METRIC_UNITS
+    from nhwmm.display import METRIC_UNITS
 
+    plain = nhwmm.simulate(nhwmm.paper_case1().replace(duration=0.01)).metrics()
     scenario = nhwmm.paper_case1().replace(
         duration=0.01, obstacles=[nhwmm.obstacles.circle((5.0, 5.0), 0.1)])
-    metrics = nhwmm.simulate(scenario).metrics()
-    assert set(AVOIDANCE_METRICS) <= set(metrics)
+    with_obstacles = nhwmm.simulate(scenario).metrics()
+    assert set(plain) <= set(METRIC_UNITS) and set(with_obstacles) <= set(METRIC_UNITS)
+    assert set(METRIC_UNITS) <= set(plain) | set(with_obstacles)
 
 
 def test_advance_to_refuses_a_huge_every_and_a_non_callable_before_stepping():

@@ -682,12 +682,10 @@ def _check_sweep_metrics(metrics: Any) -> None:
 
 
 def _metric_names() -> list[str]:
-    """The names of ``Result.metrics()`` of a run of the collective (with the avoidance ones)."""
-    from . import scenarios
-    from .results import AVOIDANCE_METRICS
-    from .simulation import Simulation
+    """The names of :meth:`Result.metrics` (the table of their units lists every one)."""
+    from .display import METRIC_UNITS
 
-    return [*Simulation(scenarios.paper_case1()).result().metrics(), *AVOIDANCE_METRICS]
+    return list(METRIC_UNITS)
 
 
 def _nested(changes: dict[str, Any]) -> dict[str, Any]:

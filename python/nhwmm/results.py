@@ -26,9 +26,6 @@ if TYPE_CHECKING:
 __all__ = ["Result"]
 
 _META_KEY = "__meta__"
-AVOIDANCE_METRICS = ("min_clearance_obstacle", "min_clearance_agents", "avoidance_active_time",
-                     "avoidance_infeasible_time")
-"""The metrics of a run with obstacles or avoidance, beside the others."""
 _NDARRAY_TAG = "__ndarray__"
 
 #: Times (s) at which :meth:`Result.metrics` reports the payload error (the paper's claims:
