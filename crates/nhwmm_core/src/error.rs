@@ -120,39 +120,35 @@ impl fmt::Display for Error {
                 min,
                 max,
                 margin,
-            } if min > max => write!(
-                f,
-                "agent {agent}: at t = {} s the desired end-effector (its grasp point on the \
-                 payload reference) is {} m from the arm's shoulder, and no distance is \
-                 allowed: the arm's reachable annulus [{}, {}] m (twice its shorter link wide) \
-                 is narrower than twice the {} m kept inside its edges; lengthen the shorter of \
-                 the agent's link1_length and link2_length beyond {} m",
-                float4(*time),
-                float4(*distance),
-                float4(*min - *margin),
-                float4(*max + *margin),
-                float4(*margin),
-                float4(*margin)
-            ),
-            Error::OutOfReach {
-                agent,
-                time,
-                distance,
-                min,
-                max,
-                margin,
-            } => write!(
-                f,
-                "agent {agent}: at t = {} s the desired end-effector (its grasp point on the \
-                 payload reference) is {} m from the arm's shoulder on the desired base path, \
-                 outside the reachable annulus [{}, {}] m kept {} m inside its edges; change the \
-                 agent's base_offset or grasp, or the reference",
-                float4(*time),
-                float4(*distance),
-                float4(*min),
-                float4(*max),
-                float4(*margin)
-            ),
+            } => {
+                let (t, d, m) = (float4(*time), float4(*distance), float4(*margin));
+                write!(
+                    f,
+                    "agent {agent}: at t = {t} s the desired end-effector (its grasp point on \
+                     the payload reference) is {d} m from the arm's shoulder"
+                )?;
+                if min > max {
+                    // the shorter link under the margin: no distance is allowed at all
+                    write!(
+                        f,
+                        ", and no distance is allowed: the arm's reachable annulus [{}, {}] m \
+                         (twice its shorter link wide) is narrower than twice the {m} m kept \
+                         inside its edges; lengthen the shorter of the agent's link1_length \
+                         and link2_length beyond {m} m",
+                        float4(*min - *margin),
+                        float4(*max + *margin)
+                    )
+                } else {
+                    write!(
+                        f,
+                        " on the desired base path, outside the reachable annulus [{}, {}] m \
+                         kept {m} m inside its edges; change the agent's base_offset or grasp, \
+                         or the reference",
+                        float4(*min),
+                        float4(*max)
+                    )
+                }
+            }
             Error::BaseCusp {
                 agent,
                 time,
